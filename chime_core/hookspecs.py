@@ -1,0 +1,42 @@
+"""The one hook a CHIME plugin implements (modelled on tox 4's ``tox_register_tox_env``).
+
+A plugin is a module (or object) registered under the entry-point group
+``chime``; it implements :func:`chime_register` and adds its components to
+the registrar it receives::
+
+    from chime_core.hookspecs import hookimpl
+
+    @hookimpl
+    def chime_register(registry):
+        registry.add("environment", "arm", ArmEnvironment, params=ArmParams)
+
+First-party components register exactly this way; core imports no plugin.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import pluggy
+
+if TYPE_CHECKING:
+    from chime_core.registry import Registrar
+
+__all__ = ["PROJECT", "ENTRY_POINT_GROUP", "hookimpl", "hookspec", "chime_register"]
+
+PROJECT = "chime"
+ENTRY_POINT_GROUP = "chime"
+
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+@hookspec
+def chime_register(registry: Registrar) -> None:
+    """Add this plugin's components with ``registry.add(kind, name, factory, params=...)``.
+
+    ``kind`` is one of :data:`chime_core.registry.KINDS`; ``factory`` is
+    called as ``factory(params, **runtime)`` where ``params`` is an instance of
+    the pydantic model ``params`` and ``runtime`` the keyword arguments the
+    interface of that kind documents.
+    """

@@ -1,0 +1,74 @@
+"""The inverse-model contract: L_M of the paper (§III-A), plus its forward twin.
+
+A model M(Ω_A → F_A) learns from examples ``(policy, context) → outcome`` and
+answers the inverse question (which policy reaches this outcome here?) and
+the forward one (what does this policy do here?). Planners use the forward
+answer to check steps; competence measures use it to score the model.
+
+Conventions the engine guarantees:
+
+* every array is in *normalised units*: each dimension divided by its
+  space's range, so distances across spaces are comparable;
+* ``outcome`` is the change of the outcome space over one iteration
+  (after − before), ``context`` the value of the context spaces before it,
+  ``policy`` the executed primitive value or the change of the policy
+  observable over the same iteration (DESIGN §4);
+* arrays are 2-D ``(n, dim)`` for batches; a context of dimension 0 is an
+  array of shape ``(n, 0)``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["InverseModel", "Prediction"]
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """An inverse prediction and the evidence it rests on.
+
+    ``source_context`` is the context in which the supporting examples were
+    gathered (``None`` if the model claims to generalise over contexts). The
+    engine compares it with the current context to decide whether to reach
+    that context first (*context planning*: stand behind an object before
+    pushing it). ``distance`` is how far, in normalised outcome+context
+    units, the goal was from that evidence (``inf`` when there is none).
+    """
+
+    policy: np.ndarray
+    source_context: np.ndarray | None = None
+    distance: float = float("inf")
+
+
+class InverseModel(ABC):
+    """Learns ``(policy, context) → outcome`` and inverts it.
+
+    Factories receive the parameters model and ``policy_dim``,
+    ``outcome_dim``, ``context_dim`` and ``rng`` (a
+    :class:`numpy.random.Generator`) as keyword arguments. Adding data must be
+    cheap: per-iteration cost stays flat as the dataset grows.
+    """
+
+    @abstractmethod
+    def add(self, policies: np.ndarray, outcomes: np.ndarray, contexts: np.ndarray) -> None:
+        """Append a batch of examples (shapes ``(n, p)``, ``(n, o)``, ``(n, c)``)."""
+
+    @abstractmethod
+    def predict(self, goal: np.ndarray, context: np.ndarray) -> Prediction:
+        """The policy (shape ``(p,)``) expected to produce ``goal`` in ``context``.
+
+        Raises :class:`ValueError` when the model holds no example yet.
+        """
+
+    @abstractmethod
+    def forward(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
+        """Predicted outcomes ``(n, o)`` of policies ``(n, p)`` in contexts ``(n, c)``."""
+
+    @property
+    @abstractmethod
+    def n_samples(self) -> int:
+        """How many examples the model holds."""

@@ -1,0 +1,78 @@
+"""Feature spaces: the vocabulary every component speaks (paper §III-A).
+
+A *primitive* space Π_i is something the agent can command (the wheels); an
+*observable* space Ω_j is something it can see (the robot's pose). Both are
+bounded boxes, so that goals can be sampled and distances normalised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+SpaceKind = Literal["primitive", "observable"]
+
+__all__ = ["Space", "SpaceKind"]
+
+
+@dataclass(frozen=True)
+class Space:
+    """A named bounded box of dimension ``dim``.
+
+    ``low``/``high`` are the honest bounds of the values the space can take;
+    a constant observable has ``low == high`` (zero range) and the engine
+    skips it outright.
+    """
+
+    name: str
+    kind: SpaceKind
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+    description: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("primitive", "observable"):
+            raise ValueError(f"space {self.name!r}: kind must be 'primitive' or 'observable', got {self.kind!r}")
+        low = tuple(float(v) for v in np.atleast_1d(self.low))
+        high = tuple(float(v) for v in np.atleast_1d(self.high))
+        if len(low) != len(high) or not low:
+            raise ValueError(f"space {self.name!r}: low and high must have the same non-zero length")
+        if any(h < lo for lo, h in zip(low, high)):
+            raise ValueError(f"space {self.name!r}: high must be >= low in every dimension")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    @property
+    def dim(self) -> int:
+        return len(self.low)
+
+    @property
+    def lows(self) -> np.ndarray:
+        return np.asarray(self.low, dtype=float)
+
+    @property
+    def highs(self) -> np.ndarray:
+        return np.asarray(self.high, dtype=float)
+
+    @property
+    def range(self) -> np.ndarray:
+        """Width per dimension (``high - low``)."""
+        return self.highs - self.lows
+
+    @property
+    def is_constant(self) -> bool:
+        return bool(np.all(self.range == 0.0))
+
+    def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
+        """Uniform values inside the box: shape ``(dim,)`` or ``(n, dim)``."""
+        size = (self.dim,) if n is None else (n, self.dim)
+        return rng.uniform(self.lows, self.highs, size=size)
+
+    def clip(self, value: np.ndarray) -> np.ndarray:
+        return np.clip(value, self.lows, self.highs)
+
+    def contains(self, value: np.ndarray, atol: float = 1e-9) -> bool:
+        v = np.asarray(value, dtype=float)
+        return bool(np.all(v >= self.lows - atol) and np.all(v <= self.highs + atol))
