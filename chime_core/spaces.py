@@ -23,7 +23,8 @@ class Space:
 
     ``low``/``high`` are the honest bounds of the values the space can take;
     a constant observable has ``low == high`` (zero range) and the engine
-    skips it outright.
+    skips it outright. ``periodic`` flags dimensions that wrap around
+    (a heading in ``[-pi, pi)``), so changes are taken the short way round.
     """
 
     name: str
@@ -31,6 +32,7 @@ class Space:
     low: tuple[float, ...]
     high: tuple[float, ...]
     description: str = field(default="", compare=False)
+    periodic: tuple[bool, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in ("primitive", "observable"):
@@ -43,6 +45,10 @@ class Space:
             raise ValueError(f"space {self.name!r}: high must be >= low in every dimension")
         object.__setattr__(self, "low", low)
         object.__setattr__(self, "high", high)
+        periodic = tuple(bool(p) for p in self.periodic) or (False,) * len(low)
+        if len(periodic) != len(low):
+            raise ValueError(f"space {self.name!r}: periodic must give one flag per dimension")
+        object.__setattr__(self, "periodic", periodic)
 
     @property
     def dim(self) -> int:
@@ -69,6 +75,16 @@ class Space:
         """Uniform values inside the box: shape ``(dim,)`` or ``(n, dim)``."""
         size = (self.dim,) if n is None else (n, self.dim)
         return rng.uniform(self.lows, self.highs, size=size)
+
+    def delta(self, after: np.ndarray, before: np.ndarray) -> np.ndarray:
+        """``after - before``, wrapped into ``[-range/2, range/2)`` on periodic dimensions (angles)."""
+        d = np.asarray(after, dtype=float) - np.asarray(before, dtype=float)
+        if any(self.periodic):
+            mask = np.asarray(self.periodic)
+            width = self.range
+            wrapped = (d + width / 2) % np.where(width > 0, width, 1.0) - width / 2
+            d = np.where(mask, wrapped, d)
+        return d
 
     def clip(self, value: np.ndarray) -> np.ndarray:
         return np.clip(value, self.lows, self.highs)

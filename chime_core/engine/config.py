@@ -1,0 +1,56 @@
+"""The learner's own parameters (the ``learner:`` section of a spec).
+
+Defaults are DESIGN §5's starting points. Every knob lives here, validated,
+immutable once built: no shared config dict mutated at run time.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["HierarchyConfig", "LearnerConfig", "ExecutionConfig"]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class HierarchyConfig(_Frozen):
+    """Algorithm 1: when to create a model, add or remove one of its feature spaces."""
+
+    enabled: bool = Field(True, description="Run the adaptive hierarchy update at all.")
+    every: int = Field(50, ge=1, description="Iterations between two hierarchy updates.")
+    beta: float = Field(0.05, ge=0.0, le=1.0, description="Minimal competence gain to create a model.")
+    epsilon: float = Field(0.02, ge=0.0, le=1.0, description="Minimal gain to add or remove a feature space.")
+    policies: Literal["controllable", "primitive"] = Field(
+        "controllable",
+        description="Which spaces may serve as policies: 'controllable' (primitive or already a model's "
+        "outcome: CHIME) or 'primitive' only (flat SAGG-RIAC).",
+    )
+    screen_threshold: float = Field(0.03, ge=0.0, description="Distance-correlation cut of the cheap screen.")
+    screen_samples: int = Field(300, ge=50, description="Iterations in the screening subsample.")
+    evaluation_samples: int = Field(2000, ge=50, description="Iterations used to evaluate a candidate.")
+    min_events: int = Field(20, ge=1, description="Minimal iterations where the outcome changed.")
+    max_context_spaces: int = Field(2, ge=0, description="Context spaces a model may hold.")
+
+
+class ExecutionConfig(_Frozen):
+    """Hierarchical, closed-loop execution of a goal (paper §III-C, §III-E)."""
+
+    step_budget: int = Field(20, ge=1, description="Primitives allowed to reach one goal.")
+    tolerance: float = Field(0.05, gt=0.0, description="Reached when within this normalised distance.")
+    context_planning: bool = Field(True, description="Reach the context of the evidence before acting.")
+    shooting_samples: int = Field(64, ge=0, description="Random primitives scored by the forward model.")
+
+
+class LearnerConfig(_Frozen):
+    """The exploration loop: ε-greedy between random policies (p2) and goals (p1)."""
+
+    p_random: float = Field(0.2, ge=0.0, le=1.0, description="p2: probability of random policy exploration.")
+    model_choice_temperature: float = Field(
+        0.1, gt=0.0, description="Softness of choosing a model by interest (lower = greedier)."
+    )
+    hierarchy: HierarchyConfig = HierarchyConfig()
+    execution: ExecutionConfig = ExecutionConfig()
