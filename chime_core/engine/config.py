@@ -43,14 +43,16 @@ class ExecutionConfig(_Frozen):
     tolerance: float = Field(0.05, gt=0.0, description="Reached when within this normalised distance.")
     context_planning: bool = Field(True, description="Reach the context of the evidence before acting.")
     shooting_samples: int = Field(64, ge=0, description="Random primitives scored by the forward model.")
+    context_tolerance: float = Field(0.08, gt=0.0, description="Context gap (normalised) worth reaching first.")
+    context_budget: int = Field(8, ge=1, description="Primitives allowed to reach one context.")
 
 
 class LearnerConfig(_Frozen):
     """The exploration loop: ε-greedy between random policies (p2) and goals (p1)."""
 
     p_random: float = Field(0.2, ge=0.0, le=1.0, description="p2: probability of random policy exploration.")
-    model_choice_temperature: float = Field(
-        0.1, gt=0.0, description="Softness of choosing a model by interest (lower = greedier)."
+    uniform_model_choice: float = Field(
+        0.3, ge=0.0, le=1.0, description="Probability of choosing the model to practise uniformly, not by interest."
     )
     hierarchy: HierarchyConfig = HierarchyConfig()
     execution: ExecutionConfig = ExecutionConfig()

@@ -1,0 +1,95 @@
+"""D: every iteration the agent lived, as append-only columnar arrays.
+
+One row per iteration (DESIGN §4): which primitive space was executed and
+its value, the observation before and after. Normalised copies of the
+before-values and of the changes are kept alongside so that models, the
+screen and the hierarchy update read views without recomputing anything.
+Growth is amortised (capacity doubles), so appending is O(1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chime_core.engine.layout import SpaceLayout
+
+__all__ = ["Dataset"]
+
+
+class Dataset:
+    """Append-only store of iterations with per-space views in normalised units."""
+
+    def __init__(self, layout: SpaceLayout, capacity: int = 1024):
+        self.layout = layout
+        self._n = 0
+        self._cap = 0
+        m, p = layout.n_observable_columns, layout.n_primitive_columns
+        self._arrays: dict[str, np.ndarray] = {
+            "primitive": np.empty(0, dtype=np.int32),
+            "command": np.empty((0, p)),  # normalised primitive value, NaN where not executed
+            "before": np.empty((0, m)),
+            "after": np.empty((0, m)),
+            "before_unit": np.empty((0, m)),
+            "delta_unit": np.empty((0, m)),
+        }
+        self._grow(capacity)
+
+    def __len__(self) -> int:
+        return self._n
+
+    def _grow(self, capacity: int) -> None:
+        for key, arr in self._arrays.items():
+            new = np.full((capacity, *arr.shape[1:]), np.nan if arr.dtype.kind == "f" else -1, dtype=arr.dtype)
+            new[: self._n] = arr[: self._n]
+            self._arrays[key] = new
+        self._cap = capacity
+
+    def append(self, primitive: str, value: np.ndarray, before: np.ndarray, after: np.ndarray) -> int:
+        """Store one iteration; return its row index."""
+        if self._n == self._cap:
+            self._grow(max(2 * self._cap, 1024))
+        i, lay, a = self._n, self.layout, self._arrays
+        slot = lay.by_name[primitive]
+        a["primitive"][i] = slot.index
+        a["command"][i] = np.nan
+        a["command"][i, slot.columns] = lay.normalise_primitive(primitive, value)
+        a["before"][i] = before
+        a["after"][i] = after
+        a["before_unit"][i] = lay.normalise_observation(before)
+        a["delta_unit"][i] = lay.normalised_delta(after, before)
+        self._n += 1
+        return i
+
+    # -- views (no copies beyond fancy indexing) ------------------------------------
+    def column(self, key: str) -> np.ndarray:
+        return self._arrays[key][: self._n]
+
+    def rows_of_primitive(self, name: str) -> np.ndarray:
+        return np.flatnonzero(self.column("primitive") == self.layout.by_name[name].index)
+
+    def deltas(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Normalised change of observable ``name`` over each iteration."""
+        return self.column("delta_unit")[rows, self.layout.by_name[name].columns]
+
+    def befores(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Normalised value of observable ``name`` before each iteration."""
+        return self.column("before_unit")[rows, self.layout.by_name[name].columns]
+
+    def feature(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """A policy feature: the command of a primitive space, the change of an observable."""
+        slot = self.layout.by_name[name]
+        if slot.space.kind == "primitive":
+            return self.column("command")[rows, slot.columns]
+        return self.deltas(name, rows)
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Compact copy of the filled rows (for checkpoints and the run folder)."""
+        return {k: v[: self._n].copy() for k, v in self._arrays.items()}
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        n = len(state["primitive"])
+        self._n = 0
+        self._grow(max(1024, 1 << int(np.ceil(np.log2(max(n, 1))))))
+        for k, v in state.items():
+            self._arrays[k][:n] = v
+        self._n = n

@@ -1,0 +1,240 @@
+"""Hierarchical, closed-loop execution of goals (paper §III-C, §III-E).
+
+``pursue(model, target)`` plans in the model's outcome space, takes the first
+waypoint, and decomposes the change it asks for down the hierarchy: each
+model's inverse model maps the wanted change of its outcome to a wanted
+change of its policy space, until a primitive command comes out, which is
+chosen by random shooting through the primitive model's *forward* model
+(DESIGN §9: inverse look-ups alone navigated poorly). One primitive is
+executed per iteration; then everything is re-planned from the new state,
+until the target is reached within tolerance or the step budget is spent.
+There is no bound on the length of the resulting sequence.
+
+*Context planning*: when the evidence behind an inverse prediction was
+gathered in another context (the robot stood behind the object before the
+push), and that context is itself controllable, the context is reached first
+through the models that control it, then the step is retried.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.hierarchy import Hierarchy
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import LearnedModel
+from chime_core.errors import NoPlanError
+from chime_core.interfaces import Environment, Planner
+
+__all__ = ["Executor", "PursuitResult", "ModelStepper"]
+
+MAX_DEPTH = 4
+
+
+@dataclass(frozen=True)
+class PursuitResult:
+    start: np.ndarray  # normalised outcome value when the pursuit began
+    end: np.ndarray
+    goal: np.ndarray  # wanted change (normalised)
+    reached: np.ndarray  # obtained change (normalised)
+    steps: int
+    success: bool
+
+
+class ModelStepper:
+    """The :class:`StepModel` a planner sees: one model in one fixed context."""
+
+    def __init__(self, model: LearnedModel, context: np.ndarray):
+        self._model = model
+        self._context = context
+        step = model.max_step if model.max_step is not None else np.zeros(1)
+        self._max_step = np.maximum(step, 1e-9)
+
+    @property
+    def max_step(self) -> np.ndarray:
+        return self._max_step
+
+    def step(self, states: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        states = np.atleast_2d(states)
+        wanted = np.clip(np.atleast_2d(targets) - states, -self._max_step, self._max_step)
+        policies = np.stack([self._model.inverse.predict(w, self._context).policy for w in wanted])
+        contexts = np.repeat(self._context[None], len(states), axis=0)
+        return states + self._model.inverse.forward(policies, contexts)
+
+
+class Executor:
+    """Turns goals into primitive commands, one iteration at a time."""
+
+    def __init__(
+        self,
+        env: Environment,
+        layout: SpaceLayout,
+        dataset: Dataset,
+        hierarchy: Hierarchy,
+        planner: Planner,
+        config: ExecutionConfig,
+        rng: np.random.Generator,
+        on_iteration: Callable[[int], None],
+    ):
+        self.env, self.layout, self.dataset, self.hierarchy = env, layout, dataset, hierarchy
+        self.planner, self.config, self.rng = planner, config, rng
+        self.on_iteration = on_iteration
+        self.obs = env.observe()
+        self.obs_unit = layout.normalise_observation(self.obs)
+        self.budget = 0  # iterations this executor may still spend (set by the learner)
+        self.jumped = False  # the world changed by itself (reset, world change) since the last command
+        self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
+        self.trajectory_hook: Callable[[np.ndarray], None] | None = None
+
+    # -- acting ---------------------------------------------------------------------
+    def execute_primitive(self, name: str, value: np.ndarray) -> None:
+        """Run one primitive in the world, store the iteration, notify the learner."""
+        space = self.layout.by_name[name].space
+        value = space.clip(np.asarray(value, dtype=float).reshape(space.dim))
+        before = self.obs
+        after = self.env.step(name, value)
+        row = self.dataset.append(name, value, before, after)
+        now = self.env.observe()
+        self.jumped = not np.array_equal(now, after)
+        self.last_after_unit = self.layout.normalise_observation(after)
+        self.obs = now
+        self.obs_unit = self.layout.normalise_observation(now)
+        self.budget -= 1
+        if self.trajectory_hook is not None:
+            self.trajectory_hook(after)
+        self.on_iteration(row)
+
+    def value_of(self, space: str) -> np.ndarray:
+        return self.obs_unit[self.layout.by_name[space].columns].copy()
+
+    # -- goals ------------------------------------------------------------------------
+    def pursue(
+        self,
+        model: LearnedModel,
+        target: np.ndarray,
+        budget: int | None = None,
+        weights: np.ndarray | None = None,
+        depth: int = 0,
+    ) -> PursuitResult:
+        """Reach absolute normalised ``target`` of ``model.outcome`` (closed loop).
+
+        ``weights`` say which outcome dimensions matter (1) and which should
+        merely not drift (small); ``None`` means all matter.
+        """
+        name = model.outcome
+        start = self.value_of(name)
+        dim = len(start)
+        w = np.ones(dim) if weights is None else np.asarray(weights, float)
+        mask = w >= 0.5
+        budget = self.config.step_budget if budget is None else budget
+        steps = 0
+        self.jumped = False
+        while steps < budget and self.budget > 0:
+            current = self.value_of(name)
+            remaining = self.layout.wrap(target - current, name)
+            if np.linalg.norm(remaining[mask]) <= self.config.tolerance:
+                break
+            wanted = self._first_step(model, current, target, remaining)
+            wanted = np.where(mask, wanted, 0.0)
+            used = self.act(model, wanted, w, depth)
+            steps += max(used, 1)
+            if self.jumped or used == 0:
+                break
+        # After a reset the attempt is judged on where it got before the world jumped.
+        end = self.last_after_unit[self.layout.by_name[name].columns].copy() if self.jumped else self.value_of(name)
+        reached = self.layout.wrap(end - start, name)
+        goal = self.layout.wrap(target - start, name)
+        ok = bool(np.linalg.norm(self.layout.wrap(target - end, name)[mask]) <= self.config.tolerance)
+        return PursuitResult(start, end, goal, reached, steps, ok)
+
+    def _first_step(self, model: LearnedModel, current, target, remaining) -> np.ndarray:
+        """The change wanted now: toward the planner's first waypoint."""
+        if model.max_step is None:
+            return remaining
+        try:
+            stepper = ModelStepper(model, model.context_now(self.layout, self.obs_unit))
+            waypoints = self.planner.plan(current, current + remaining, stepper, self.rng)
+            return self.layout.wrap(waypoints[0] - current, model.outcome)
+        except (NoPlanError, ValueError):
+            return np.clip(remaining, -model.max_step, model.max_step)
+
+    def act(self, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray, depth: int) -> int:
+        """Produce change ``wanted`` of ``model.outcome`` now; returns iterations spent."""
+        if self.budget <= 0:
+            return 0
+        context = model.context_now(self.layout, self.obs_unit)
+        policy_space = model.structure.policy
+        if self.layout.is_primitive(policy_space):
+            unit = self._shoot(model, wanted, context, weights)
+            self.execute_primitive(policy_space, self.layout.denormalise_primitive(policy_space, unit))
+            return 1
+        try:
+            prediction = model.inverse.predict(wanted, context)
+        except ValueError:
+            return 0
+        spent = 0
+        if self.config.context_planning and depth < MAX_DEPTH and prediction.source_context is not None:
+            spent = self._reach_context(model, prediction.source_context, depth)
+            if spent:
+                return spent  # the world moved: re-plan from the new state
+        sub = self.hierarchy.models.get(policy_space)
+        if sub is None or depth >= MAX_DEPTH:
+            return 0
+        return self.act(sub, prediction.policy, np.ones(len(prediction.policy)), depth + 1)
+
+    # -- context planning ---------------------------------------------------------------
+    def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int) -> int:
+        """Bring controllable context features to where the evidence was gathered."""
+        spent, offset = 0, 0
+        for ref in model.structure.contexts:
+            width = ref.width(self.layout)
+            wanted = source[offset : offset + width]
+            offset += width
+            if ref.space == model.outcome or ref.space not in self.hierarchy.models:
+                continue
+            controller = self.hierarchy.models[ref.space]
+            current = ref.current(self.layout, self.obs_unit)
+            gap = wanted - current
+            if ref.dims is None:
+                gap = self.layout.wrap(gap, ref.space)
+            if np.linalg.norm(gap) <= self.config.context_tolerance:
+                continue
+            full = self.value_of(ref.space)
+            weights = np.full(len(full), 0.1)
+            dims = range(len(full)) if ref.dims is None else ref.dims
+            for j, d in enumerate(dims):
+                full[d] = current[j] + gap[j]
+                weights[d] = 1.0
+            budget = min(self.config.context_budget, self.budget)
+            result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1)
+            spent += result.steps
+            if self.jumped or self.budget <= 0:
+                break
+        return spent
+
+    # -- primitive choice ------------------------------------------------------------------
+    def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Random shooting through the forward model, seeded by the inverse guess."""
+        dim = self.layout.by_name[model.structure.policy].space.dim
+        n = self.config.shooting_samples
+        try:
+            guess = model.inverse.predict(wanted, context).policy
+        except ValueError:
+            return self.rng.uniform(0.0, 1.0, dim)
+        if n == 0:
+            return np.clip(guess, 0.0, 1.0)
+        candidates = np.concatenate(
+            [
+                guess[None],
+                np.clip(guess + self.rng.normal(0.0, 0.1, (n // 2, dim)), 0.0, 1.0),
+                self.rng.uniform(0.0, 1.0, (n - n // 2, dim)),
+            ]
+        )
+        predicted = model.inverse.forward(candidates, np.repeat(context[None], len(candidates), axis=0))
+        err = (((predicted - wanted) * weights) ** 2).sum(axis=1)
+        return np.clip(candidates[int(np.argmin(err))], 0.0, 1.0)

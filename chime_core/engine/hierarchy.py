@@ -1,0 +1,287 @@
+"""H and its adaptive update (the paper's Algorithm 1).
+
+Every ``every`` iterations the updater
+
+1. *creates* a model for each uncovered observable whose best candidate
+   policy beats the context-only baseline by at least β (after a cheap
+   distance-correlation screen, DESIGN §9);
+2. *refines* one existing model (round robin): adds the context feature
+   that improves its competence by more than ε (and beats a permutation null,
+   so that picking the best of many options does not pick noise), removes a
+   context whose loss costs less than ε/2 (the hysteresis band that stops
+   flapping), or swaps its policy for a controllable one better by ε.
+
+Policies come only from controllable spaces — primitive, or already some
+model's outcome — so the hierarchy grows bottom-up, and every change keeps
+the graph of spaces acyclic. Every change is logged with the competences
+behind it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import networkx as nx
+import numpy as np
+
+from chime_core.engine.config import HierarchyConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.model import ContextRef, LearnedModel, ModelStructure, model_arrays, model_rows
+from chime_core.engine.screening import distance_correlations, enriched_subsample
+from chime_core.interfaces import CompetenceMeasure
+
+__all__ = ["Hierarchy", "HierarchyEvent", "HierarchyUpdater"]
+
+EVENT_THRESHOLD = 1e-6  # normalised change below which an outcome "did not move"
+
+
+@dataclass(frozen=True)
+class HierarchyEvent:
+    """One change of H, with the evidence that justified it."""
+
+    iteration: int
+    action: str  # create | add_context | remove_context | swap_policy
+    outcome: str
+    model: str
+    previous: str | None
+    gain: float
+    previous_gain: float | None
+    samples: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class Hierarchy:
+    """The set of models, keyed by the outcome space each controls."""
+
+    def __init__(self) -> None:
+        self.models: dict[str, LearnedModel] = {}
+
+    def __contains__(self, outcome: str) -> bool:
+        return outcome in self.models
+
+    def __len__(self) -> int:
+        return len(self.models)
+
+    def structures(self) -> list[ModelStructure]:
+        return [m.structure for m in self.models.values()]
+
+    def graph(self, structures: list[ModelStructure] | None = None) -> nx.DiGraph:
+        """Spaces as nodes; policy and context edges into each model's outcome."""
+        g = nx.DiGraph()
+        for s in structures if structures is not None else self.structures():
+            g.add_edge(s.policy, s.outcome, role="policy", model=s.label)
+            for c in s.contexts:
+                if c.space != s.outcome:
+                    g.add_edge(c.space, s.outcome, role="context", model=s.label)
+        return g
+
+    def acyclic_with(self, structure: ModelStructure) -> bool:
+        others = [s for s in self.structures() if s.outcome != structure.outcome]
+        return nx.is_directed_acyclic_graph(self.graph([*others, structure]))
+
+    def node_link(self) -> dict:
+        return nx.node_link_data(self.graph(), edges="edges")
+
+
+class HierarchyUpdater:
+    """Runs Algorithm 1 on the dataset; owns the caches that keep it cheap."""
+
+    def __init__(self, config: HierarchyConfig, competence: CompetenceMeasure, rng: np.random.Generator):
+        self.config = config
+        self.competence = competence
+        self.rng = rng
+        self._screen: dict[tuple[str, str], tuple[int, float]] = {}
+        self._refine_turn = 0
+
+    # -- public -------------------------------------------------------------------
+    def update(
+        self,
+        iteration: int,
+        dataset: Dataset,
+        hierarchy: Hierarchy,
+        build: Callable[[ModelStructure, int], LearnedModel],
+    ) -> list[HierarchyEvent]:
+        if len(dataset) < 20:
+            return []
+        events = self._create(iteration, dataset, hierarchy, build)
+        if hierarchy.models:
+            events += self._refine(iteration, dataset, hierarchy, build)
+        return events
+
+    # -- evaluation -----------------------------------------------------------------
+    def evaluate(self, structure: ModelStructure, dataset: Dataset, permute: int | None = None) -> tuple[float, int, int]:
+        """(gain, rows used, rows where the outcome changed) of a structure, from D alone.
+
+        ``permute`` shuffles context feature number ``permute`` (the null).
+        """
+        rows = model_rows(structure, dataset)
+        if len(rows) < 10:
+            return -1.0, len(rows), 0
+        moved = np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD
+        rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, self.rng)
+        policies, outcomes, contexts = model_arrays(structure, dataset, rows)
+        n_events = int((np.linalg.norm(outcomes, axis=1) > EVENT_THRESHOLD).sum())
+        if permute is not None:
+            ref = structure.contexts[permute]
+            start = sum(c.width(dataset.layout) for c in structure.contexts[:permute])
+            stop = start + ref.width(dataset.layout)
+            contexts = contexts.copy()
+            contexts[:, start:stop] = contexts[self.rng.permutation(len(rows)), start:stop]
+        gain = self.competence.data_competence(outcomes, policies, contexts, self.rng)
+        return float(gain), len(rows), n_events
+
+    def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
+        floor = max(self.config.beta, 1.7 / np.sqrt(max(n_rows, 1)))
+        return gain >= floor and n_events >= self.config.min_events
+
+    # -- creation ---------------------------------------------------------------------
+    def controllable(self, dataset: Dataset, hierarchy: Hierarchy) -> list[str]:
+        prims = [s.space.name for s in dataset.layout.primitives]
+        if self.config.policies == "primitive":
+            return prims
+        return prims + list(hierarchy.models)
+
+    def live_outcomes(self, dataset: Dataset, hierarchy: Hierarchy) -> list[str]:
+        """Uncovered, non-constant observables that have changed at least once."""
+        lay = dataset.layout
+        deltas = dataset.column("delta_unit")
+        live = []
+        for slot in lay.observables:
+            name = slot.space.name
+            if name in hierarchy or slot.space.is_constant:
+                continue
+            if np.any(np.abs(deltas[:, slot.columns]) > EVENT_THRESHOLD):
+                live.append(name)
+        return live
+
+    def _screen_pairs(self, dataset: Dataset, outcomes: list[str], feature: str) -> dict[str, float]:
+        """Distance-correlation screen, recomputed only when a pair's data grew by 25 %."""
+        rows_all = model_rows(ModelStructure("", feature), dataset)
+        n = len(rows_all)
+        stale = [o for o in outcomes if (o, feature) not in self._screen or n >= 1.25 * self._screen[(o, feature)][0] + 10]
+        if stale and n >= 20:
+            deltas = dataset.column("delta_unit")
+            rare = []
+            for o in stale:
+                moved = np.linalg.norm(deltas[rows_all][:, dataset.layout.by_name[o].columns], axis=1) > EVENT_THRESHOLD
+                if 0 < moved.mean() < 0.5:
+                    rare.append(moved)
+            rows = enriched_subsample(rows_all, rare, self.config.screen_samples, self.rng)
+            feat = dataset.feature(feature, rows)
+            scores = distance_correlations(feat, [dataset.deltas(o, rows) for o in stale])
+            for o, s in zip(stale, scores):
+                self._screen[(o, feature)] = (n, float(s))
+        return {o: self._screen[(o, feature)][1] for o in outcomes if (o, feature) in self._screen}
+
+    def default_structure(self, outcome: str, policy: str, dataset: Dataset) -> ModelStructure:
+        """A new model looks at its own value and, for an observable policy, at the policy's value."""
+        contexts = [ContextRef(outcome)]
+        if not dataset.layout.is_primitive(policy):
+            contexts.append(ContextRef(policy))
+        return ModelStructure(outcome, policy, tuple(sorted(contexts)))
+
+    def _create(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
+        outcomes = self.live_outcomes(dataset, hierarchy)
+        if not outcomes:
+            return []
+        passing: dict[str, list[str]] = {}
+        for feature in self.controllable(dataset, hierarchy):
+            for outcome, score in self._screen_pairs(dataset, outcomes, feature).items():
+                if score > self.config.screen_threshold:
+                    passing.setdefault(outcome, []).append(feature)
+        events = []
+        for outcome, features in sorted(passing.items()):
+            best = None
+            for feature in features:
+                structure = self.default_structure(outcome, feature, dataset)
+                if not hierarchy.acyclic_with(structure):
+                    continue
+                gain, n_rows, n_events = self.evaluate(structure, dataset)
+                if self.accepts(gain, n_rows, n_events) and (best is None or gain > best[1]):
+                    best = (structure, gain, n_rows)
+            if best is not None:
+                hierarchy.models[outcome] = build(best[0], iteration)
+                events.append(HierarchyEvent(iteration, "create", outcome, best[0].label, None, best[1], None, best[2]))
+        return events
+
+    # -- refinement -----------------------------------------------------------------------
+    def stateful_observables(self, dataset: Dataset) -> list[str]:
+        """Observables that carry state (lag-1 autocorrelation > 0.5): candidate contexts.
+
+        White noise carries none and constants have no range, so neither is
+        ever offered as a context.
+        """
+        before = dataset.column("before_unit")[-2000:]
+        if len(before) < 20:
+            return []
+        x, y = before[:-1], before[1:]
+        xc, yc = x - x.mean(0), y - y.mean(0)
+        denom = np.sqrt((xc**2).sum(0) * (yc**2).sum(0))
+        auto = np.divide((xc * yc).sum(0), denom, out=np.zeros(denom.shape), where=denom > 0)
+        names = []
+        for slot in dataset.layout.observables:
+            if not slot.space.is_constant and auto[slot.columns].mean() > 0.5:
+                names.append(slot.space.name)
+        return names
+
+    def _context_candidates(self, structure: ModelStructure, dataset: Dataset) -> list[ContextRef]:
+        refs = []
+        for name in self.stateful_observables(dataset):
+            dim = dataset.layout.by_name[name].space.dim
+            refs.append(ContextRef(name))
+            if dim > 1:
+                refs.extend(ContextRef(name, (d,)) for d in range(dim))
+        have = set(structure.contexts)
+        return [r for r in refs if r not in have and not any(c.space == r.space and c.dims is None for c in have)]
+
+    def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
+        outcomes = sorted(hierarchy.models)
+        outcome = outcomes[self._refine_turn % len(outcomes)]
+        self._refine_turn += 1
+        model = hierarchy.models[outcome]
+        current = model.structure
+        base, n_rows, _ = self.evaluate(current, dataset)
+        eps = self.config.epsilon
+        best: tuple[ModelStructure, float, str] | None = None
+
+        if len(current.contexts) < self.config.max_context_spaces + 1:
+            for ref in self._context_candidates(current, dataset):
+                cand = current.with_contexts((*current.contexts, ref))
+                if not hierarchy.acyclic_with(cand):
+                    continue
+                gain, _, _ = self.evaluate(cand, dataset)
+                if gain > base + eps and (best is None or gain > best[1]):
+                    best = (cand, gain, "add_context")
+            if best is not None:
+                cand = best[0]
+                null, _, _ = self.evaluate(cand, dataset, permute=cand.contexts.index(next(
+                    c for c in cand.contexts if c not in current.contexts)))
+                if best[1] - null <= eps:
+                    best = None
+        if best is None:
+            for ref in current.contexts:
+                cand = current.with_contexts(tuple(c for c in current.contexts if c != ref))
+                gain, _, _ = self.evaluate(cand, dataset)
+                if gain >= base - eps / 2 and (best is None or gain > best[1]):
+                    best = (cand, gain, "remove_context")
+        if best is None and self.config.policies == "controllable":
+            for feature in self.controllable(dataset, hierarchy):
+                if feature in (current.policy, current.outcome):
+                    continue
+                score = self._screen.get((outcome, feature))
+                if score is not None and score[1] <= self.config.screen_threshold:
+                    continue
+                cand = current.with_policy(feature)
+                if not hierarchy.acyclic_with(cand):
+                    continue
+                gain, rows_c, events_c = self.evaluate(cand, dataset)
+                if gain > base + eps and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
+                    best = (cand, gain, "swap_policy")
+        if best is None:
+            return []
+        cand, gain, action = best
+        hierarchy.models[outcome] = build(cand, model.created_at, previous=model)
+        return [HierarchyEvent(iteration, action, outcome, cand.label, current.label, gain, base, n_rows)]

@@ -1,0 +1,92 @@
+"""Where each space lives in the flat observation and primitive vectors.
+
+The engine works in *normalised units*: a value is mapped to ``(x - low) /
+range`` and a change to ``Δ / range`` (wrapped on periodic dimensions), so
+that distances across spaces of different units are comparable. Constant
+spaces (zero range) are divided by 1 and flagged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from chime_core.spaces import Space
+
+__all__ = ["SpaceLayout", "Slot"]
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One space and its columns in the flat vector it belongs to."""
+
+    space: Space
+    index: int
+    start: int
+    stop: int
+
+    @property
+    def columns(self) -> slice:
+        return slice(self.start, self.stop)
+
+
+class SpaceLayout:
+    """Primitive and observable spaces, their columns, and unit conversions."""
+
+    def __init__(self, primitives: Sequence[Space], observables: Sequence[Space]):
+        names = [s.name for s in [*primitives, *observables]]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"space names must be unique, repeated: {sorted(dup)}")
+        self.primitives = tuple(self._slots(primitives))
+        self.observables = tuple(self._slots(observables))
+        self.by_name: dict[str, Slot] = {s.space.name: s for s in (*self.primitives, *self.observables)}
+        self.n_primitive_columns = self.primitives[-1].stop if self.primitives else 0
+        self.n_observable_columns = self.observables[-1].stop if self.observables else 0
+        self.obs_low = np.concatenate([s.space.lows for s in self.observables])
+        rng = np.concatenate([s.space.range for s in self.observables])
+        self.obs_constant = rng == 0.0
+        self.obs_scale = np.where(self.obs_constant, 1.0, rng)
+        self.obs_periodic = np.concatenate([np.asarray(s.space.periodic) for s in self.observables])
+        self.prim_low = np.concatenate([s.space.lows for s in self.primitives])
+        prng = np.concatenate([s.space.range for s in self.primitives])
+        self.prim_scale = np.where(prng == 0.0, 1.0, prng)
+
+    @staticmethod
+    def _slots(spaces: Sequence[Space]) -> list[Slot]:
+        slots, start = [], 0
+        for i, space in enumerate(spaces):
+            slots.append(Slot(space, i, start, start + space.dim))
+            start += space.dim
+        return slots
+
+    def is_primitive(self, name: str) -> bool:
+        return self.by_name[name].space.kind == "primitive"
+
+    def normalise_observation(self, obs: np.ndarray) -> np.ndarray:
+        """Absolute observation → ``[0, 1]`` per dimension (any leading shape)."""
+        return (obs - self.obs_low) / self.obs_scale
+
+    def normalised_delta(self, after: np.ndarray, before: np.ndarray) -> np.ndarray:
+        """``after - before`` in normalised units, the short way round on periodic dims."""
+        d = (after - before) / self.obs_scale
+        if self.obs_periodic.any():
+            d = np.where(self.obs_periodic, (d + 0.5) % 1.0 - 0.5, d)
+        return d
+
+    def wrap(self, delta: np.ndarray, name: str) -> np.ndarray:
+        """Wrap a normalised change of space ``name`` on its periodic dimensions."""
+        periodic = np.asarray(self.by_name[name].space.periodic)
+        if not periodic.any():
+            return delta
+        return np.where(periodic, (delta + 0.5) % 1.0 - 0.5, delta)
+
+    def normalise_primitive(self, name: str, value: np.ndarray) -> np.ndarray:
+        slot = self.by_name[name]
+        return (np.asarray(value, float) - slot.space.lows) / np.where(slot.space.range == 0, 1.0, slot.space.range)
+
+    def denormalise_primitive(self, name: str, unit_value: np.ndarray) -> np.ndarray:
+        slot = self.by_name[name]
+        return slot.space.clip(slot.space.lows + np.asarray(unit_value, float) * slot.space.range)

@@ -1,0 +1,168 @@
+"""The CHIME exploration loop (paper §III-C, Fig. 2).
+
+Each episode is ε-greedy: with probability p2 (or while H is empty) a random
+policy — a random controllable feature space and a random value in it, a
+primitive executed directly or an observable target pursued through its
+model — otherwise a goal-oriented episode: a model chosen by interest, a goal
+from its interest model, pursued through the hierarchy. After every
+iteration the models learn from the new row; the interest models learn from
+the competence of every goal; every ``hierarchy.every`` iterations the
+hierarchy is updated (Algorithm 1), between episodes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.execution import Executor, PursuitResult
+from chime_core.engine.hierarchy import Hierarchy, HierarchyEvent, HierarchyUpdater
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import LearnedModel, ModelStructure
+from chime_core.registry import Registry
+
+__all__ = ["Learner"]
+
+
+def _seed_int(seq: np.random.SeedSequence) -> int:
+    return int(seq.generate_state(1, dtype=np.uint32)[0])
+
+
+class Learner:
+    """Builds the components of a spec and runs CHIME on them.
+
+    ``spec`` is a validated run spec (see :mod:`chime_core.spec`): its
+    component sections carry a ``type`` and their parameters.
+    """
+
+    def __init__(self, spec: Any, registry: Registry):
+        self.spec = spec
+        self.registry = registry
+        self.config = spec.learner
+        root = np.random.SeedSequence(spec.seed)
+        env_seq, loop_seq, hier_seq, exec_seq, self._model_seq = root.spawn(5)
+        self.env = registry.build("environment", spec.environment.type, spec.environment)
+        self.layout = SpaceLayout(self.env.primitive_spaces, self.env.observable_spaces)
+        self.env.reset(_seed_int(env_seq))
+        self.dataset = Dataset(self.layout)
+        self.hierarchy = Hierarchy()
+        self.competence = registry.build("competence", spec.competence.type, spec.competence)
+        planner = registry.build("planner", spec.planner.type, spec.planner)
+        self.rng = np.random.default_rng(loop_seq)
+        self.updater = HierarchyUpdater(self.config.hierarchy, self.competence, np.random.default_rng(hier_seq))
+        self.executor = Executor(
+            self.env, self.layout, self.dataset, self.hierarchy, planner,
+            self.config.execution, np.random.default_rng(exec_seq), self._after_iteration,
+        )
+        self.iteration = 0
+        self.events: list[HierarchyEvent] = []
+        self.episodes = 0
+        self._next_update = self.config.hierarchy.every
+        self._models_built = 0
+        self.on_event: Callable[[HierarchyEvent], None] | None = None
+
+    # -- models -----------------------------------------------------------------------
+    def build_model(self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None) -> LearnedModel:
+        """A fresh inverse model trained on all of D for ``structure``; interest carried over."""
+        lay = self.layout
+        seq = self._model_seq.spawn(1)[0]
+        self._models_built += 1
+        spec = self.spec
+        outcome_dim = lay.by_name[structure.outcome].space.dim
+        inverse = self.registry.build(
+            "inverse_model", spec.inverse_model.type, spec.inverse_model,
+            policy_dim=lay.by_name[structure.policy].space.dim,
+            outcome_dim=outcome_dim,
+            context_dim=sum(c.width(lay) for c in structure.contexts),
+            rng=np.random.default_rng(seq),
+        )
+        if previous is not None:
+            interest = previous.interest
+        else:
+            interest = self.registry.build(
+                "interest", spec.interest.type, spec.interest, low=np.zeros(outcome_dim), high=np.ones(outcome_dim)
+            )
+        model = LearnedModel(structure, inverse, interest, created_at)
+        if previous is not None:
+            model.competences.extend(previous.competences)
+        model.sync(self.dataset)
+        return model
+
+    def _after_iteration(self, row: int) -> None:
+        self.iteration += 1
+        for model in self.hierarchy.models.values():
+            model.sync(self.dataset)
+
+    def _update_hierarchy(self) -> None:
+        cfg = self.config.hierarchy
+        if not cfg.enabled or self.iteration < self._next_update:
+            return
+        self._next_update = self.iteration + cfg.every
+        for event in self.updater.update(self.iteration, self.dataset, self.hierarchy, self.build_model):
+            self.events.append(event)
+            if self.on_event is not None:
+                self.on_event(event)
+
+    # -- episodes ---------------------------------------------------------------------------
+    def run(self, until: int | None = None) -> None:
+        """Run episodes until ``until`` iterations (default: the spec's budget)."""
+        end = self.spec.iterations if until is None else min(until, self.spec.iterations)
+        while self.iteration < end:
+            self.episode(end)
+
+    def episode(self, end: int) -> PursuitResult | None:
+        self._update_hierarchy()
+        self.executor.budget = end - self.iteration
+        self.episodes += 1
+        models = self.hierarchy.models
+        if not models or self.rng.random() < self.config.p_random:
+            return self._random_episode()
+        return self._goal_episode()
+
+    def _random_episode(self) -> PursuitResult | None:
+        spaces = [s.space.name for s in self.layout.primitives] + sorted(self.hierarchy.models)
+        name = spaces[int(self.rng.integers(len(spaces)))]
+        space = self.layout.by_name[name].space
+        if space.kind == "primitive":
+            self.executor.execute_primitive(name, space.sample(self.rng))
+            return None
+        model = self.hierarchy.models[name]
+        return self._practise(model, self.rng.uniform(0.0, 1.0, space.dim))
+
+    def choose_model(self) -> LearnedModel:
+        models = [self.hierarchy.models[k] for k in sorted(self.hierarchy.models)]
+        if self.rng.random() < self.config.uniform_model_choice:
+            return models[int(self.rng.integers(len(models)))]
+        interest = np.array([max(float(m.interest.interest), 0.0) for m in models]) + 1e-6
+        return models[int(self.rng.choice(len(models), p=interest / interest.sum()))]
+
+    def _goal_episode(self) -> PursuitResult:
+        model = self.choose_model()
+        return self._practise(model, np.clip(model.interest.sample(self.rng), 0.0, 1.0))
+
+    def _practise(self, model: LearnedModel, target: np.ndarray) -> PursuitResult:
+        result = self.executor.pursue(model, target)
+        competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
+        model.interest.update(target, competence)
+        model.competences.append(competence)
+        return result
+
+    # -- reporting -----------------------------------------------------------------------------
+    def metrics(self) -> dict:
+        return {
+            "iteration": self.iteration,
+            "episodes": self.episodes,
+            "models": {
+                name: {
+                    "structure": m.structure.as_dict(),
+                    "created_at": m.created_at,
+                    "competence": round(m.recent_competence, 4),
+                    "interest": round(float(m.interest.interest), 6),
+                    "samples": m.inverse.n_samples,
+                }
+                for name, m in sorted(self.hierarchy.models.items())
+            },
+        }

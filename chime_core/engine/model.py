@@ -1,0 +1,129 @@
+"""A model M(Ω_A → F_A) of the paper: its structure and its learned parts.
+
+The *structure* says which space it controls (the outcome), through which
+space (the policy, primitive or another model's outcome) and what it looks at
+(context features, each a space or some of its dimensions). The *learned
+parts* are its inverse model and its interest model, fed incrementally from
+the dataset.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.layout import SpaceLayout
+from chime_core.interfaces import InterestModel, InverseModel
+
+__all__ = ["ContextRef", "ModelStructure", "LearnedModel", "model_arrays", "model_rows"]
+
+
+@dataclass(frozen=True, order=True)
+class ContextRef:
+    """A context feature: observable ``space`` before the iteration, all dims or some."""
+
+    space: str
+    dims: tuple[int, ...] | None = None
+
+    @property
+    def label(self) -> str:
+        return self.space if self.dims is None else f"{self.space}[{','.join(map(str, self.dims))}]"
+
+    def width(self, layout: SpaceLayout) -> int:
+        return layout.by_name[self.space].space.dim if self.dims is None else len(self.dims)
+
+    def values(self, dataset: Dataset, rows: np.ndarray | slice) -> np.ndarray:
+        v = dataset.befores(self.space, rows)
+        return v if self.dims is None else v[:, list(self.dims)]
+
+    def current(self, layout: SpaceLayout, obs_unit: np.ndarray) -> np.ndarray:
+        v = obs_unit[layout.by_name[self.space].columns]
+        return v if self.dims is None else v[list(self.dims)]
+
+
+@dataclass(frozen=True)
+class ModelStructure:
+    """Outcome ← policy, given contexts. Hashable, so it can key caches."""
+
+    outcome: str
+    policy: str
+    contexts: tuple[ContextRef, ...] = ()
+
+    @property
+    def label(self) -> str:
+        ctx = ", ".join(c.label for c in self.contexts)
+        return f"{self.outcome} <- {self.policy}" + (f" | {ctx}" if ctx else "")
+
+    def with_contexts(self, contexts: tuple[ContextRef, ...]) -> ModelStructure:
+        return replace(self, contexts=tuple(sorted(set(contexts))))
+
+    def with_policy(self, policy: str) -> ModelStructure:
+        return replace(self, policy=policy)
+
+    def as_dict(self) -> dict:
+        return {"outcome": self.outcome, "policy": self.policy, "contexts": [c.label for c in self.contexts]}
+
+
+def model_rows(structure: ModelStructure, dataset: Dataset, start: int = 0) -> np.ndarray:
+    """Rows (from ``start``) that are examples of this model.
+
+    A primitive policy only has a value where it was executed; an observable
+    policy (its change over the iteration) exists on every row.
+    """
+    if dataset.layout.is_primitive(structure.policy):
+        prim = dataset.column("primitive")[start:]
+        return start + np.flatnonzero(prim == dataset.layout.by_name[structure.policy].index)
+    return np.arange(start, len(dataset))
+
+
+def model_arrays(
+    structure: ModelStructure, dataset: Dataset, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(policies, outcomes, contexts) of ``rows`` in normalised units."""
+    policies = dataset.feature(structure.policy, rows)
+    outcomes = dataset.deltas(structure.outcome, rows)
+    if structure.contexts:
+        contexts = np.concatenate([c.values(dataset, rows) for c in structure.contexts], axis=1)
+    else:
+        contexts = np.empty((len(rows), 0))
+    return policies, outcomes, contexts
+
+
+@dataclass
+class LearnedModel:
+    """A model in H with its inverse model, interest model and history."""
+
+    structure: ModelStructure
+    inverse: InverseModel
+    interest: InterestModel
+    created_at: int
+    synced_rows: int = 0
+    competences: deque = field(default_factory=lambda: deque(maxlen=50))
+    max_step: np.ndarray | None = None
+
+    @property
+    def outcome(self) -> str:
+        return self.structure.outcome
+
+    def sync(self, dataset: Dataset) -> None:
+        """Feed the inverse model the rows stored since the last sync (one batch)."""
+        rows = model_rows(self.structure, dataset, self.synced_rows)
+        self.synced_rows = len(dataset)
+        if len(rows) == 0:
+            return
+        policies, outcomes, contexts = model_arrays(self.structure, dataset, rows)
+        self.inverse.add(policies, outcomes, contexts)
+        step = np.abs(outcomes).max(axis=0)
+        self.max_step = step if self.max_step is None else np.maximum(self.max_step, step)
+
+    def context_now(self, layout: SpaceLayout, obs_unit: np.ndarray) -> np.ndarray:
+        if not self.structure.contexts:
+            return np.empty(0)
+        return np.concatenate([c.current(layout, obs_unit) for c in self.structure.contexts])
+
+    @property
+    def recent_competence(self) -> float:
+        return float(np.mean(self.competences)) if self.competences else 0.0
