@@ -1,0 +1,224 @@
+"""The ``chime`` command: parses, calls, prints — the work happens elsewhere.
+
+Every subcommand is one entry of :data:`COMMANDS`: a function that adds its
+arguments to its sub-parser and a function ``(args, context) -> exit status``
+that does the job. Adding a command is writing those two and one line in the
+table.
+
+Exit status: 0 on success, 2 for a user error (any :class:`ChimeError`, or
+bad command-line usage), 1 for a bug, 130 when interrupted. User errors print
+``chime: error: <message>`` without a traceback unless ``--debug`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from chime_core import __version__
+from chime_core.errors import ChimeError
+from chime_core.experiment.atomic import write_text_atomic
+from chime_core.registry import KINDS, Registry, load_registry
+from chime_core.spec import RunSpec, load_spec, resolved_spec_dict, spec_json_schema
+
+__all__ = ["COMMANDS", "Command", "Context", "add_spec_arguments", "build_parser", "main"]
+
+USER_ERROR = 2
+BUG = 1
+INTERRUPTED = 130
+
+
+@dataclass
+class Context:
+    """What a command handler gets besides its arguments: the registry, loaded on first use."""
+
+    registry_factory: Callable[[], Registry] = load_registry
+    debug: bool = False
+    _registry: Registry | None = field(default=None, repr=False)
+
+    @property
+    def registry(self) -> Registry:
+        if self._registry is None:
+            self._registry = self.registry_factory()
+        return self._registry
+
+    def load_spec(self, args: argparse.Namespace) -> RunSpec:
+        """The spec named by :func:`add_spec_arguments`' arguments, validated, overrides applied."""
+        return load_spec(args.spec, self.registry, args.overrides)
+
+
+@dataclass(frozen=True)
+class Command:
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace, Context], int]
+
+
+def add_spec_arguments(parser: argparse.ArgumentParser) -> None:
+    """``SPEC`` and repeated ``--set KEY=VALUE``, shared by every command that reads a spec."""
+    parser.add_argument("spec", metavar="SPEC", type=Path, help="spec file (.yaml, .yml, .toml or .json)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a spec value, e.g. --set planner.type=straight_line (repeatable; VALUE is YAML)",
+    )
+
+
+# --------------------------------------------------------------------------- plugins
+
+
+def _configure_plugins(parser: argparse.ArgumentParser) -> None:
+    pass
+
+
+def _format_table(rows: list[tuple[str, ...]]) -> list[str]:
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]) - 1)]
+    return ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)) + "  " + row[-1] for row in rows]
+
+
+def _run_plugins(args: argparse.Namespace, context: Context) -> int:
+    registry = context.registry
+    components = registry.components()
+    if components:
+        rows = [("KIND", "NAME", "PLUGIN", "DISTRIBUTION", "VERSION", "SUMMARY")]
+        rows += [
+            (c.kind, c.name, c.plugin, c.distribution or "(in-process)", c.version or "-", c.summary)
+            for c in sorted(components, key=lambda c: (KINDS.index(c.kind), c.name))
+        ]
+        print("\n".join(line.rstrip() for line in _format_table(rows)))
+    else:
+        print("no components installed")
+    if registry.errors:
+        count = len(registry.errors)
+        print(f"\n{count} plugin{'s' if count > 1 else ''} failed to load:")
+        for failure in registry.errors:
+            print(f"  {failure}")
+            if context.debug and failure.detail:
+                print("    " + failure.detail.rstrip().replace("\n", "\n    "))
+    return 0
+
+
+# --------------------------------------------------------------------------- validate
+
+
+def _configure_validate(parser: argparse.ArgumentParser) -> None:
+    add_spec_arguments(parser)
+    parser.add_argument("--resolved", action="store_true", help="also print the spec with every default, as JSON")
+
+
+def _run_validate(args: argparse.Namespace, context: Context) -> int:
+    spec = context.load_spec(args)
+    others = ", ".join(f"{kind} {spec.component(kind).type}" for kind in KINDS if kind != "environment")
+    print(
+        f"{args.spec} is valid: {spec.environment.type}, {spec.iterations} iterations, seed {spec.seed}; "
+        f"{others}; run folder {spec.run_folder()}"
+    )
+    if args.resolved:
+        print(json.dumps(resolved_spec_dict(spec), indent=2))
+    return 0
+
+
+# --------------------------------------------------------------------------- schema
+
+
+def _configure_schema(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, metavar="FILE", help="write to FILE instead of stdout")
+
+
+def _run_schema(args: argparse.Namespace, context: Context) -> int:
+    text = json.dumps(spec_json_schema(context.registry), indent=2) + "\n"
+    if args.output is None:
+        sys.stdout.write(text)
+    else:
+        write_text_atomic(args.output, text)
+        print(f"wrote the spec schema to {args.output}")
+    return 0
+
+
+# --------------------------------------------------------------------------- run
+
+
+def _configure_run(parser: argparse.ArgumentParser) -> None:
+    add_spec_arguments(parser)
+    parser.add_argument("-o", "--output", type=Path, metavar="DIR", help="run folder (overrides the spec's output)")
+    parser.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
+
+
+def _run_run(args: argparse.Namespace, context: Context) -> int:
+    spec = context.load_spec(args)
+    from chime_core.experiment.runner import run_from_spec  # the engine loads only when a run starts
+
+    folder = run_from_spec(spec, context.registry, output_dir=args.output, progress=not args.no_progress)
+    print(f"run finished: {folder}")
+    return 0
+
+
+# --------------------------------------------------------------------------- table and entry point
+
+COMMANDS: dict[str, Command] = {
+    "plugins": Command("list installed components and plugins that failed to load", _configure_plugins, _run_plugins),
+    "validate": Command("check a spec file without running it", _configure_validate, _run_validate),
+    "schema": Command("print the JSON Schema of specs for the installed plugins", _configure_schema, _run_schema),
+    "run": Command("run a spec", _configure_run, _run_run),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    # --debug is accepted before and after the command name; the sub-parsers'
+    # copy is SUPPRESSed so it does not reset the top-level value.
+    debug = argparse.ArgumentParser(add_help=False)
+    debug.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks")
+    parser = argparse.ArgumentParser(
+        prog="chime",
+        description="Continual Hierarchical Intrinsically Motivated Exploration.",
+        epilog="Environment: CHIME_DISABLE_PLUGIN_AUTOLOAD=1 skips installed plugins; "
+        "CHIME_BLOCK_PLUGINS=a,b skips plugins by entry-point name.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    parser.add_argument("--version", action="version", version=f"chime {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, command in COMMANDS.items():
+        command.configure(sub.add_parser(name, help=command.help, description=command.help, parents=[debug]))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None, *, registry_factory: Callable[[], Registry] = load_registry) -> int:
+    """Run the ``chime`` command line; returns the exit status.
+
+    ``registry_factory`` builds the plugin registry (tests pass one with
+    in-process plugins).
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, usage errors (argparse uses status 2)
+        return exc.code if isinstance(exc.code, int) else USER_ERROR
+    context = Context(registry_factory=registry_factory, debug=args.debug)
+    try:
+        return COMMANDS[args.command].run(args, context)
+    except ChimeError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"chime: error: {exc}", file=sys.stderr)
+        return USER_ERROR
+    except KeyboardInterrupt:
+        print("chime: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except Exception as exc:  # a bug: say so, and how to see where
+        if args.debug:
+            traceback.print_exc()
+        hint = "" if args.debug else " (run with --debug for the traceback)"
+        print(f"chime: internal error: {type(exc).__name__}: {exc}{hint}", file=sys.stderr)
+        return BUG
+
+
+if __name__ == "__main__":
+    sys.exit(main())
