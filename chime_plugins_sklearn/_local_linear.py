@@ -1,0 +1,61 @@
+"""Locally weighted linear regression (LWLR), batched, and its inversion.
+
+The local model of SAGG-RIAC (Baranes & Oudeyer 2013, §5: the inverse is
+read from a local linear approximation of the forward map around the
+nearest example, as in explauto's ``lwlr`` forward and ``jacobian`` inverse
+models): over k neighbours, fit ``y ≈ a + Bᵀ (x − x₀)`` with Gaussian
+weights on the neighbour distances and a ridge on the slopes, then solve
+``B_p dp ≈ r`` for the policy by regularised least squares (minimum-norm for
+redundant maps such as a 3-joint arm reaching a 2-D point).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["kernel_weights", "local_linear_fit", "solve_policy_step"]
+
+_TINY = 1e-12
+
+
+def kernel_weights(distances: np.ndarray) -> np.ndarray:
+    """Gaussian weights ``exp(−½ (d / d_max)²)`` per row: nearest ≈ 1, farthest ≈ 0.6."""
+    bandwidth = np.maximum(distances[:, -1:], _TINY)
+    return np.exp(-0.5 * (distances / bandwidth) ** 2)
+
+
+def local_linear_fit(
+    inputs: np.ndarray, targets: np.ndarray, weights: np.ndarray, ridge: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Batched weighted ridge regression.
+
+    ``inputs`` ``(m, k, d)`` are already centred on each row's anchor,
+    ``targets`` ``(m, k, o)``, ``weights`` ``(m, k)``. Returns the value at
+    the anchor ``(m, o)`` and the slopes ``(m, d, o)``. The ridge is relative
+    (``ridge`` × mean weighted input variance) so it does not depend on how
+    spread the neighbourhood is; the intercept is not penalised.
+    """
+    m, k, d = inputs.shape
+    design = np.concatenate([np.ones((m, k, 1)), inputs], axis=2)
+    weighted = design * weights[:, :, None]
+    gram = np.einsum("mki,mkj->mij", weighted, design)
+    rhs = np.einsum("mki,mko->mio", weighted, targets)
+    if d:
+        scale = np.einsum("mii->m", gram[:, 1:, 1:]) / d
+        penalty = ridge * scale + _TINY
+        diag = np.arange(1, d + 1)
+        gram[:, diag, diag] += penalty[:, None]
+    gram[:, 0, 0] += _TINY
+    beta = np.linalg.solve(gram, rhs)
+    return beta[:, 0, :], beta[:, 1:, :]
+
+
+def solve_policy_step(jacobian: np.ndarray, residual: np.ndarray, ridge: float) -> np.ndarray:
+    """``argmin ‖J dp − r‖² + μ ‖dp‖²`` with μ = ``ridge`` × mean ‖J column‖².
+
+    ``jacobian`` is ``(o, p)`` (outcome per unit policy), ``residual`` ``(o,)``.
+    """
+    normal = jacobian.T @ jacobian
+    p = normal.shape[0]
+    mu = ridge * np.trace(normal) / p + _TINY
+    return np.linalg.solve(normal + mu * np.eye(p), jacobian.T @ residual)
