@@ -51,6 +51,11 @@ class LearnerConfig(_Frozen):
     """The exploration loop: ε-greedy between random policies (p2) and goals (p1)."""
 
     p_random: float = Field(0.2, ge=0.0, le=1.0, description="p2: probability of random policy exploration.")
+    random_spaces: Literal["controllable", "primitive"] = Field(
+        "controllable",
+        description="Spaces random exploration draws from: 'controllable' (primitives and model outcomes, "
+        "the paper) or 'primitive' only (random motor babbling).",
+    )
     uniform_model_choice: float = Field(
         0.3, ge=0.0, le=1.0, description="Probability of choosing the model to practise uniformly, not by interest."
     )

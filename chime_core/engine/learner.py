@@ -118,12 +118,14 @@ class Learner:
         self.executor.budget = end - self.iteration
         self.episodes += 1
         models = self.hierarchy.models
-        if not models or self.rng.random() < self.config.p_random:
+        if not models or self.config.p_random >= 1.0 or self.rng.random() < self.config.p_random:
             return self._random_episode()
         return self._goal_episode()
 
     def _random_episode(self) -> PursuitResult | None:
-        spaces = [s.space.name for s in self.layout.primitives] + sorted(self.hierarchy.models)
+        spaces = [s.space.name for s in self.layout.primitives]
+        if self.config.random_spaces == "controllable":
+            spaces += sorted(self.hierarchy.models)
         name = spaces[int(self.rng.integers(len(spaces)))]
         space = self.layout.by_name[name].space
         if space.kind == "primitive":

@@ -1,0 +1,26 @@
+# CHIME on the paper's benchmark room (§IV): 9 useless primitive spaces,
+# 94 noise/constant observables, periodic resets. The main job of README.md.
+name: paper-chime
+seed: 0
+iterations: 5000
+environment:
+  type: room
+  preset: paper
+inverse_model:
+  type: knn
+  k: 5
+  mode: nearest
+competence:
+  type: knn_gain
+planner:
+  type: straight_line
+interest:
+  type: sagg_riac
+learner:
+  p_random: 0.2
+  hierarchy:
+    every: 50
+  execution:
+    step_budget: 10
+evaluation:
+  every: 500

@@ -1,0 +1,28 @@
+# Flat SAGG-RIAC baseline on the same room and components: models only from
+# primitive spaces (no hierarchy over observables, no context planning).
+name: paper-sagg-riac
+seed: 0
+iterations: 5000
+environment:
+  type: room
+  preset: paper
+inverse_model:
+  type: knn
+  k: 5
+  mode: nearest
+competence:
+  type: knn_gain
+planner:
+  type: straight_line
+interest:
+  type: sagg_riac
+learner:
+  p_random: 0.2
+  hierarchy:
+    every: 50
+    policies: primitive
+  execution:
+    step_budget: 10
+    context_planning: false
+evaluation:
+  every: 500
