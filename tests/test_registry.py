@@ -135,8 +135,8 @@ def temp_distribution(tmp_path, monkeypatch):
 
 
 def test_broken_plugin_is_reported_by_name_and_the_others_still_load(temp_distribution):
-    first_party = [ep.name for ep in first_party_entry_points()]
-    registry = load_registry(blocked=first_party)  # only the temporary distribution's plugins
+    others = [ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.dist.name != "tmpchime"]
+    registry = load_registry(blocked=others)  # only the temporary distribution's plugins
 
     assert [e.plugin for e in registry.errors] == ["tmp_broken"]
     failure = registry.errors[0]
