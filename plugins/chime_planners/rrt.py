@@ -28,6 +28,8 @@ tree, so a tree pushed to its edge can go round.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -78,6 +80,16 @@ class RRTParams(BaseModel):
     shortcut: bool = Field(
         True, description="Drop waypoints the model predicts it can skip in one step (one batched check)."
     )
+
+
+@dataclass(frozen=True)
+class _Limits:
+    """Per-plan thresholds, in normalised units."""
+
+    min_progress: float  # fraction of the asked step that must be closed
+    landed_within: float  # a prediction this close to its target "landed"
+    domain_radius: float  # dynamic-domain radius of a node that stopped short
+    tolerance: float  # distance to the goal that counts as reached
 
 
 class _Tree:
@@ -146,7 +158,7 @@ class RRTPlanner(Planner):
         grow = max(p.margin * float(np.max(high - low)), p.min_margin)
 
         tree = _Tree(start, p.iterations + 1)
-        self._limits = (p.min_progress, _LANDED * step_norm, p.domain_radius * step_norm)
+        limits = _Limits(p.min_progress, _LANDED * step_norm, p.domain_radius * step_norm, p.tolerance)
         done = 0
         while done < p.iterations:
             batch = min(p.batch_size, p.iterations - done)
@@ -164,9 +176,9 @@ class RRTPlanner(Planner):
                 continue
             reached = np.asarray(model.step(tree.states[origins], targets), dtype=float).reshape(targets.shape)
             n_random = origins.size - int(n_goal > 0)
-            self._grow(tree, origins[:n_random], targets[:n_random], reached[:n_random])
+            _grow(tree, origins[:n_random], targets[:n_random], reached[:n_random], limits)
             if n_goal:
-                self._goal_chain(tree, goal, step, model, root, targets[-1], reached[-1], n_goal)
+                _goal_chain(tree, goal, step, model, root, targets[-1], reached[-1], n_goal, limits)
             best = tree.nearest(goal)
             if np.linalg.norm(tree.states[best] - goal) <= p.tolerance:
                 path = tree.path_to(best)
@@ -178,39 +190,6 @@ class RRTPlanner(Planner):
             f"no path within {p.iterations} iterations; closest reached "
             f"{np.linalg.norm(tree.states[best] - goal):.3g} (tolerance {p.tolerance:g}, {tree.count} nodes)"
         )
-
-    def _grow(self, tree: _Tree, origins, targets, reached) -> None:
-        """Add the extensions that progressed; a node that stopped short gets a small domain."""
-        min_progress, landed_within, radius = self._limits
-        ok = _progress(tree.states[origins], targets, reached, min_progress)
-        short = np.linalg.norm(reached - targets, axis=1) > landed_within
-        tree.domain[origins[short]] = np.minimum(tree.domain[origins[short]], radius)
-        tree.add(reached[ok], origins[ok])
-
-    def _goal_chain(self, tree: _Tree, goal, step, model, node, target, reached, n: int) -> None:
-        """Up to ``n`` sequential extensions toward the goal; the first one's result is given.
-
-        Stops at the goal, or where a step falls short: the line to the goal is
-        blocked there, so those nodes are flagged and later chains start elsewhere.
-        """
-        min_progress, landed_within, _ = self._limits
-        tolerance = self.params.tolerance
-        for i in range(n):
-            if i:
-                origin = tree.states[node]
-                target = origin + _clip_step(goal - origin, step)
-                reached = np.asarray(model.step(origin[None], target[None]), dtype=float).reshape(-1)
-            ok = _progress(tree.states[node][None], target[None], reached[None], min_progress)[0]
-            landed = float(np.linalg.norm(reached - target)) <= landed_within
-            if not ok:
-                tree.goal_blocked[node] = True
-                return
-            node = int(tree.add(reached[None], np.array([node]))[0])
-            if not landed:
-                tree.goal_blocked[tree.parents[node]] = tree.goal_blocked[node] = True
-                return
-            if np.linalg.norm(reached - goal) <= tolerance:
-                return
 
     @staticmethod
     def _random_extensions(tree: _Tree, samples: np.ndarray, step: np.ndarray):
@@ -232,6 +211,38 @@ class RRTPlanner(Planner):
         d2 = ((tree.states[: tree.count] - goal) ** 2).sum(axis=1)
         open_ = ~tree.goal_blocked[: tree.count]
         return int(np.argmin(np.where(open_, d2, np.inf))) if open_.any() else int(np.argmin(d2))
+
+
+def _grow(tree: _Tree, origins, targets, reached, limits: _Limits) -> None:
+    """Add the extensions that progressed; a node that stopped short gets a small domain."""
+    ok = _progress(tree.states[origins], targets, reached, limits.min_progress)
+    short = np.linalg.norm(reached - targets, axis=1) > limits.landed_within
+    tree.domain[origins[short]] = np.minimum(tree.domain[origins[short]], limits.domain_radius)
+    tree.add(reached[ok], origins[ok])
+
+
+def _goal_chain(tree: _Tree, goal, step, model, node, target, reached, n: int, limits: _Limits) -> None:
+    """Up to ``n`` sequential extensions toward the goal; the first one's result is given.
+
+    Stops at the goal, or where a step falls short: the line to the goal is
+    blocked there, so those nodes are flagged and later chains start elsewhere.
+    """
+    for i in range(n):
+        if i:
+            origin = tree.states[node]
+            target = origin + _clip_step(goal - origin, step)
+            reached = np.asarray(model.step(origin[None], target[None]), dtype=float).reshape(-1)
+        ok = _progress(tree.states[node][None], target[None], reached[None], limits.min_progress)[0]
+        landed = float(np.linalg.norm(reached - target)) <= limits.landed_within
+        if not ok:
+            tree.goal_blocked[node] = True
+            return
+        node = int(tree.add(reached[None], np.array([node]))[0])
+        if not landed:
+            tree.goal_blocked[tree.parents[node]] = tree.goal_blocked[node] = True
+            return
+        if np.linalg.norm(reached - goal) <= limits.tolerance:
+            return
 
 
 def _clip_step(direction: np.ndarray, step: np.ndarray) -> np.ndarray:
