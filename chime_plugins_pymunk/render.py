@@ -1,0 +1,96 @@
+"""Pictures of the room (PNG through matplotlib's Agg backend, imported only when drawing).
+
+:func:`draw_room` draws on any matplotlib axes (for run reports);
+:func:`render_room` writes a PNG. Removed objects and spots are drawn as
+dashed outlines where they were.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from chime_plugins_pymunk.environment import RoomEnvironment
+from chime_plugins_pymunk.world import WALL_THICKNESS
+
+__all__ = ["draw_room", "render_room"]
+
+_OBJECT_COLOURS = ("tab:orange", "tab:blue")
+
+
+def _tracks(env: RoomEnvironment, trajectory: Any) -> dict[str, np.ndarray]:
+    """Accept a (T, 2) robot track, a mapping name -> (T, 2), or a (T, obs_dim) matrix of observations."""
+    if trajectory is None:
+        return {}
+    if isinstance(trajectory, Mapping):
+        return {k: np.asarray(v, dtype=float)[:, :2] for k, v in trajectory.items()}
+    arr = np.asarray(trajectory, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] < 2:
+        raise ValueError(f"trajectory must be (T, 2), (T, observation dim) or a mapping of tracks, got shape {arr.shape}")
+    dim = sum(s.dim for s in env.observable_spaces)
+    if arr.shape[1] == dim:
+        sl = env.observation_slices()
+        return {k: arr[:, sl[k]][:, :2] for k in ("robot", "object1", "object2")}
+    return {"robot": arr[:, :2]}
+
+
+def draw_room(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str | None = None) -> Any:
+    """Draw walls, obstacles, spots, objects, the robot with its heading, and optional tracks on ``ax``."""
+    from matplotlib.patches import Circle, FancyArrow, Rectangle
+
+    p, world = env.params, env.world
+    t = WALL_THICKNESS
+    ax.add_patch(Rectangle((-t, -t), p.width + 2 * t, p.height + 2 * t, facecolor="0.35", edgecolor="none", zorder=0))
+    ax.add_patch(Rectangle((0, 0), p.width, p.height, facecolor="#f7f4ec", edgecolor="none", zorder=0))
+    for j, c in enumerate(p.spot_positions):
+        present = world.spot_present[j]
+        ax.add_patch(Circle(c, p.spot_radius, facecolor="#9fd89f" if present else "none", alpha=0.8,
+                            edgecolor="#3c8c3c", linestyle="-" if present else "--", zorder=1))
+        ax.annotate(f"spot{j + 1}", c, ha="center", va="center", fontsize=7, color="#2d6b2d", zorder=1)
+    for c in p.obstacle_positions:
+        ax.add_patch(Circle(c, p.obstacle_radius, facecolor="0.45", edgecolor="0.2", zorder=2))
+    for name, track in _tracks(env, trajectory).items():
+        colour = "tab:red" if name == "robot" else _OBJECT_COLOURS[int(name[-1]) - 1]
+        ax.plot(track[:, 0], track[:, 1], color=colour, lw=0.8, alpha=0.7, zorder=3)
+    for i, obj in enumerate(world.objects):
+        pos = world.object_position(i)
+        ax.add_patch(Circle(pos, p.object_radius, facecolor=_OBJECT_COLOURS[i] if obj.present else "none",
+                            edgecolor=_OBJECT_COLOURS[i], linestyle="-" if obj.present else "--", zorder=4))
+        ax.annotate(str(i + 1), pos, ha="center", va="center", fontsize=7, color="white" if obj.present else "k", zorder=5)
+    x, y, heading = world.robot_pose()
+    r = p.robot_radius
+    ax.add_patch(Circle((x, y), r, facecolor="tab:red", edgecolor="darkred", zorder=4))
+    half_base = min(0.5 * p.wheel_base, 0.8 * r)  # drawn inside the body even if the axle is wider
+    for side in (-1.0, 1.0):  # the two wheels, perpendicular to the heading
+        wx = x + side * half_base * -math.sin(heading)
+        wy = y + side * half_base * math.cos(heading)
+        ax.plot([wx - 0.4 * r * math.cos(heading), wx + 0.4 * r * math.cos(heading)],
+                [wy - 0.4 * r * math.sin(heading), wy + 0.4 * r * math.sin(heading)], color="k", lw=3, zorder=5)
+    ax.add_patch(FancyArrow(x, y, 1.6 * r * math.cos(heading), 1.6 * r * math.sin(heading), width=1.5,
+                            head_width=6, head_length=5, length_includes_head=True, color="k", zorder=6))
+    ax.set_xlim(-t - 2, p.width + t + 2)
+    ax.set_ylim(-t - 2, p.height + t + 2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (cm)")
+    ax.set_ylabel("y (cm)")
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def render_room(env: RoomEnvironment, path: str | Path, trajectory: Any = None, title: str | None = None) -> Path:
+    """Write a PNG of the room as it is now (plus ``trajectory`` tracks) to ``path``."""
+    from matplotlib.figure import Figure  # no pyplot: the Agg canvas, no global backend switched
+
+    fig = Figure(figsize=(5, 5), dpi=120)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_room(ax, env, trajectory, title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
