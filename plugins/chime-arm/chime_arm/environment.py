@@ -1,0 +1,130 @@
+"""A planar N-joint arm: the classic goal-babbling benchmark (explauto's ``simple_arm``).
+
+The arm's base sits at the origin; joint ``i`` turns link ``i`` relative to
+link ``i-1`` (link 0 relative to the x axis), so the hand is at
+
+    x = Σ_i l_i cos(θ_0 + … + θ_i),   y = Σ_i l_i sin(θ_0 + … + θ_i).
+
+Link lengths follow explauto's convention: a geometric series with each link
+``length_ratio`` times longer than the next, ``l_i ∝ r^(-i)``, normalised to a
+total length of 1, so the hand always lies in the unit disc and at (1, 0)
+when all angles are zero. With ``r > 1`` the joints near the base move the
+hand most, and many joint configurations reach the same hand position: the
+redundant reaching task on which SAGG-RIAC goal babbling was introduced
+(Baranes & Oudeyer 2013, paper ref. [10]).
+
+A command sets all joint angles at once (a position command, not a
+velocity), so the hand depends only on the last command. Optional Gaussian
+noise on the observed hand is drawn from the generator seeded in
+:meth:`ArmEnvironment.reset`; the noisy hand is clipped to the declared box
+``[-1, 1]²`` so the bounds stay honest (near full extension the noise is
+therefore one-sided).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from chime_core.errors import did_you_mean
+from chime_core.interfaces import Environment
+from chime_core.spaces import Space
+
+__all__ = ["ArmEnvironment", "ArmParams", "hand_position", "link_lengths"]
+
+JOINT_LIMIT = np.pi / 3
+"""Each joint turns within ``[-π/3, π/3]`` (explauto's ``simple_arm`` default)."""
+
+
+class ArmParams(BaseModel):
+    """Parameters of the ``arm`` environment."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    n_joints: int = Field(7, ge=1, le=100, description="Number of joints (one link per joint).")
+    length_ratio: float = Field(
+        1.5,
+        gt=0.0,
+        description="Each link is this many times longer than the next: l_i ∝ length_ratio^(-i), "
+        "normalised to a total length of 1 (explauto's convention; 1 gives equal links).",
+    )
+    noise: float = Field(
+        0.0,
+        ge=0.0,
+        description="Standard deviation of Gaussian noise on the observed hand (x, y), in the same units "
+        "as the arm's total length 1; drawn from the generator seeded by reset().",
+    )
+
+
+def link_lengths(n_joints: int, length_ratio: float) -> np.ndarray:
+    """``l_i = r^(-i) / Σ_j r^(-j)`` for ``i = 0 … n-1``: geometric, summing to 1."""
+    lengths = float(length_ratio) ** -np.arange(n_joints, dtype=float)
+    return lengths / lengths.sum()
+
+
+def hand_position(angles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Forward kinematics: hand ``(..., 2)`` of joint angles ``(..., n)`` (batched)."""
+    absolute = np.cumsum(angles, axis=-1)
+    return np.stack([np.cos(absolute) @ lengths, np.sin(absolute) @ lengths], axis=-1)
+
+
+class ArmEnvironment(Environment):
+    """A planar N-joint arm reaching in the plane (explauto's simple_arm)."""
+
+    def __init__(self, params: ArmParams | None = None):
+        self.params = params or ArmParams()
+        n = self.params.n_joints
+        self.lengths = link_lengths(n, self.params.length_ratio)
+        self._primitives = (
+            Space("joints", "primitive", (-JOINT_LIMIT,) * n, (JOINT_LIMIT,) * n,
+                  description="joint angles (rad), each relative to the previous link"),
+        )
+        self._observables = (
+            Space("hand", "observable", (-1.0, -1.0), (1.0, 1.0),
+                  description="hand position (x, y); total arm length 1, base at the origin"),
+        )
+        self.reset(0)
+
+    @property
+    def primitive_spaces(self) -> tuple[Space, ...]:
+        return self._primitives
+
+    @property
+    def observable_spaces(self) -> tuple[Space, ...]:
+        return self._observables
+
+    def reset(self, seed: int) -> np.ndarray:
+        self._rng = np.random.default_rng(seed)
+        self._angles = np.zeros(self.params.n_joints)
+        self._hand = self._sense()
+        return self.observe()
+
+    def observe(self) -> np.ndarray:
+        return self._hand.copy()
+
+    def step(self, primitive: str, value: np.ndarray) -> np.ndarray:
+        if primitive != "joints":
+            raise ValueError(f"unknown primitive space {primitive!r}{did_you_mean(primitive, ['joints'])}; "
+                             "the arm has one: 'joints'")
+        angles = np.asarray(value, dtype=float)
+        if angles.shape != self._angles.shape:
+            raise ValueError(f"'joints' takes {self._angles.shape[0]} angles, got shape {angles.shape}")
+        self._angles = np.clip(angles, -JOINT_LIMIT, JOINT_LIMIT)
+        self._hand = self._sense()
+        return self.observe()
+
+    def _sense(self) -> np.ndarray:
+        """The hand as observed: true position plus noise, clipped to the declared box."""
+        hand = hand_position(self._angles, self.lengths)
+        noise = self._rng.standard_normal(2)  # drawn even when noise is 0: same stream for any σ
+        return np.clip(hand + self.params.noise * noise, -1.0, 1.0)
+
+    def get_state(self) -> dict:
+        return {"angles": self._angles.copy(), "hand": self._hand.copy(), "rng": copy.deepcopy(self._rng)}
+
+    def set_state(self, state: dict) -> None:
+        self._angles = np.array(state["angles"], dtype=float)
+        self._hand = np.array(state["hand"], dtype=float)
+        self._rng = copy.deepcopy(state["rng"])

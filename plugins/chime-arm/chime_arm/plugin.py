@@ -1,0 +1,10 @@
+"""Registers the arm with CHIME (entry point ``arm`` in group ``chime``)."""
+
+from chime_core.hookspecs import hookimpl
+
+from chime_arm.environment import ArmEnvironment, ArmParams
+
+
+@hookimpl
+def chime_register(registry):
+    registry.add("environment", "arm", ArmEnvironment, params=ArmParams)
