@@ -58,6 +58,11 @@ class Hierarchy:
 
     def __init__(self) -> None:
         self.models: dict[str, LearnedModel] = {}
+        self.gains: dict[str, float] = {}  # last data competence of each model
+
+    def parsimony_key(self, space: str) -> tuple[int, float]:
+        """Smaller is simpler: closer to the primitives, then better controlled."""
+        return (self.depth(space), -self.gains.get(space, 1.0))
 
     def __contains__(self, outcome: str) -> bool:
         return outcome in self.models
@@ -77,6 +82,16 @@ class Hierarchy:
                 if c.space != s.outcome:
                     g.add_edge(c.space, s.outcome, role="context", model=s.label)
         return g
+
+    def depth(self, space: str) -> int:
+        """0 for a primitive (no model), else 1 + the depth of its model's policy."""
+        seen: set[str] = set()
+        d = 0
+        while space in self.models and space not in seen:
+            seen.add(space)
+            space = self.models[space].structure.policy
+            d += 1
+        return d
 
     def acyclic_with(self, structure: ModelStructure) -> bool:
         others = [s for s in self.structures() if s.outcome != structure.outcome]
@@ -181,7 +196,7 @@ class HierarchyUpdater:
         contexts = [ContextRef(outcome)]
         if not dataset.layout.is_primitive(policy):
             contexts.append(ContextRef(policy))
-        return ModelStructure(outcome, policy, tuple(sorted(contexts)))
+        return ModelStructure(outcome, policy, tuple(sorted(contexts, key=lambda c: c.sort_key)))
 
     def _create(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
         outcomes = self.live_outcomes(dataset, hierarchy)
@@ -194,18 +209,33 @@ class HierarchyUpdater:
                     passing.setdefault(outcome, []).append(feature)
         events = []
         for outcome, features in sorted(passing.items()):
-            best = None
+            scored = []
             for feature in features:
                 structure = self.default_structure(outcome, feature, dataset)
                 if not hierarchy.acyclic_with(structure):
                     continue
                 gain, n_rows, n_events = self.evaluate(structure, dataset)
-                if self.accepts(gain, n_rows, n_events) and (best is None or gain > best[1]):
-                    best = (structure, gain, n_rows)
+                if self.accepts(gain, n_rows, n_events):
+                    scored.append((structure, gain, n_rows))
+            best = self._parsimonious(scored, hierarchy)
             if best is not None:
                 hierarchy.models[outcome] = build(best[0], iteration)
+                hierarchy.gains[outcome] = best[1]
                 events.append(HierarchyEvent(iteration, "create", outcome, best[0].label, None, best[1], None, best[2]))
         return events
+
+    def _parsimonious(self, scored, hierarchy: Hierarchy):
+        """Among candidates within ε of the best gain, the one whose policy is closest to the primitives.
+
+        Spaces derived from the same motion (an offset changes exactly as the
+        robot moves) explain an outcome about equally well; the shallowest
+        explanation is the one that reflects how the world is built.
+        """
+        if not scored:
+            return None
+        top = max(g for _, g, _ in scored)
+        near = [c for c in scored if c[1] >= top - self.config.epsilon]
+        return min(near, key=lambda c: (*hierarchy.parsimony_key(c[0].policy), -c[1]))
 
     # -- refinement -----------------------------------------------------------------------
     def stateful_observables(self, dataset: Dataset) -> list[str]:
@@ -278,10 +308,14 @@ class HierarchyUpdater:
                 if not hierarchy.acyclic_with(cand):
                     continue
                 gain, rows_c, events_c = self.evaluate(cand, dataset)
-                if gain > base + eps and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
+                simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
+                needed = base - eps / 2 if simpler else base + eps
+                if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
                     best = (cand, gain, "swap_policy")
+        hierarchy.gains[outcome] = base
         if best is None:
             return []
         cand, gain, action = best
         hierarchy.models[outcome] = build(cand, model.created_at, previous=model)
+        hierarchy.gains[outcome] = gain
         return [HierarchyEvent(iteration, action, outcome, cand.label, current.label, gain, base, n_rows)]

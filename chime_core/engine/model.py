@@ -21,7 +21,7 @@ from chime_core.interfaces import InterestModel, InverseModel
 __all__ = ["ContextRef", "ModelStructure", "LearnedModel", "model_arrays", "model_rows"]
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True)
 class ContextRef:
     """A context feature: observable ``space`` before the iteration, all dims or some."""
 
@@ -31,6 +31,10 @@ class ContextRef:
     @property
     def label(self) -> str:
         return self.space if self.dims is None else f"{self.space}[{','.join(map(str, self.dims))}]"
+
+    @property
+    def sort_key(self) -> tuple[str, tuple[int, ...]]:
+        return (self.space, () if self.dims is None else self.dims)
 
     def width(self, layout: SpaceLayout) -> int:
         return layout.by_name[self.space].space.dim if self.dims is None else len(self.dims)
@@ -58,7 +62,7 @@ class ModelStructure:
         return f"{self.outcome} <- {self.policy}" + (f" | {ctx}" if ctx else "")
 
     def with_contexts(self, contexts: tuple[ContextRef, ...]) -> ModelStructure:
-        return replace(self, contexts=tuple(sorted(set(contexts))))
+        return replace(self, contexts=tuple(sorted(set(contexts), key=lambda c: c.sort_key)))
 
     def with_policy(self, policy: str) -> ModelStructure:
         return replace(self, policy=policy)
