@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -190,6 +191,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # not a real file (tests capture it)
+        pass
+
+
 def main(argv: Sequence[str] | None = None, *, registry_factory: Callable[[], Registry] = load_registry) -> int:
     """Run the ``chime`` command line; returns the exit status.
 
@@ -209,6 +219,9 @@ def main(argv: Sequence[str] | None = None, *, registry_factory: Callable[[], Re
             traceback.print_exc()
         print(f"chime: error: {exc}", file=sys.stderr)
         return USER_ERROR
+    except BrokenPipeError:  # `chime plugins | head`: the reader left, nothing to report
+        _silence_stdout()
+        return BUG
     except KeyboardInterrupt:
         print("chime: interrupted", file=sys.stderr)
         return INTERRUPTED

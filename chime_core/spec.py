@@ -393,7 +393,8 @@ def _describe(error: Mapping[str, Any], built: _Built, registry: Registry) -> tu
                     f"installed: {_installed(registry, kind)}", True)
         if kind_error == "union_tag_not_found":
             return f"{kind}.type: missing; choose one of: {_installed(registry, kind)}", True
-        return f"{kind}: no {kind} is installed, so {_short(value)} cannot be used", True
+        wanted = value.get("type", value) if isinstance(value, dict) else value
+        return f"{kind}: no {kind} is installed, so {_short(wanted)} cannot be used", True
     if kind and len(loc) == 1 and kind_error == "missing":
         if not registry.names(kind):
             return f"{kind}: required, but no {kind} is installed", True

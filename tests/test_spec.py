@@ -124,7 +124,7 @@ def test_unknown_type_suggests_and_lists_choices_with_their_distribution():
     Registrar(registry, "sklearn", "chime", "0.1.0").add("inverse_model", "knn", lambda p, **rt: None, params=KnnParams)
     registry.errors.append(PluginLoadError("broken", "other", "ImportError: no libfoo"))
     data = {"environment": {"type": "room"}, "iterations": 1, "planner": {"type": "rtt"},
-            "inverse_model": {"type": "knn", "k": 0}, "competence": {}, "interest": {}}
+            "inverse_model": {"type": "knn", "k": 0}, "competence": {}, "interest": {"type": "sagg"}}
     message = problems(data, registry)
     assert (
         "planner.type: unknown planner 'rtt' (did you mean 'rrt'?); installed: rrt (plugin 'planners', chime 0.1.0), "
@@ -135,6 +135,7 @@ def test_unknown_type_suggests_and_lists_choices_with_their_distribution():
         "(parameter of inverse_model 'knn' from plugin 'sklearn' (chime 0.1.0))"
     ) in message
     assert "competence: no competence is installed, so {} cannot be used" in message
+    assert "interest: no interest is installed, so 'sagg' cannot be used" in message
     assert "note: plugin 'broken' (from other) failed to load: ImportError: no libfoo" in message
     assert message.startswith("s.yaml: invalid spec, 4 problems:\n  ")
 
