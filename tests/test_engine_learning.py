@@ -1,0 +1,135 @@
+"""The engine learns: a toy world's chain is found bottom-up, distractors are ignored,
+and a run is bit-for-bit reproducible across processes."""
+
+import json
+import subprocess
+import sys
+import textwrap
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from pydantic import BaseModel, ConfigDict
+
+from chime_core.engine.learner import Learner
+from chime_core.hookspecs import hookimpl
+from chime_core.interfaces import Environment
+from chime_core.registry import load_registry
+from chime_core.spaces import Space
+from chime_core.spec import validate_spec
+
+
+class ChainParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ChainWorld(Environment):
+    """A cart moved by a motor; a lamp lit by the cart's motion; a noise and a constant.
+
+    motor → cart (Δcart = 0.1·motor) → lamp (Δlamp = 0.5·Δcart), plus a
+    useless primitive 'dummy', white noise and a constant: the learner must
+    find motor → cart → lamp and nothing else.
+    """
+
+    def __init__(self, params=None):
+        self._prims = (Space("motor", "primitive", (-1,), (1,)), Space("dummy", "primitive", (-1,), (1,)))
+        self._obs = (
+            Space("cart", "observable", (-1,), (1,)),
+            Space("lamp", "observable", (-1,), (1,)),
+            Space("noise", "observable", (0,), (1,)),
+            Space("constant", "observable", (0.5,), (0.5,)),
+        )
+
+    primitive_spaces = property(lambda self: self._prims)
+    observable_spaces = property(lambda self: self._obs)
+
+    def reset(self, seed):
+        self._rng = np.random.default_rng(seed)
+        self._x, self._lamp, self._noise = 0.0, 0.0, 0.5
+        return self.observe()
+
+    def observe(self):
+        return np.array([self._x, self._lamp, self._noise, 0.5])
+
+    def step(self, primitive, value):
+        if primitive == "motor":
+            dx = float(np.clip(self._x + 0.1 * value[0], -1, 1)) - self._x
+            self._x += dx
+            self._lamp = float(np.clip(self._lamp + 0.5 * dx, -1, 1))
+        self._noise = float(self._rng.uniform())
+        return self.observe()
+
+    def get_state(self):
+        return (self._x, self._lamp, self._noise, self._rng.bit_generator.state)
+
+    def set_state(self, state):
+        self._x, self._lamp, self._noise, rng = state
+        self._rng = np.random.default_rng()
+        self._rng.bit_generator.state = rng
+
+
+@hookimpl
+def chime_register(registry):
+    registry.add("environment", "chain", ChainWorld, params=ChainParams)
+
+
+toy = SimpleNamespace(chime_register=chime_register)
+
+
+@pytest.fixture(scope="module")
+def registry():
+    reg = load_registry(plugins={"toy": toy})
+    needed = {("competence", "knn_gain"), ("interest", "sagg_riac"), ("inverse_model", "knn")}
+    have = {(c.kind, c.name) for c in reg.components()}
+    if not needed <= have:
+        pytest.skip(f"first-party components missing: {sorted(needed - have)}")
+    return reg
+
+
+def test_chain_is_found_bottom_up_and_distractors_ignored(registry):
+    spec = validate_spec(
+        {"seed": 3, "iterations": 1200, "environment": {"type": "chain"},
+         "learner": {"hierarchy": {"every": 25}}},
+        registry,
+    )
+    learner = Learner(spec, registry)
+    learner.run()
+    models = {k: m.structure for k, m in learner.hierarchy.models.items()}
+    assert set(models) == {"cart", "lamp"}, models
+    assert models["cart"].policy == "motor"
+    assert models["lamp"].policy in ("cart", "motor")
+    used = {s.policy for s in models.values()} | {c.space for s in models.values() for c in s.contexts}
+    assert not used & {"noise", "constant", "dummy"}
+    created = [e.iteration for e in learner.events if e.action == "create"]
+    assert created == sorted(created)
+    # The cart model is competent at reaching requested positions.
+    assert learner.hierarchy.models["cart"].recent_competence > 0.5
+
+
+SCRIPT = textwrap.dedent(
+    """
+    import json, sys
+    from chime_core.registry import load_registry
+    from chime_core.spec import validate_spec
+    from chime_core.engine.learner import Learner
+    reg = load_registry()
+    spec = validate_spec({"seed": 11, "iterations": 300,
+                          "environment": {"type": "room", "preset": "paper", "reset_every": 25},
+                          "learner": {"hierarchy": {"every": 50}}}, reg)
+    learner = Learner(spec, reg)
+    learner.run()
+    print(json.dumps({"events": [e.as_dict() for e in learner.events], "metrics": learner.metrics(),
+                      "delta_sum": float(learner.dataset.column("delta_unit").sum())}))
+    """
+)
+
+
+def test_same_spec_and_seed_give_identical_history_in_two_processes():
+    reg = load_registry()
+    if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
+        pytest.skip("room environment not installed")
+    outs = [subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, check=True).stdout
+            for _ in range(2)]
+    first, second = (json.loads(o) for o in outs)
+    assert first == second
+    assert first["metrics"]["iteration"] == 300
