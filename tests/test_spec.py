@@ -369,6 +369,11 @@ def test_shipped_specs_validate_with_the_installed_plugins(path):
             pytest.skip(f"{kind} {name!r} is not installed yet: {'; '.join(map(str, registry.errors))}")
     spec = validate_spec(data, registry, source=str(path))
     assert validate_spec(resolved_spec_dict(spec), registry) == spec
+    try:
+        import jsonschema
+    except ImportError:  # not a dependency; validate_spec above is the authority
+        return
+    jsonschema.validate(data, spec_json_schema(registry))
 
 
 # --------------------------------------------------------------------------- the reference stays true
