@@ -222,6 +222,17 @@ def test_unreadable_file(write_spec):
         path.chmod(0o644)
 
 
+def test_unreadable_file_even_as_root(write_spec, monkeypatch):
+    path = write_spec("iterations: 3\n")
+
+    def denied(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Path, "read_text", denied)
+    with pytest.raises(SpecError, match=r"spec.yaml: cannot read spec file: Permission denied"):
+        load_spec_file(path)
+
+
 def test_not_utf8(write_spec, tmp_path):
     path = tmp_path / "latin.yaml"
     path.write_bytes("name: caf\xe9\n".encode("latin-1"))
