@@ -50,12 +50,13 @@ def draw_room(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str 
         present = world.spot_present[j]
         ax.add_patch(Circle(c, p.spot_radius, facecolor="#9fd89f" if present else "none", alpha=0.8,
                             edgecolor="#3c8c3c", linestyle="-" if present else "--", zorder=1))
-        ax.annotate(f"spot{j + 1}", c, ha="center", va="center", fontsize=7, color="#2d6b2d", zorder=1)
+        ax.annotate(f"spot{j + 1}", (c[0], c[1] + 0.7 * p.spot_radius), ha="center", va="center", fontsize=7,
+                    color="#2d6b2d", zorder=1)
     for c in p.obstacle_positions:
         ax.add_patch(Circle(c, p.obstacle_radius, facecolor="0.45", edgecolor="0.2", zorder=2))
     for name, track in _tracks(env, trajectory).items():
         colour = "tab:red" if name == "robot" else _OBJECT_COLOURS[int(name[-1]) - 1]
-        ax.plot(track[:, 0], track[:, 1], color=colour, lw=0.8, alpha=0.7, zorder=3)
+        ax.plot(track[:, 0], track[:, 1], color=colour, lw=0.8, alpha=0.7, marker=".", ms=2.5, zorder=3)
     for i, obj in enumerate(world.objects):
         pos = world.object_position(i)
         ax.add_patch(Circle(pos, p.object_radius, facecolor=_OBJECT_COLOURS[i] if obj.present else "none",
@@ -69,9 +70,11 @@ def draw_room(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str 
         wx = x + side * half_base * -math.sin(heading)
         wy = y + side * half_base * math.cos(heading)
         ax.plot([wx - 0.4 * r * math.cos(heading), wx + 0.4 * r * math.cos(heading)],
-                [wy - 0.4 * r * math.sin(heading), wy + 0.4 * r * math.sin(heading)], color="k", lw=3, zorder=5)
-    ax.add_patch(FancyArrow(x, y, 1.6 * r * math.cos(heading), 1.6 * r * math.sin(heading), width=1.5,
-                            head_width=6, head_length=5, length_includes_head=True, color="k", zorder=6))
+                [wy - 0.4 * r * math.sin(heading), wy + 0.4 * r * math.sin(heading)], color="0.15", lw=2.5,
+                solid_capstyle="butt", zorder=5)
+    ax.add_patch(FancyArrow(x, y, 2.0 * r * math.cos(heading), 2.0 * r * math.sin(heading), width=1.2,
+                            head_width=5, head_length=5, length_includes_head=True, facecolor="white",
+                            edgecolor="k", lw=0.6, zorder=6))
     ax.set_xlim(-t - 2, p.width + t + 2)
     ax.set_ylim(-t - 2, p.height + t + 2)
     ax.set_aspect("equal")
@@ -86,7 +89,9 @@ def render_room(env: RoomEnvironment, path: str | Path, trajectory: Any = None, 
     """Write a PNG of the room as it is now (plus ``trajectory`` tracks) to ``path``."""
     from matplotlib.figure import Figure  # no pyplot: the Agg canvas, no global backend switched
 
-    fig = Figure(figsize=(5, 5), dpi=120)
+    p, t = env.params, WALL_THICKNESS
+    aspect = (p.height + 2 * t) / (p.width + 2 * t)
+    fig = Figure(figsize=(5.0, min(8.0, max(2.5, 5.0 * aspect)) + 0.4), dpi=120)
     ax = fig.add_subplot(1, 1, 1)
     draw_room(ax, env, trajectory, title)
     fig.tight_layout()

@@ -191,3 +191,16 @@ def test_observations_stay_inside_their_honest_bounds():
         for s in env.observable_spaces:
             assert s.contains(obs[i : i + s.dim], atol=0.25), (s.name, obs[i : i + s.dim])
             i += s.dim
+
+
+def test_a_scripted_pusher_gets_both_objects_onto_the_spots():
+    # the default geometry is usable: behind every object there is room for the robot, every spot is reachable
+    from chime_plugins_pymunk.scripted import push_commands
+
+    env = room()
+    used = 0
+    for obj, spot in ((0, (60.0, 180.0)), (1, (180.0, 60.0))):
+        used += sum(1 for _ in push_commands(env, obj, spot, max_steps=40))
+        assert np.linalg.norm(env.observe()[3 + 2 * obj : 5 + 2 * obj] - spot) < 5.0
+    assert env.observe()[11] == 1.0
+    assert used < 40
