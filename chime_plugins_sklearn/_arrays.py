@@ -15,7 +15,7 @@ def as_rows(name: str, value: np.ndarray | None, dim: int, n: int | None = None)
     """
     if value is None and dim == 0 and n is not None:
         return np.zeros((n, 0))
-    arr = np.asarray(value, dtype=float)
+    arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(value, dtype=float)
     if arr.ndim == 1 and arr.shape[0] == dim:
         arr = arr[None, :]
     if dim == 0 and n is not None and arr.shape == (1, 0):
@@ -24,7 +24,7 @@ def as_rows(name: str, value: np.ndarray | None, dim: int, n: int | None = None)
         raise ValueError(f"{name} must have shape (n, {dim}), got {np.shape(value)}")
     if n is not None and arr.shape[0] != n:
         raise ValueError(f"{name} has {arr.shape[0]} rows, expected {n} (one per row of the other arrays)")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr
 
@@ -33,12 +33,12 @@ def as_vector(name: str, value: np.ndarray | None, dim: int) -> np.ndarray:
     """``value`` as a finite float vector ``(dim,)``; accepts ``(1, dim)`` and, for dim 0, ``None``."""
     if value is None and dim == 0:
         return np.zeros(0)
-    arr = np.asarray(value, dtype=float)
+    arr = value if type(value) is np.ndarray and value.dtype == np.float64 else np.asarray(value, dtype=float)
     if arr.ndim == 2 and arr.shape[0] == 1:
         arr = arr[0]
     if arr.shape != (dim,):
         raise ValueError(f"{name} must have shape ({dim},), got {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr
 

@@ -81,12 +81,16 @@ class IncrementalKnnIndex:
             raise ValueError("the neighbour index is empty: add points before querying")
         k = min(int(k), n)
         self._maybe_rebuild()
+        if queries.shape[0] == 1:
+            d, i = self._query_one(queries[0], k)
+            return d[None], i[None]
         parts_d, parts_i = [], []
+        m = queries.shape[0]
         if self._n_tree:
             kt = min(k, self._n_tree)
             d, i = self._tree.query(queries, k=kt)
-            parts_d.append(np.reshape(d, (queries.shape[0], kt)))
-            parts_i.append(np.reshape(i, (queries.shape[0], kt)))
+            parts_d.append(np.reshape(d, (m, kt)))
+            parts_i.append(np.reshape(i, (m, kt)))
         if n > self._n_tree:
             d, i = self._query_tail(queries, min(k, n - self._n_tree))
             parts_d.append(d)
@@ -95,8 +99,30 @@ class IncrementalKnnIndex:
             return parts_d[0], parts_i[0]
         dist = np.concatenate(parts_d, axis=1)
         idx = np.concatenate(parts_i, axis=1)
+        rows = np.arange(m)[:, None]
         order = np.argsort(dist, axis=1, kind="stable")[:, :k]
-        return np.take_along_axis(dist, order, axis=1), np.take_along_axis(idx, order, axis=1)
+        return dist[rows, order], idx[rows, order]
+
+    def _query_one(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The single-query path (the engine's predict): no batch bookkeeping."""
+        n = len(self)
+        parts_d, parts_i = [], []
+        if self._n_tree:
+            d, i = self._tree.query(query, k=min(k, self._n_tree))
+            parts_d.append(np.atleast_1d(d))
+            parts_i.append(np.atleast_1d(i))
+        if n > self._n_tree:
+            tail = self._points.data[self._n_tree :]
+            kk = min(k, tail.shape[0])
+            score = self._sqnorms.data[self._n_tree :, 0] - 2.0 * (tail @ query)
+            idx = np.argpartition(score, kk - 1)[:kk] if kk < tail.shape[0] else np.arange(tail.shape[0])
+            diff = tail[idx] - query
+            parts_d.append(np.sqrt(np.einsum("kd,kd->k", diff, diff)))
+            parts_i.append(idx + self._n_tree)
+        dist = np.concatenate(parts_d) if len(parts_d) > 1 else parts_d[0]
+        idx = np.concatenate(parts_i) if len(parts_i) > 1 else parts_i[0]
+        order = np.argsort(dist, kind="stable")[:k]
+        return dist[order], idx[order]
 
     def _maybe_rebuild(self) -> None:
         n = len(self)
@@ -112,7 +138,7 @@ class IncrementalKnnIndex:
         n = len(self)
         tail = self._points.data[self._n_tree :]
         m = queries.shape[0]
-        if m > 1 and m * tail.shape[0] > _BRUTE_BATCH_LIMIT:
+        if m * tail.shape[0] > _BRUTE_BATCH_LIMIT:
             if self._tail_tree is None or self._tail_tree[0] != n:
                 self._tail_tree = (n, _tree(tail))
             d, i = self._tail_tree[1].query(queries, k=k)
@@ -126,8 +152,9 @@ class IncrementalKnnIndex:
             idx = np.broadcast_to(np.arange(tail.shape[0]), (m, tail.shape[0]))
         diff = tail[idx] - queries[:, None, :]
         dist = np.sqrt(np.einsum("mkd,mkd->mk", diff, diff))
+        rows = np.arange(m)[:, None]
         order = np.argsort(dist, axis=1, kind="stable")
-        return np.take_along_axis(dist, order, axis=1), np.take_along_axis(idx, order, axis=1)
+        return dist[rows, order], idx[rows, order]
 
     def __getstate__(self) -> dict:
         return {

@@ -23,10 +23,15 @@ Cost stays bounded: the GP's active set is the **most recent**
 ``max_points`` examples (on-line exploration gathers data where the agent
 explores now; a nearest-to-query set would need an O(m³) fit per query).
 The full history stays in a k-NN index, which supplies the starting
-candidates. Hyperparameters are re-optimised (warm-started) once every
-``refit_every`` adds, and on every add while the active set is smaller than
-``refit_every`` (early fits are cheap and matter most); between refits the
-GP lags by fewer than ``refit_every`` examples.
+candidates. The GP is refitted once every ``refit_every`` adds, and on
+every add while the active set is smaller than ``refit_every`` (early fits
+are cheap and matter most); between refits it lags by fewer than
+``refit_every`` examples. A refit optimises the hyperparameters
+(warm-started from the previous ones) on the most recent ``hyper_points``
+examples only, then conditions on the whole active set with them fixed:
+each likelihood evaluation costs O(m³), and a warm optimisation on 300
+points measured ≈ 10× the cost of one on 100 for nearly the same
+hyperparameters.
 """
 
 from __future__ import annotations
@@ -65,6 +70,12 @@ class GpParams(BaseModel):
         25,
         ge=1,
         description="Re-fit the GP (and its hyperparameters) once every this many added examples.",
+    )
+    hyper_points: int = Field(
+        100,
+        ge=2,
+        description="Hyperparameters are optimised on the most recent this many active examples (cost ∝ m³ per "
+        "likelihood evaluation), then the GP is conditioned on the whole active set with them fixed.",
     )
     k: int = Field(5, ge=1, description="Nearest examples (in outcome + context) used as starting candidates.")
     n_candidates: int = Field(
@@ -145,11 +156,15 @@ class GpInverseModel(InverseModel):
         self._y_mean = targets.mean(axis=0)
         spread = targets.std(axis=0)
         self._y_scale = np.where(spread > 1e-12, spread, 1.0)
+        standardised = (targets - self._y_mean) / self._y_scale
         kernel = self._gp.kernel_ if self._gp is not None else _initial_kernel(inputs.shape[1])
-        gp = GaussianProcessRegressor(kernel=kernel, normalize_y=False, n_restarts_optimizer=0, random_state=0)
+        recent = slice(max(0, inputs.shape[0] - self.params.hyper_points), None)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # a hyperparameter at its bound is fine
-            gp.fit(inputs, (targets - self._y_mean) / self._y_scale)
+            gp = GaussianProcessRegressor(kernel=kernel, n_restarts_optimizer=0, random_state=0)
+            gp.fit(inputs[recent], standardised[recent])
+            if recent.start:
+                gp = GaussianProcessRegressor(kernel=gp.kernel_, optimizer=None).fit(inputs, standardised)
         self._gp = gp
         self._fitted_n = n
         rbf = gp.kernel_.k1
