@@ -230,7 +230,8 @@ def load_registry(
     try:
         pm.check_pending()
     except pluggy.PluginValidationError as exc:
-        raise PluginError(f"plugin {exc.plugin!r} implements a hook CHIME does not define: {exc}") from None
+        name = pm.get_name(exc.plugin) or repr(exc.plugin)
+        raise PluginError(f"plugin {name!r} implements a hook CHIME does not define: {exc}") from None
 
     for impl in pm.hook.chime_register.get_hookimpls():
         dist, version = origin.get(impl.plugin_name, (None, None))

@@ -20,23 +20,18 @@ import numpy as np
 from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError
-from chime_core.experiment.atomic import append_jsonl, write_json_atomic
+from chime_core.experiment.atomic import append_jsonl, write_bytes_atomic, write_json_atomic
 from chime_core.experiment.progress import ProgressLine
 from chime_core.registry import Registry
 
-__all__ = ["run_from_spec", "default_run_dir", "write_npz_atomic"]
-
-
-def default_run_dir(spec: Any) -> Path:
-    return Path(spec.output) if spec.output else Path("runs") / f"{spec.name}-seed{spec.seed}"
+__all__ = ["run_from_spec", "write_npz_atomic"]
 
 
 def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Compressed arrays, written through :func:`write_bytes_atomic`."""
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(buffer.getvalue())
-    tmp.replace(path)
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 def _prepare(run_dir: Path) -> None:
@@ -54,7 +49,7 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
     """Run ``spec`` to its iteration budget; return the run folder."""
     from chime_core.spec import resolved_spec_dict
 
-    run_dir = Path(output_dir) if output_dir is not None else default_run_dir(spec)
+    run_dir = Path(output_dir) if output_dir is not None else spec.run_folder()
     _prepare(run_dir)
     write_json_atomic(run_dir / "spec.json", resolved_spec_dict(spec))
     learner = Learner(spec, registry)
