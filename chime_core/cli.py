@@ -158,8 +158,22 @@ def _run_run(args: argparse.Namespace, context: Context) -> int:
     from chime_core.experiment.runner import run_from_spec  # the engine loads only when a run starts
 
     folder = run_from_spec(spec, context.registry, output_dir=args.output, progress=not args.no_progress)
+    summary_file = Path(folder) / "summary.json"
+    if summary_file.exists():
+        _print_hierarchy(json.loads(summary_file.read_text()))
     print(f"run finished: {folder}")
     return 0
+
+
+def _print_hierarchy(summary: dict) -> None:
+    print(f"discovered hierarchy after {summary['iterations']} iterations ({summary['wall_s']:.0f} s):")
+    for model in summary["models"].values():
+        s = model["structure"]
+        ctx = f"  (context: {', '.join(s['contexts'])})" if s["contexts"] else ""
+        print(f"  {s['policy']:>16s} -> {s['outcome']:<16s} created at {model['created_at']:>5d}, "
+              f"competence {model['competence']:.2f}{ctx}")
+    if not summary["models"]:
+        print("  (no model yet)")
 
 
 # --------------------------------------------------------------------------- table and entry point
