@@ -331,7 +331,8 @@ def check_environment(
         diff is None,
         c,
         f"reset({seed}) twice on the same instance, then the same commands, gave different observations {diff}; "
-        "reset() must restore the whole initial state and reseed the generator",
+        "reset() must restore the whole initial state and reseed the generator, and all randomness must come "
+        "from that generator (no global RNG, no clock)",
     )
     other = _call(c, "env_factory()", env_factory)
     _require(
@@ -528,7 +529,8 @@ def check_inverse_model(
     so does a pickled copy, also after more data; on ``outcome = A·policy +
     B·context`` in normalised units the forward error shrinks from 20 to
     ``n_samples`` examples and ends below half of predicting zero, and the
-    inverse answers reach their goals better than not moving.
+    inverse answers reach their goals better than not moving (a model
+    already exact with 20 examples passes).
     """
     c = "check_inverse_model"
     rng = np.random.default_rng(seed)
@@ -597,7 +599,7 @@ def _check_learning(c: str, problem: _LinearProblem, probe, small, large, dims, 
     baseline = float(np.sqrt(np.mean(np.sum(outcomes**2, axis=1))))
     err_small, err_large = rms(small[0]), rms(large[0])
     _require(
-        err_large < err_small and err_large < 0.5 * baseline,
+        (err_large < err_small or err_large <= 1e-3 * baseline) and err_large < 0.5 * baseline,
         c,
         f"forward() does not learn a linear map ({dims_text}): RMS error {err_small:.3g} with 20 examples, "
         f"{err_large:.3g} with {n_samples}; predicting zero gives {baseline:.3g}",
@@ -795,6 +797,11 @@ def check_interest_model(
                 c,
                 f"{what} returned {type(m).__name__}, expected a subclass of chime_core.interfaces.InterestModel",
             )
+            _require(
+                np.array_equal(given_low, lo) and np.array_equal(given_high, hi),
+                c,
+                f"{what} modified the low/high arrays passed to it; copy them",
+            )
             _interest(c, m, "before any update")
             models.append(m)
         half = n // 2
@@ -810,7 +817,7 @@ def check_interest_model(
         _require(
             np.array_equal(given_low, lo) and np.array_equal(given_high, hi),
             c,
-            "the low/high arrays passed to the factory were modified; copy them",
+            "the low/high arrays passed to the factory were modified while the model ran; copy them",
         )
 
 
@@ -919,11 +926,11 @@ def _check_params_model(component: Component) -> None:
     try:
         model.model_validate({})
     except Exception as exc:
-        _fail(c, f"{label} cannot be built from {{}}: every field needs a default (a spec may omit them all): {exc}")
+        _fail(c, f"{label}: cannot be built from {{}}: every field needs a default (a spec may omit them all): {exc}")
     _require(
         model.model_config.get("extra") == "forbid",
         c,
-        f"{label} must set model_config = ConfigDict(extra='forbid') so a misspelt parameter is an error",
+        f"{label}: set model_config = ConfigDict(extra='forbid') so a misspelt parameter is an error",
     )
     missing = [name for name, f in model.model_fields.items() if not f.description]
     _require(not missing, c, f"{label}: fields without Field(description=...): {missing} (descriptions feed the docs)")
