@@ -1,0 +1,92 @@
+"""The ``knn_gain`` competence measure: the judge of the hierarchy update.
+
+Goal competence (driving SAGG-RIAC progress and evaluation) is how much of
+the asked change was achieved::
+
+    competence = clip(1 − ‖goal − reached‖ / max(‖goal‖, floor), 0, 1)
+
+with ``goal`` and ``reached`` both changes (after − before) in normalised
+units: 1 is a perfect reach, 0 no better than not moving (or worse). The
+``floor`` keeps tiny goals from turning noise into failure: a goal smaller
+than ``floor`` is judged against ``floor``.
+
+Data competence (paper Algorithm 1, estimated from D without executing,
+DESIGN §5 and §9) is a *gain over a context-only baseline*::
+
+    gain = skill(features + contexts) − max(0, skill(contexts alone))
+
+where skill is the leave-one-out k-NN R² of :func:`~chime_competence.screening.knn_skill`.
+The baseline is what keeps spurious models out: a constant observable has
+zero variance and scores 0 outright; a white-noise observable's change is
+half predictable from its own previous value (mean reversion, skill ≈ 0.5),
+which the baseline absorbs, so only what the features add counts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from chime_core.interfaces import CompetenceMeasure
+from chime_competence.screening import _ZERO_VARIANCE, as_columns, knn_skill
+
+__all__ = ["KnnGainParams", "KnnGain"]
+
+
+class KnnGainParams(BaseModel):
+    """Parameters of the ``knn_gain`` competence measure."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    k: int = Field(7, ge=1, description="Neighbours of the leave-one-out k-NN predictor.")
+    floor: float = Field(
+        0.05, gt=0.0, description="Smallest goal norm (normalised units) a reach error is divided by."
+    )
+    max_samples: int = Field(2000, ge=10, description="Rows of the dataset used at most (random subsample).")
+    jitter: float = Field(
+        1e-6, ge=0.0, description="Std of the tie-breaking noise added to standardised k-NN inputs."
+    )
+
+
+class KnnGain(CompetenceMeasure):
+    """Reach fraction for goals; k-NN skill gain over the context-only baseline for data."""
+
+    def __init__(self, params: KnnGainParams | None = None):
+        self.params = params or KnnGainParams()
+
+    def goal_competence(self, goal: np.ndarray, reached: np.ndarray) -> float:
+        goal = np.asarray(goal, dtype=float).reshape(-1)
+        reached = np.asarray(reached, dtype=float).reshape(-1)
+        if goal.shape != reached.shape:
+            raise ValueError(f"goal has {goal.size} dimensions but reached has {reached.size}")
+        if not np.all(np.isfinite(goal)):
+            raise ValueError(f"goal must be finite, got {goal}")
+        if not np.all(np.isfinite(reached)):
+            return 0.0
+        scale = max(float(np.linalg.norm(goal)), self.params.floor)
+        return float(np.clip(1.0 - np.linalg.norm(goal - reached) / scale, 0.0, 1.0))
+
+    def data_competence(
+        self,
+        outcomes: np.ndarray,
+        features: np.ndarray,
+        contexts: np.ndarray,
+        rng: np.random.Generator,
+    ) -> float:
+        Y = as_columns("outcomes", outcomes)
+        F = as_columns("features", features, Y.shape[0])
+        C = as_columns("contexts", contexts, Y.shape[0])
+        finite = np.isfinite(Y).all(axis=1) & np.isfinite(F).all(axis=1) & np.isfinite(C).all(axis=1)
+        if not finite.all():
+            Y, F, C = Y[finite], F[finite], C[finite]
+        if Y.shape[0] < 3 or Y.var(axis=0).sum() <= _ZERO_VARIANCE:
+            return 0.0  # a constant never looks controllable
+        if Y.shape[0] > self.params.max_samples:
+            rows = np.sort(rng.choice(Y.shape[0], self.params.max_samples, replace=False))
+            Y, F, C = Y[rows], F[rows], C[rows]
+            if Y.var(axis=0).sum() <= _ZERO_VARIANCE:
+                return 0.0
+        k, jitter = self.params.k, self.params.jitter
+        full = knn_skill(np.hstack([F, C]), Y, k, rng, jitter)
+        baseline = knn_skill(C, Y, k, rng, jitter) if C.shape[1] else 0.0
+        return float(np.clip(full - max(0.0, baseline), -1.0, 1.0))

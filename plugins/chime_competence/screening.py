@@ -1,0 +1,111 @@
+"""Cheap dependence measures for judging candidate models from data alone.
+
+DESIGN §9 (prototype measurements): a two-stage screen separated every true
+edge of the room from ~3,300 distractor pairs —
+
+1. :func:`distance_correlation` (bias-corrected) on a ~300-iteration
+   subsample, keep pairs above ≈ 0.03;
+2. :func:`knn_skill`, leave-one-out k-NN skill, compared with a context-only
+   baseline (see :class:`chime_competence.knn_gain.KnnGain`) on up to
+   ~2,000 iterations for the survivors.
+
+Both are plain vectorised functions so the engine can call them on its own
+subsamples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
+
+__all__ = ["as_columns", "knn_skill", "distance_correlation"]
+
+_ZERO_VARIANCE = 1e-20
+
+
+def as_columns(name: str, values: np.ndarray, rows: int | None = None) -> np.ndarray:
+    """``values`` as a 2-D float array (a 1-D array is one column), checking the row count."""
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be 1-D or 2-D (rows = iterations), got shape {arr.shape}")
+    if rows is not None and arr.shape[0] != rows:
+        raise ValueError(f"{name} has {arr.shape[0]} rows, expected {rows} (one per iteration, like the outcomes)")
+    return arr
+
+
+def knn_skill(X: np.ndarray, Y: np.ndarray, k: int, rng: np.random.Generator, jitter: float = 1e-6) -> float:
+    """Leave-one-out k-NN skill of predicting ``Y`` from ``X``: 1 − MSE / Var.
+
+    The R² of each outcome dimension, averaged with weights proportional to
+    its variance (so ``1 − ΣMSE / ΣVar``). Inputs are standardised per column
+    (constant columns dropped) and get a tiny Gaussian jitter from ``rng``
+    (``jitter`` in standard deviations) so that tied inputs — objects at
+    rest, a discrete reward — do not all share one neighbour list. Each row
+    is predicted by the mean of its ``k`` nearest other rows (cKDTree query
+    of ``k + 1``, self dropped). 0 means "no better than the mean"; it can
+    be negative. No input columns, or a constant ``Y``, give 0.0.
+    """
+    X = as_columns("X", X)
+    Y = as_columns("Y", Y, X.shape[0])
+    n = X.shape[0]
+    var = Y.var(axis=0)
+    if X.shape[1] == 0 or n < 3 or var.sum() <= _ZERO_VARIANCE:
+        return 0.0
+    mean, sd = X.mean(axis=0), X.std(axis=0)
+    live = sd > 1e-12 * (1.0 + np.abs(mean))
+    if not live.any():
+        return 0.0
+    Z = (X[:, live] - mean[live]) / sd[live]
+    if jitter > 0:
+        Z = Z + rng.normal(0.0, jitter, Z.shape)
+    k = max(1, min(int(k), n - 1))
+    _, idx = cKDTree(Z).query(Z, k=k + 1)
+    idx = np.asarray(idx).reshape(n, k + 1)
+    # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.
+    is_self = idx == np.arange(n)[:, None]
+    is_self[~is_self.any(axis=1), -1] = True
+    neighbours = idx[~is_self].reshape(n, k)
+    pred = Y[neighbours].mean(axis=1)
+    mse = ((pred - Y) ** 2).mean(axis=0)
+    return float(1.0 - mse.sum() / var.sum())
+
+
+def distance_correlation(x: np.ndarray, y: np.ndarray) -> float:
+    """Bias-corrected distance correlation of ``x`` and ``y`` (rows paired), in [0, 1].
+
+    Székely & Rizzo (2014), "Partial distance correlation with methods for
+    dissimilarities", Ann. Statist. 42(6): U-centred distance matrices give
+    an unbiased dCov², and their normalised inner product R*ₙ is an
+    (approximately) unbiased estimate of the *squared* population distance
+    correlation. It is ≈ 0 (either sign, by sampling noise) for independent
+    data and detects any dependence, not only linear. Negative estimates
+    are returned as 0. O(n²) time and memory: meant for subsamples of a few
+    hundred rows (≈ 300). Constant ``x`` or ``y``, or n < 4, give 0.0.
+    """
+    x = as_columns("x", x)
+    y = as_columns("y", y, x.shape[0])
+    n = x.shape[0]
+    if n < 4:
+        return 0.0
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("distance_correlation: x and y must be finite")
+    a = _u_centred(cdist(x, x))
+    b = _u_centred(cdist(y, y))
+    aa, bb = float(np.vdot(a, a)), float(np.vdot(b, b))
+    if aa <= 0.0 or bb <= 0.0:
+        return 0.0
+    r = float(np.vdot(a, b)) / np.sqrt(aa * bb)  # the 1 / (n(n-3)) factors cancel
+    return float(min(max(r, 0.0), 1.0))
+
+
+def _u_centred(d: np.ndarray) -> np.ndarray:
+    """U-centring of a distance matrix (Székely & Rizzo 2014, Definition 1); zero diagonal."""
+    n = d.shape[0]
+    rows = d.sum(axis=1) / (n - 2)
+    total = d.sum() / ((n - 1) * (n - 2))
+    u = d - rows[:, None] - rows[None, :] + total
+    np.fill_diagonal(u, 0.0)
+    return u
