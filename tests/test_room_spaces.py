@@ -54,6 +54,20 @@ def test_explicit_values_win_over_the_preset_and_survive_a_round_trip():
     assert again == p
 
 
+def test_preset_works_in_frozen_subclasses_like_the_specs_variant_models():
+    from typing import Literal
+
+    from pydantic import create_model
+
+    frozen = create_model(
+        "FrozenRoom", __base__=RoomParams, __cls_kwargs__={"frozen": True}, type=(Literal["room"], "room")
+    )
+    p = frozen.model_validate({"type": "room", "preset": "paper", "reset_every": 3})
+    assert (p.reset_every, p.noise_observables, p.distractor_primitives) == (3, 47, 9)
+    env = load_registry().build("environment", "room", p)
+    assert env.params.reset_every == 3 and len(env.observable_spaces) == 103
+
+
 def test_registered_as_environment_room_and_builds_from_nothing():
     registry = load_registry()
     component = registry.get("environment", "room")
