@@ -96,7 +96,8 @@ def test_sagg_riac_survives_identical_goals_and_no_split_depth():
 
 
 def test_probabilities_must_sum_to_one():
-    with pytest.raises(ValidationError, match=r"p_region \+ p_uniform \+ p_low_competence must sum to 1, got 0\.7 \+ 0\.2 \+ 0\.2 = 1\.1"):
+    message = r"p_region \+ p_uniform \+ p_low_competence must sum to 1, got 0\.7 \+ 0\.2 \+ 0\.2 = 1\.1"
+    with pytest.raises(ValidationError, match=message):
         SaggRiacParams(p_uniform=0.2, p_low_competence=0.2)
     with pytest.raises(ValidationError, match="window"):
         SaggRiacParams(window=60)

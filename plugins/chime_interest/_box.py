@@ -14,7 +14,9 @@ class GoalBox:
         low = np.asarray(low, dtype=float).reshape(-1)
         high = np.asarray(high, dtype=float).reshape(-1)
         if low.shape != high.shape or low.size == 0:
-            raise ValueError(f"goal box: low and high must have the same non-zero length, got {low.shape} and {high.shape}")
+            raise ValueError(
+                f"goal box: low and high must have the same non-zero length, got {low.shape} and {high.shape}"
+            )
         if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
             raise ValueError(f"goal box must be finite, got low={low}, high={high}")
         if np.any(high < low):
