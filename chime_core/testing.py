@@ -246,6 +246,12 @@ def _run_env(
     returned = [first]
     if validate:
         _check_observation(check, what0, first, layout, bounds_tol)
+        again = _call(check, "observe()", env.observe)
+        _require(
+            np.array_equal(again, first),
+            check,
+            f"observe() right after {what0} gave {_fmt(again)}, but {what0} returned {_fmt(first)}",
+        )
     copies = [np.array(first, dtype=float)]
     for k, (name, value) in enumerate(commands, 1):
         what = f"step({name!r}, {_fmt(value)}) [command {k}]"
@@ -648,7 +654,7 @@ class _StuckStepModel:
         return np.array(states, dtype=float)
 
 
-def _plan(c: str, planner: Planner, start, goal, model, seed: int) -> Any:
+def _plan(c: str, planner: Planner, start, goal, model: StepModel, seed: int) -> Any:
     what = f"plan(start {_fmt(start)}, goal {_fmt(goal)})"
     return what, _call(c, what, planner.plan, _readonly(start), _readonly(goal), model, np.random.default_rng(seed))
 
