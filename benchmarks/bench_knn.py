@@ -4,7 +4,8 @@ One iteration = ``predict(goal, context)`` then ``add`` of one example, as
 the engine does. Outcome dim 3, policy 2, context 2 (normalised units). For
 each starting size the model is pre-filled, then ``ITERATIONS`` iterations
 are timed one by one; the median is the typical iteration, the mean includes
-the amortised KD-tree rebuilds (and GP refits). Also timed: ``forward`` on
+the amortised KD-tree rebuilds (and GP refits; the GP is timed in steady
+state, after its first cold hyperparameter fit, ≈ 0.3–0.7 s at 100 points). Also timed: ``forward`` on
 a 64-row batch (random-shooting MPC), one add between calls.
 
 Run: ``/work/venv/bin/python benchmarks/bench_knn.py``
@@ -94,7 +95,7 @@ def main() -> int:
     print(f"\ngp (max_points {GpParams().max_points}, refit_every {GpParams().refit_every}), {GP_ITERATIONS} iterations")
     for label, n in (("1k", 1_000), ("10k", 10_000)):
         model = _filled(GpInverseModel(GpParams(), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng), rng, n)
-        model.predict(np.zeros(O), np.zeros(C))  # first fit outside the timing
+        _time_iterations(model, rng, 2 * GpParams().refit_every)  # cold and first warm fits outside the timing
         t = _time_iterations(model, rng, GP_ITERATIONS)
         print(f"{'gp':<22}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")
         results[f"gp_predict_add_us_{label}"] = float(np.median(t))

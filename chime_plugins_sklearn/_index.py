@@ -103,6 +103,15 @@ class IncrementalKnnIndex:
         order = np.argsort(dist, axis=1, kind="stable")[:, :k]
         return dist[rows, order], idx[rows, order]
 
+    def query_one(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`query` for one point ``(dim,)``: distances and indices ``(min(k, n),)``."""
+        n = len(self)
+        if n == 0:
+            raise ValueError("the neighbour index is empty: add points before querying")
+        k = min(int(k), n)
+        self._maybe_rebuild()
+        return self._query_one(query, k)
+
     def _query_one(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The single-query path (the engine's predict): no batch bookkeeping."""
         n = len(self)

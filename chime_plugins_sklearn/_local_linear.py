@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["kernel_weights", "local_linear_fit", "solve_policy_step"]
+__all__ = ["kernel_weights", "local_linear_fit", "local_linear_fit_one", "solve_policy_step"]
 
 _TINY = 1e-12
 
@@ -50,6 +50,24 @@ def local_linear_fit(
     return beta[:, 0, :], beta[:, 1:, :]
 
 
+def local_linear_fit_one(
+    inputs: np.ndarray, targets: np.ndarray, weights: np.ndarray, ridge: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_linear_fit` for one anchor (``(k, d)``, ``(k, o)``, ``(k,)``), without batch overhead."""
+    k, d = inputs.shape
+    design = np.empty((k, d + 1))
+    design[:, 0] = 1.0
+    design[:, 1:] = inputs
+    weighted = design * weights[:, None]
+    gram = weighted.T @ design
+    if d:
+        diag = np.arange(1, d + 1)
+        gram[diag, diag] += ridge * np.trace(gram[1:, 1:]) / d + _TINY
+    gram[0, 0] += _TINY
+    beta = np.linalg.solve(gram, weighted.T @ targets)
+    return beta[0], beta[1:]
+
+
 def solve_policy_step(jacobian: np.ndarray, residual: np.ndarray, ridge: float) -> np.ndarray:
     """``argmin ‖J dp − r‖² + μ ‖dp‖²`` with μ = ``ridge`` × mean ‖J column‖².
 
@@ -57,5 +75,5 @@ def solve_policy_step(jacobian: np.ndarray, residual: np.ndarray, ridge: float) 
     """
     normal = jacobian.T @ jacobian
     p = normal.shape[0]
-    mu = ridge * np.trace(normal) / p + _TINY
-    return np.linalg.solve(normal + mu * np.eye(p), jacobian.T @ residual)
+    normal.flat[:: p + 1] += ridge * np.trace(normal) / p + _TINY
+    return np.linalg.solve(normal, jacobian.T @ residual)

@@ -77,6 +77,11 @@ class GpParams(BaseModel):
         description="Hyperparameters are optimised on the most recent this many active examples (cost ∝ m³ per "
         "likelihood evaluation), then the GP is conditioned on the whole active set with them fixed.",
     )
+    hyper_evaluations: int = Field(
+        30,
+        ge=1,
+        description="Most likelihood evaluations of one hyperparameter optimisation (caps a refit's cost).",
+    )
     k: int = Field(5, ge=1, description="Nearest examples (in outcome + context) used as starting candidates.")
     n_candidates: int = Field(
         32,
@@ -161,7 +166,12 @@ class GpInverseModel(InverseModel):
         recent = slice(max(0, inputs.shape[0] - self.params.hyper_points), None)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # a hyperparameter at its bound is fine
-            gp = GaussianProcessRegressor(kernel=kernel, n_restarts_optimizer=0, random_state=0)
+            gp = GaussianProcessRegressor(
+                kernel=kernel,
+                optimizer=_CappedLbfgs(self.params.hyper_evaluations),
+                n_restarts_optimizer=0,
+                random_state=0,
+            )
             gp.fit(inputs[recent], standardised[recent])
             if recent.start:
                 gp = GaussianProcessRegressor(kernel=gp.kernel_, optimizer=None).fit(inputs, standardised)
@@ -234,6 +244,31 @@ class GpInverseModel(InverseModel):
             raise ValueError(
                 f"the gp inverse model holds no example yet: add (policy, outcome, context) data before calling {call}()"
             )
+
+
+class _CappedLbfgs:
+    """sklearn's default hyperparameter optimiser (L-BFGS-B) with a budget of evaluations.
+
+    Uncapped, a warm refit measured ≈ 25 ms at 100 points but occasionally
+    1–6 s when a hyperparameter sits at its bound; one likelihood evaluation
+    with gradient costs ≈ 9 ms at 100 points (≈ 110 ms at 300), so the cap
+    bounds a refit to a fraction of a second.
+    A class (not a closure) so that a fitted model pickles.
+    """
+
+    def __init__(self, evaluations: int):
+        self.evaluations = int(evaluations)
+
+    def __call__(self, objective, initial_theta, bounds):
+        result = minimize(
+            objective,
+            initial_theta,
+            method="L-BFGS-B",
+            jac=True,
+            bounds=bounds,
+            options={"maxfun": self.evaluations, "maxiter": self.evaluations},
+        )
+        return result.x, result.fun
 
 
 def _initial_kernel(dim: int):

@@ -37,7 +37,12 @@ from chime_core.interfaces import InverseModel, Prediction
 from chime_plugins_sklearn._arrays import as_rows, as_vector, check_dims, check_rng
 from chime_plugins_sklearn._growable import GrowableRows
 from chime_plugins_sklearn._index import IncrementalKnnIndex
-from chime_plugins_sklearn._local_linear import kernel_weights, local_linear_fit, solve_policy_step
+from chime_plugins_sklearn._local_linear import (
+    kernel_weights,
+    local_linear_fit,
+    local_linear_fit_one,
+    solve_policy_step,
+)
 
 __all__ = ["KnnParams", "KnnInverseModel"]
 
@@ -155,8 +160,7 @@ class KnnInverseModel(InverseModel):
         return self._nearest(goal, context, k)
 
     def _nearest(self, goal: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        d, i = self._inverse_index.query(self._inverse_keys(goal[None], context[None]), k)
-        return d[0], i[0]
+        return self._inverse_index.query_one(np.concatenate([goal, self.params.context_weight * context]), k)
 
     def predict(self, goal: np.ndarray, context: np.ndarray) -> Prediction:
         self._require_data("predict")
@@ -172,17 +176,15 @@ class KnnInverseModel(InverseModel):
     def _local_linear_policy(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray:
         p0 = self._policies.data[best]
         c0 = self._contexts.data[best]
-        anchor = self._forward_index.points[best][None]
-        dist, nb = self._forward_index.query(anchor, self._fit_size(self.params.k))
-        nb = nb[0]
+        dist, nb = self._forward_index.query_one(self._forward_index.points[best], self._fit_size(self.params.k))
         neigh_p = self._policies.data[nb]
         inputs = np.concatenate([neigh_p - p0, self._contexts.data[nb] - c0], axis=1)
-        value, slopes = local_linear_fit(
-            inputs[None], self._outcomes.data[nb][None], kernel_weights(dist), self.params.ridge
+        value, slopes = local_linear_fit_one(
+            inputs, self._outcomes.data[nb], kernel_weights(dist[None])[0], self.params.ridge
         )
-        jac_policy = slopes[0, : self.policy_dim].T
-        jac_context = slopes[0, self.policy_dim :].T
-        residual = goal - value[0] - jac_context @ (context - c0)
+        jac_policy = slopes[: self.policy_dim].T
+        jac_context = slopes[self.policy_dim :].T
+        residual = goal - value - jac_context @ (context - c0)
         policy = p0 + solve_policy_step(jac_policy, residual, self.params.ridge)
         return _clip_to_neighbours(policy, neigh_p, self.params.margin)
 
