@@ -64,4 +64,4 @@ class Environment(ABC):
 
     @abstractmethod
     def set_state(self, state: Any) -> None:
-        """Restore a snapshot taken by :meth:`get_state` on this environment."""
+        """Restore a snapshot taken by :meth:`get_state` on this or an identically built environment."""
