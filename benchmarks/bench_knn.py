@@ -66,6 +66,10 @@ def _time_forward(model, rng: np.random.Generator, calls: int, batch: int = 64) 
     return times * 1e6
 
 
+def _knn(mode: str, rng: np.random.Generator) -> KnnInverseModel:
+    return KnnInverseModel(KnnParams(mode=mode), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng)
+
+
 def _filled(model, rng: np.random.Generator, n: int):
     model.add(*_examples(rng, n))
     return model
@@ -78,7 +82,7 @@ def main() -> int:
     print(f"{'model':<22}{'start n':>9}{'median µs':>11}{'mean µs':>9}{'p99 µs':>9}")
     for mode in ("local_linear", "nearest"):
         for label, n in SIZES.items():
-            model = _filled(KnnInverseModel(KnnParams(mode=mode), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng), rng, n)
+            model = _filled(_knn(mode, rng), rng, n)
             t = _time_iterations(model, rng, ITERATIONS)
             print(f"knn {mode:<18}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")
             prefix = "knn_predict_add_us" if mode == "local_linear" else "knn_nearest_predict_add_us"
@@ -87,12 +91,13 @@ def main() -> int:
     print(f"\nforward on a {64}-row batch ({FORWARD_CALLS} calls, one add between calls)")
     for mode in ("local_linear", "nearest"):
         for label, n in SIZES.items():
-            model = _filled(KnnInverseModel(KnnParams(mode=mode), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng), rng, n)
+            model = _filled(_knn(mode, rng), rng, n)
             t = _time_forward(model, rng, FORWARD_CALLS)
             print(f"knn {mode:<18}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")
             prefix = "knn_forward64_us" if mode == "local_linear" else "knn_nearest_forward64_us"
             results[f"{prefix}_{label}"] = float(np.median(t))
-    print(f"\ngp (max_points {GpParams().max_points}, refit_every {GpParams().refit_every}), {GP_ITERATIONS} iterations")
+    gp = GpParams()
+    print(f"\ngp (max_points {gp.max_points}, refit_every {gp.refit_every}), {GP_ITERATIONS} iterations")
     for label, n in (("1k", 1_000), ("10k", 10_000)):
         model = _filled(GpInverseModel(GpParams(), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng), rng, n)
         _time_iterations(model, rng, 2 * GpParams().refit_every)  # cold and first warm fits outside the timing

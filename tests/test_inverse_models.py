@@ -153,13 +153,12 @@ def test_gp_forward_mean_and_gradient_match_sklearn():
     np.testing.assert_allclose(ours, theirs, atol=1e-8)
     goal, context = np.array([0.3, -0.2]), np.array([0.1])
 
-    point, h = np.array([0.2, 0.4]), 1e-4
+    def cost(p):
+        return model._cost_and_gradient(p, goal, context)[0]
+
+    point, h = np.array([0.2, 0.4]), 1e-4  # central differences: alpha is large, forward ones are noisy
+    central = [(cost(point + h * e) - cost(point - h * e)) / (2 * h) for e in np.eye(2)]
     analytic = model._cost_and_gradient(point, goal, context)[1]
-    central = [
-        (model._cost_and_gradient(point + h * e, goal, context)[0] - model._cost_and_gradient(point - h * e, goal, context)[0])
-        / (2 * h)
-        for e in np.eye(2)
-    ]
     np.testing.assert_allclose(analytic, central, rtol=1e-5)
 
 
@@ -272,6 +271,32 @@ def test_model_neighbours_match_brute_force_as_data_arrive_one_by_one():
             joint = np.concatenate([outcomes[: i + 1], 0.5 * contexts[: i + 1]], axis=1)
             _, expected = _brute_knn(joint, np.concatenate([goal, 0.5 * context])[None], 4)
             np.testing.assert_array_equal(idx, expected[0])
+
+
+def test_jitter_gives_tied_examples_their_own_neighbour_lists():
+    """Objects at rest: many examples with the very same outcome (DESIGN §9)."""
+    lists = {}
+    for jitter in (0.0, 1e-9):
+        model = _knn(1, 1, jitter=jitter)
+        model.add(np.linspace(-1, 1, 100)[:, None], np.zeros((100, 1)), np.zeros((100, 0)))
+        index = model._inverse_index
+        lists[jitter] = {tuple(sorted(index.query(key[None], 3)[1][0])) for key in index.points}
+    assert len(lists[0.0]) == 1  # every example shares one neighbour list
+    assert len(lists[1e-9]) > 50
+
+
+@pytest.mark.parametrize("mode", ["nearest", "local_linear"])
+def test_a_handful_of_examples_give_finite_answers(mode):
+    rng = np.random.default_rng(16)
+    model = _knn(3, 2, 2, mode=mode)
+    for n in range(1, 6):
+        model.add(rng.normal(size=(1, 3)), rng.normal(size=(1, 2)), rng.normal(size=(1, 2)))
+        prediction = model.predict(rng.normal(size=2), rng.normal(size=2))
+        assert np.all(np.isfinite(prediction.policy)) and np.isfinite(prediction.distance)
+        lo, hi = model.policies.min(axis=0), model.policies.max(axis=0)
+        assert np.all(prediction.policy >= lo - 0.5 * (hi - lo) - 1e-12)
+        assert np.all(prediction.policy <= hi + 0.5 * (hi - lo) + 1e-12)
+        assert np.all(np.isfinite(model.forward(rng.normal(size=(4, 3)), rng.normal(size=(4, 2)))))
 
 
 # -- persistence and determinism ----------------------------------------------------
