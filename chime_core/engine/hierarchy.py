@@ -267,6 +267,15 @@ class HierarchyUpdater:
         have = set(structure.contexts)
         return [r for r in refs if r not in have and not any(c.space == r.space and c.dims is None for c in have)]
 
+    @staticmethod
+    def _swapped(current: ModelStructure, feature: str, dataset: Dataset) -> ModelStructure:
+        """``current`` with policy ``feature``: the old policy's own value leaves the contexts,
+        the new one's enters (as a new model would have it)."""
+        contexts = [c for c in current.contexts if c.space != current.policy]
+        if not dataset.layout.is_primitive(feature) and all(c.space != feature for c in contexts):
+            contexts.append(ContextRef(feature))
+        return current.with_policy(feature).with_contexts(tuple(contexts))
+
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
         outcomes = sorted(hierarchy.models)
         outcome = outcomes[self._refine_turn % len(outcomes)]
@@ -304,7 +313,7 @@ class HierarchyUpdater:
                 score = self._screen.get((outcome, feature))
                 if score is not None and score[1] <= self.config.screen_threshold:
                     continue
-                cand = current.with_policy(feature)
+                cand = self._swapped(current, feature, dataset)
                 if not hierarchy.acyclic_with(cand):
                     continue
                 gain, rows_c, events_c = self.evaluate(cand, dataset)
