@@ -33,6 +33,9 @@ class HierarchyConfig(_Frozen):
     screen_samples: int = Field(300, ge=50, description="Iterations in the screening subsample.")
     evaluation_samples: int = Field(2000, ge=50, description="Iterations used to evaluate a candidate.")
     min_events: int = Field(20, ge=1, description="Minimal iterations where the outcome changed.")
+    min_samples: int = Field(
+        50, ge=10, description="Minimal examples before a candidate is judged (chance k-NN gains are large on fewer)."
+    )
     max_context_spaces: int = Field(2, ge=0, description="Context spaces a model may hold.")
 
 

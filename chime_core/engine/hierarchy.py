@@ -127,10 +127,13 @@ class HierarchyUpdater:
         return events
 
     # -- evaluation -----------------------------------------------------------------
-    def evaluate(self, structure: ModelStructure, dataset: Dataset, permute: int | None = None) -> tuple[float, int, int]:
+    def evaluate(
+        self, structure: ModelStructure, dataset: Dataset, permute: int | None = None, permute_policy: bool = False
+    ) -> tuple[float, int, int]:
         """(gain, rows used, rows where the outcome changed) of a structure, from D alone.
 
-        ``permute`` shuffles context feature number ``permute`` (the null).
+        ``permute`` shuffles context feature number ``permute``, ``permute_policy``
+        the policy column: the nulls that tell a real gain from a lucky one.
         """
         rows = model_rows(structure, dataset)
         if len(rows) < 10:
@@ -145,12 +148,14 @@ class HierarchyUpdater:
             stop = start + ref.width(dataset.layout)
             contexts = contexts.copy()
             contexts[:, start:stop] = contexts[self.rng.permutation(len(rows)), start:stop]
+        if permute_policy:
+            policies = policies[self.rng.permutation(len(rows))]
         gain = self.competence.data_competence(outcomes, policies, contexts, self.rng)
         return float(gain), len(rows), n_events
 
     def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
         floor = max(self.config.beta, 1.7 / np.sqrt(max(n_rows, 1)))
-        return gain >= floor and n_events >= self.config.min_events
+        return gain >= floor and n_events >= self.config.min_events and n_rows >= self.config.min_samples
 
     # -- creation ---------------------------------------------------------------------
     def controllable(self, dataset: Dataset, hierarchy: Hierarchy) -> list[str]:
@@ -218,6 +223,12 @@ class HierarchyUpdater:
                 if self.accepts(gain, n_rows, n_events):
                     scored.append((structure, gain, n_rows))
             best = self._parsimonious(scored, hierarchy)
+            if best is not None:
+                # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
+                # reached 0.6): the gain must also beat the same structure with the policy shuffled.
+                null, _, _ = self.evaluate(best[0], dataset, permute_policy=True)
+                if best[1] - max(null, 0.0) < max(self.config.beta, 1.7 / np.sqrt(max(best[2], 1))):
+                    best = None
             if best is not None:
                 hierarchy.models[outcome] = build(best[0], iteration)
                 hierarchy.gains[outcome] = best[1]
