@@ -110,6 +110,8 @@ class HierarchyUpdater:
         self.rng = rng
         self._screen: dict[tuple[str, str], tuple[int, float]] = {}
         self._refine_turn = 0
+        self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
+        self._moved_upto = 0
 
     # -- public -------------------------------------------------------------------
     def update(
@@ -166,16 +168,16 @@ class HierarchyUpdater:
 
     def live_outcomes(self, dataset: Dataset, hierarchy: Hierarchy) -> list[str]:
         """Uncovered, non-constant observables that have changed at least once."""
-        lay = dataset.layout
-        deltas = dataset.column("delta_unit")
-        live = []
-        for slot in lay.observables:
-            name = slot.space.name
-            if name in hierarchy or slot.space.is_constant:
-                continue
-            if np.any(np.abs(deltas[:, slot.columns]) > EVENT_THRESHOLD):
-                live.append(name)
-        return live
+        # Incremental: only the rows stored since the last call are scanned.
+        fresh = dataset.column("delta_unit")[self._moved_upto :]
+        self._moved_upto = len(dataset)
+        moved_now = np.any(np.abs(fresh) > EVENT_THRESHOLD, axis=0)
+        self._moved = moved_now if self._moved is None else self._moved | moved_now
+        return [
+            slot.space.name
+            for slot in dataset.layout.observables
+            if slot.space.name not in hierarchy and not slot.space.is_constant and self._moved[slot.columns].any()
+        ]
 
     def _screen_pairs(self, dataset: Dataset, outcomes: list[str], feature: str) -> dict[str, float]:
         """Distance-correlation screen, recomputed only when a pair's data grew by 25 %."""
@@ -183,10 +185,10 @@ class HierarchyUpdater:
         n = len(rows_all)
         stale = [o for o in outcomes if (o, feature) not in self._screen or n >= 1.25 * self._screen[(o, feature)][0] + 10]
         if stale and n >= 20:
-            deltas = dataset.column("delta_unit")
+            deltas = dataset.column("delta_unit")[rows_all]  # gathered once, not once per outcome
             rare = []
             for o in stale:
-                moved = np.linalg.norm(deltas[rows_all][:, dataset.layout.by_name[o].columns], axis=1) > EVENT_THRESHOLD
+                moved = np.linalg.norm(deltas[:, dataset.layout.by_name[o].columns], axis=1) > EVENT_THRESHOLD
                 if 0 < moved.mean() < 0.5:
                     rare.append(moved)
             rows = enriched_subsample(rows_all, rare, self.config.screen_samples, self.rng)
