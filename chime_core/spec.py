@@ -74,6 +74,15 @@ class EvaluationConfig(BaseModel):
     step_budget: int | None = Field(
         None, ge=1, description="Primitives allowed per test goal (default: learner.execution.step_budget)."
     )
+    models: list[str] | None = Field(
+        None,
+        description="Outcome spaces tested (default: the environment's ground-truth outcomes if it declares "
+        "them, else every model present). A space without a model yet scores 0.",
+    )
+    goal_radius: float = Field(
+        0.2, gt=0.0, le=1.0,
+        description="Size (normalised) of the requested changes when the environment proposes no test goals.",
+    )
 
 
 class RunSpec(BaseModel):
@@ -93,6 +102,7 @@ class RunSpec(BaseModel):
         interest: BaseModel
         learner: LearnerConfig
         evaluation: EvaluationConfig
+        checkpoint_every: int
 
     def component(self, kind: str) -> BaseModel:
         """The section of component ``kind``: its params model instance, with ``type``."""
@@ -193,6 +203,15 @@ def _built(registry: Registry) -> _Built:
     fields["evaluation"] = (
         EvaluationConfig,
         Field(EvaluationConfig(), description="When and how the learner is tested."),
+    )
+    fields["checkpoint_every"] = (
+        int,
+        Field(
+            1000,
+            ge=0,
+            description="Iterations between two checkpoints of the whole learner in the run folder "
+            "(0 = none); `chime resume RUN_DIR` continues a killed run from the last one.",
+        ),
     )
     model = create_model("RunSpec", __base__=RunSpec, __module__=__name__, **fields)
     model.__doc__ = "A CHIME run: the components by registered name with their parameters, and the budget."

@@ -45,7 +45,10 @@ class ExecutionConfig(_Frozen):
     step_budget: int = Field(20, ge=1, description="Primitives allowed to reach one goal.")
     tolerance: float = Field(0.05, gt=0.0, description="Reached when within this normalised distance.")
     context_planning: bool = Field(True, description="Reach the context of the evidence before acting.")
-    shooting_samples: int = Field(64, ge=0, description="Random primitives scored by the forward model.")
+    shooting_samples: int = Field(128, ge=0, description="Random command sequences scored by the forward model.")
+    shooting_horizon: int = Field(
+        4, ge=1, description="Commands per shooting sequence (>1 lets a robot turn before it drives)."
+    )
     context_tolerance: float = Field(0.08, gt=0.0, description="Context gap (normalised) worth reaching first.")
     context_budget: int = Field(8, ge=1, description="Primitives allowed to reach one context.")
 

@@ -89,7 +89,8 @@ class Executor:
         self.budget = 0  # iterations this executor may still spend (set by the learner)
         self.jumped = False  # the world changed by itself (reset, world change) since the last command
         self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
-        self.trajectory_hook: Callable[[np.ndarray], None] | None = None
+        #: Called after each primitive with (space, value, observation after it): recording episodes.
+        self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
 
     # -- acting ---------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
@@ -106,7 +107,7 @@ class Executor:
         self.obs_unit = self.layout.normalise_observation(now)
         self.budget -= 1
         if self.trajectory_hook is not None:
-            self.trajectory_hook(after)
+            self.trajectory_hook(name, value, after)
         self.on_iteration(row)
 
     def value_of(self, space: str) -> np.ndarray:
@@ -185,7 +186,23 @@ class Executor:
         sub = self.hierarchy.models.get(policy_space)
         if sub is None or depth >= MAX_DEPTH:
             return 0
-        return self.act(sub, prediction.policy, np.ones(len(prediction.policy)), depth + 1)
+        wanted_sub, weights_sub = self._policy_change(model, prediction.policy)
+        return self.act(sub, wanted_sub, weights_sub, depth + 1)
+
+    def _policy_change(self, model: LearnedModel, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The change asked of the policy space, and which of its dimensions matter.
+
+        A model acting through some dimensions of its policy space (``robot[0,1]``)
+        leaves the others free: weight 0, so the sub-model may turn as it likes.
+        """
+        dims = model.structure.policy_dims
+        if dims is None:
+            return policy, np.ones(len(policy))
+        width = self.layout.by_name[model.structure.policy].space.dim
+        wanted, weights = np.zeros(width), np.zeros(width)
+        wanted[list(dims)] = policy
+        weights[list(dims)] = 1.0
+        return wanted, weights
 
     # -- context planning ---------------------------------------------------------------
     def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int) -> int:
@@ -219,22 +236,68 @@ class Executor:
 
     # -- primitive choice ------------------------------------------------------------------
     def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """Random shooting through the forward model, seeded by the inverse guess."""
+        """Random-shooting MPC through the forward model: the first command of the best sequence.
+
+        Sequences of ``shooting_horizon`` commands are rolled out through the
+        model's forward predictions, the context dimensions that are the
+        model's own outcome (the robot's heading for the pose model) moving
+        with them; a sequence scores by how close its best prefix gets to
+        ``wanted``. A horizon above one is what lets a differential drive
+        turn first when the change it is asked for lies sideways.
+        """
         dim = self.layout.by_name[model.structure.policy].space.dim
-        n = self.config.shooting_samples
+        n, horizon = self.config.shooting_samples, self.config.shooting_horizon
         try:
             guess = model.inverse.predict(wanted, context).policy
         except ValueError:
             return self.rng.uniform(0.0, 1.0, dim)
         if n == 0:
             return np.clip(guess, 0.0, 1.0)
-        candidates = np.concatenate(
+        first = np.concatenate(
             [
                 guess[None],
                 np.clip(guess + self.rng.normal(0.0, 0.1, (n // 2, dim)), 0.0, 1.0),
                 self.rng.uniform(0.0, 1.0, (n - n // 2, dim)),
             ]
         )
-        predicted = model.inverse.forward(candidates, np.repeat(context[None], len(candidates), axis=0))
-        err = (((predicted - wanted) * weights) ** 2).sum(axis=1)
-        return np.clip(candidates[int(np.argmin(err))], 0.0, 1.0)
+        m = len(first)
+        rolled = self._own_context_columns(model)
+        periodic = self._own_context_periodic(model)
+        total = np.zeros((m, len(wanted)))
+        ctx = np.repeat(context[None], m, axis=0)
+        best = np.full(m, np.inf)
+        action = first
+        for h in range(horizon):
+            total = total + model.inverse.forward(action, ctx)
+            err = (((total - wanted) * weights) ** 2).sum(axis=1) + 1e-4 * h
+            best = np.minimum(best, err)
+            if h + 1 < horizon:
+                if rolled:
+                    ctx = ctx.copy()
+                    for col, out_dim, wraps in zip(rolled, self._own_context_dims(model), periodic):
+                        moved = context[col] + total[:, out_dim]
+                        ctx[:, col] = np.mod(moved, 1.0) if wraps else np.clip(moved, 0.0, 1.0)
+                # half the sequences hold their first command, half draw fresh ones
+                action = np.where(np.arange(m)[:, None] % 2 == 0, first, self.rng.uniform(0.0, 1.0, (m, dim)))
+        return np.clip(first[int(np.argmin(best))], 0.0, 1.0)
+
+    def _own_context_columns(self, model: LearnedModel) -> list[int]:
+        return [col for col, _ in self._own_context(model)]
+
+    def _own_context_dims(self, model: LearnedModel) -> list[int]:
+        return [d for _, d in self._own_context(model)]
+
+    def _own_context_periodic(self, model: LearnedModel) -> list[bool]:
+        periodic = self.layout.by_name[model.outcome].space.periodic
+        return [bool(periodic[d]) for d in self._own_context_dims(model)]
+
+    def _own_context(self, model: LearnedModel) -> list[tuple[int, int]]:
+        """(context column, outcome dimension) pairs: the context features that are the outcome's own value."""
+        pairs, col = [], 0
+        for ref in model.structure.contexts:
+            width = ref.width(self.layout)
+            if ref.space == model.outcome:
+                dims = range(width) if ref.dims is None else ref.dims
+                pairs.extend((col + j, d) for j, d in enumerate(dims))
+            col += width
+        return pairs

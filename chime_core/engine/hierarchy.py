@@ -198,12 +198,28 @@ class HierarchyUpdater:
                 self._screen[(o, feature)] = (n, float(s))
         return {o: self._screen[(o, feature)][1] for o in outcomes if (o, feature) in self._screen}
 
-    def default_structure(self, outcome: str, policy: str, dataset: Dataset) -> ModelStructure:
+    @staticmethod
+    def policy_options(feature: str, dataset: Dataset) -> list[tuple[int, ...] | None]:
+        """The ways a controllable space can serve as a policy: whole, or (for an
+        observable of 3+ dimensions) without one of its dimensions.
+
+        Leaving out a dimension that does not matter (the heading change when
+        pushing) is what lets the true parent beat a proxy of lower dimension
+        (another object's offset, which changes exactly as the robot's x, y).
+        """
+        space = dataset.layout.by_name[feature].space
+        if space.kind == "primitive" or space.dim < 3:
+            return [None]
+        return [None, *(tuple(d for d in range(space.dim) if d != skip) for skip in range(space.dim))]
+
+    def default_structure(
+        self, outcome: str, policy: str, dataset: Dataset, dims: tuple[int, ...] | None = None
+    ) -> ModelStructure:
         """A new model looks at its own value and, for an observable policy, at the policy's value."""
         contexts = [ContextRef(outcome)]
         if not dataset.layout.is_primitive(policy):
             contexts.append(ContextRef(policy))
-        return ModelStructure(outcome, policy, tuple(sorted(contexts, key=lambda c: c.sort_key)))
+        return ModelStructure(outcome, policy, tuple(sorted(contexts, key=lambda c: c.sort_key)), dims)
 
     def _create(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
         outcomes = self.live_outcomes(dataset, hierarchy)
@@ -218,12 +234,13 @@ class HierarchyUpdater:
         for outcome, features in sorted(passing.items()):
             scored = []
             for feature in features:
-                structure = self.default_structure(outcome, feature, dataset)
-                if not hierarchy.acyclic_with(structure):
-                    continue
-                gain, n_rows, n_events = self.evaluate(structure, dataset)
-                if self.accepts(gain, n_rows, n_events):
-                    scored.append((structure, gain, n_rows))
+                for dims in self.policy_options(feature, dataset):
+                    structure = self.default_structure(outcome, feature, dataset, dims)
+                    if not hierarchy.acyclic_with(structure):
+                        break
+                    gain, n_rows, n_events = self.evaluate(structure, dataset)
+                    if self.accepts(gain, n_rows, n_events):
+                        scored.append((structure, gain, n_rows))
             best = self._parsimonious(scored, hierarchy)
             if best is not None:
                 # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
@@ -281,13 +298,17 @@ class HierarchyUpdater:
         return [r for r in refs if r not in have and not any(c.space == r.space and c.dims is None for c in have)]
 
     @staticmethod
-    def _swapped(current: ModelStructure, feature: str, dataset: Dataset) -> ModelStructure:
-        """``current`` with policy ``feature``: the old policy's own value leaves the contexts,
-        the new one's enters (as a new model would have it)."""
-        contexts = [c for c in current.contexts if c.space != current.policy]
+    def _swapped(
+        current: ModelStructure, feature: str, dataset: Dataset, dims: tuple[int, ...] | None = None
+    ) -> ModelStructure:
+        """``current`` with policy ``feature`` (``dims`` of it): the old policy's own value
+        leaves the contexts, the new one's enters (as a new model would have it)."""
+        contexts = list(current.contexts)
+        if feature != current.policy:
+            contexts = [c for c in contexts if c.space != current.policy]
         if not dataset.layout.is_primitive(feature) and all(c.space != feature for c in contexts):
             contexts.append(ContextRef(feature))
-        return current.with_policy(feature).with_contexts(tuple(contexts))
+        return current.with_policy(feature, dims).with_contexts(tuple(contexts))
 
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
         outcomes = sorted(hierarchy.models)
@@ -321,19 +342,22 @@ class HierarchyUpdater:
                     best = (cand, gain, "remove_context")
         if best is None and self.config.policies == "controllable":
             for feature in self.controllable(dataset, hierarchy):
-                if feature in (current.policy, current.outcome):
+                if feature == current.outcome:
                     continue
                 score = self._screen.get((outcome, feature))
                 if score is not None and score[1] <= self.config.screen_threshold:
                     continue
-                cand = self._swapped(current, feature, dataset)
-                if not hierarchy.acyclic_with(cand):
-                    continue
-                gain, rows_c, events_c = self.evaluate(cand, dataset)
-                simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
-                needed = base - eps / 2 if simpler else base + eps
-                if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
-                    best = (cand, gain, "swap_policy")
+                for dims in self.policy_options(feature, dataset):
+                    if (feature, dims) == (current.policy, current.policy_dims):
+                        continue
+                    cand = self._swapped(current, feature, dataset, dims)
+                    if not hierarchy.acyclic_with(cand):
+                        break
+                    gain, rows_c, events_c = self.evaluate(cand, dataset)
+                    simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
+                    needed = base - eps / 2 if simpler else base + eps
+                    if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
+                        best = (cand, gain, "swap_policy")
         hierarchy.gains[outcome] = base
         if best is None:
             return []

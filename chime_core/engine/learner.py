@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from chime_core.engine.dataset import Dataset
+from chime_core.engine.evaluation import Episode, Testbench
 from chime_core.engine.execution import Executor, PursuitResult
 from chime_core.engine.hierarchy import Hierarchy, HierarchyEvent, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
@@ -63,6 +64,17 @@ class Learner:
         self._next_update = self.config.hierarchy.every
         self._models_built = 0
         self.on_event: Callable[[HierarchyEvent], None] | None = None
+        self.evaluations: list[dict] = []
+        self.on_evaluation: Callable[[dict, list[Episode]], None] | None = None
+        ev = spec.evaluation
+        self.testbench: Testbench | None = None
+        self._next_evaluation = 0 if ev.every > 0 else None
+        if ev.every > 0:
+            self.testbench = Testbench(
+                registry.build("environment", spec.environment.type, spec.environment), self.layout,
+                self.competence, self.config.execution, goals=ev.goals, seed=ev.seed, outcomes=ev.models,
+                goal_radius=ev.goal_radius, step_budget=ev.step_budget,
+            )
 
     # -- models -----------------------------------------------------------------------
     def build_model(self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None) -> LearnedModel:
@@ -74,7 +86,7 @@ class Learner:
         outcome_dim = lay.by_name[structure.outcome].space.dim
         inverse = self.registry.build(
             "inverse_model", spec.inverse_model.type, spec.inverse_model,
-            policy_dim=lay.by_name[structure.policy].space.dim,
+            policy_dim=structure.policy_width(lay),
             outcome_dim=outcome_dim,
             context_dim=sum(c.width(lay) for c in structure.contexts),
             rng=np.random.default_rng(seq),
@@ -112,8 +124,27 @@ class Learner:
         end = self.spec.iterations if until is None else min(until, self.spec.iterations)
         while self.iteration < end:
             self.episode(end)
+        if self.iteration >= self.spec.iterations and self.testbench is not None:
+            if not self.evaluations or self.evaluations[-1]["iteration"] < self.iteration:
+                self.evaluate()
+
+    def evaluate(self) -> dict:
+        """Score the testbench now (on copies: the run is not changed); notify ``on_evaluation``."""
+        if self.testbench is None:
+            raise ValueError("evaluation is off (evaluation.every = 0)")
+        record, episodes = self.testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner)
+        self.evaluations.append(record)
+        if self.on_evaluation is not None:
+            self.on_evaluation(record, episodes)
+        return record
+
+    def _maybe_evaluate(self) -> None:
+        if self._next_evaluation is not None and self.iteration >= self._next_evaluation:
+            self._next_evaluation = (self.iteration // self.spec.evaluation.every + 1) * self.spec.evaluation.every
+            self.evaluate()
 
     def episode(self, end: int) -> PursuitResult | None:
+        self._maybe_evaluate()
         self._update_hierarchy()
         self.executor.budget = end - self.iteration
         self.episodes += 1

@@ -55,20 +55,36 @@ class ModelStructure:
     outcome: str
     policy: str
     contexts: tuple[ContextRef, ...] = ()
+    #: Dimensions of the policy space the model acts through (None: all). A pose
+    #: change (dx, dy, dθ) pushes an object through (dx, dy) alone; the third
+    #: dimension only blurs the neighbour search that judges and inverts it.
+    policy_dims: tuple[int, ...] | None = None
+
+    @property
+    def policy_label(self) -> str:
+        return self.policy if self.policy_dims is None else f"{self.policy}[{','.join(map(str, self.policy_dims))}]"
 
     @property
     def label(self) -> str:
         ctx = ", ".join(c.label for c in self.contexts)
-        return f"{self.outcome} <- {self.policy}" + (f" | {ctx}" if ctx else "")
+        return f"{self.outcome} <- {self.policy_label}" + (f" | {ctx}" if ctx else "")
+
+    def policy_width(self, layout: SpaceLayout) -> int:
+        return layout.by_name[self.policy].space.dim if self.policy_dims is None else len(self.policy_dims)
 
     def with_contexts(self, contexts: tuple[ContextRef, ...]) -> ModelStructure:
         return replace(self, contexts=tuple(sorted(set(contexts), key=lambda c: c.sort_key)))
 
-    def with_policy(self, policy: str) -> ModelStructure:
-        return replace(self, policy=policy)
+    def with_policy(self, policy: str, dims: tuple[int, ...] | None = None) -> ModelStructure:
+        return replace(self, policy=policy, policy_dims=dims)
 
     def as_dict(self) -> dict:
-        return {"outcome": self.outcome, "policy": self.policy, "contexts": [c.label for c in self.contexts]}
+        return {
+            "outcome": self.outcome,
+            "policy": self.policy,
+            "policy_dims": None if self.policy_dims is None else list(self.policy_dims),
+            "contexts": [c.label for c in self.contexts],
+        }
 
 
 def model_rows(structure: ModelStructure, dataset: Dataset, start: int = 0) -> np.ndarray:
@@ -88,6 +104,8 @@ def model_arrays(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(policies, outcomes, contexts) of ``rows`` in normalised units."""
     policies = dataset.feature(structure.policy, rows)
+    if structure.policy_dims is not None:
+        policies = policies[:, list(structure.policy_dims)]
     outcomes = dataset.deltas(structure.outcome, rows)
     if structure.contexts:
         contexts = np.concatenate([c.values(dataset, rows) for c in structure.contexts], axis=1)

@@ -1,0 +1,184 @@
+"""The testbench: competence on goals the learner did not choose (paper Fig. 4, bottom).
+
+A test case is a start state and a goal for one outcome space, both fixed by
+``evaluation.seed`` so every run of a study is scored on the same cases. A
+case is *really executed* through the hierarchy — planning, decomposition,
+context planning, closed loop — but on a separate environment instance and on
+deep copies of the models and the planner, so an evaluation never moves the
+run's world, its dataset or any generator it draws from.
+
+Goals come from the environment when it knows what a meaningful test is
+(``env.test_goal(outcome, rng)``: the room asks for a push of 20–50 cm or a
+change of the reward); otherwise a random change of size ``goal_radius``.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.execution import Executor
+from chime_core.engine.hierarchy import Hierarchy
+from chime_core.engine.layout import SpaceLayout
+from chime_core.interfaces import CompetenceMeasure, Environment, Planner
+
+__all__ = ["Episode", "TestCase", "Testbench"]
+
+
+@dataclass(frozen=True)
+class TestCase:
+    """Where a test starts and the normalised value of the outcome it asks for."""
+
+    __test__ = False  # not a pytest class
+
+    outcome: str
+    state: Any
+    goal: np.ndarray
+
+
+@dataclass
+class Episode:
+    """One executed test case, kept for pictures (the room with a trajectory)."""
+
+    outcome: str
+    goal: np.ndarray  # absolute target in the outcome space's units
+    observations: list[np.ndarray] = field(default_factory=list)
+    primitives: list[tuple[str, np.ndarray]] = field(default_factory=list)
+    env_state: Any = None
+    reached: bool = False
+    competence: float = 0.0
+
+    def as_dict(self, iteration: int) -> dict:
+        return {
+            "iteration": iteration,
+            "model": self.outcome,
+            "goal": self.goal,
+            "observations": np.array(self.observations),
+            "primitives": self.primitives,
+            "env_state": self.env_state,
+            "reached": self.reached,
+            "competence": self.competence,
+        }
+
+
+class Testbench:
+    """Fixed seeded test cases per outcome space, and their execution on copies."""
+
+    __test__ = False
+
+    def __init__(
+        self,
+        env: Environment,
+        layout: SpaceLayout,
+        competence: CompetenceMeasure,
+        execution: ExecutionConfig,
+        *,
+        goals: int,
+        seed: int,
+        outcomes: list[str] | None,
+        goal_radius: float,
+        step_budget: int | None,
+    ):
+        self.env = env  # its own instance, never the run's
+        self.layout, self.competence = layout, competence
+        self.execution = execution if step_budget is None else execution.model_copy(update={"step_budget": step_budget})
+        self.goals, self.seed, self.goal_radius = goals, seed, goal_radius
+        self.outcomes = outcomes
+        self._cases: dict[str, list[TestCase]] = {}
+        for name in outcomes or []:
+            if name not in layout.by_name or layout.is_primitive(name):
+                observables = ", ".join(s.space.name for s in layout.observables[:12])
+                raise ValueError(f"evaluation.models names {name!r}, which is not an observable space; "
+                                 f"observables are: {observables}, ...")
+
+    def tested(self, hierarchy: Hierarchy) -> list[str]:
+        """The outcome spaces scored now: the configured ones, else truth, else every model."""
+        if self.outcomes is not None:
+            return list(self.outcomes)
+        truth = getattr(self.env, "ground_truth", None)
+        if callable(truth):
+            return [edge.outcome for edge in truth().edges]
+        return sorted(hierarchy.models)
+
+    # -- cases ------------------------------------------------------------------------
+    def cases(self, outcome: str) -> list[TestCase]:
+        if outcome not in self._cases:
+            self._cases[outcome] = self._make_cases(outcome)
+        return self._cases[outcome]
+
+    def _make_cases(self, outcome: str) -> list[TestCase]:
+        index = self.layout.by_name[outcome].index
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, index]))
+        env, space = self.env, self.layout.by_name[outcome].space
+        proposer = getattr(env, "test_goal", None)
+        cases = []
+        for _ in range(self.goals):
+            env.reset(int(rng.integers(2**31)))
+            obs_unit = self.layout.normalise_observation(env.observe())
+            start = obs_unit[self.layout.by_name[outcome].columns]
+            goal_value = proposer(outcome, rng) if callable(proposer) else None
+            if goal_value is None:
+                goal = self._random_goal(outcome, start, rng)
+            else:
+                goal = (np.asarray(goal_value, dtype=float) - space.lows) / np.where(space.range > 0, space.range, 1.0)
+            cases.append(TestCase(outcome, env.get_state(), goal))
+        return cases
+
+    def _random_goal(self, outcome: str, start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        direction = rng.normal(size=len(start))
+        direction /= max(np.linalg.norm(direction), 1e-12)
+        goal = start + direction * self.goal_radius * rng.uniform(0.5, 1.0)
+        periodic = np.asarray(self.layout.by_name[outcome].space.periodic, dtype=bool)
+        return np.where(periodic, np.mod(goal, 1.0), np.clip(goal, 0.0, 1.0))
+
+    # -- execution ------------------------------------------------------------------------
+    def evaluate(self, iteration: int, hierarchy: Hierarchy, planner: Planner) -> tuple[dict, list[Episode]]:
+        """Score every tested outcome; returns the record and one recorded episode per model."""
+        models = copy.deepcopy(hierarchy)  # predictions may draw from a model's generator
+        planner = copy.deepcopy(planner)
+        record: dict = {"iteration": iteration, "models": {}}
+        episodes = []
+        scores = []
+        for outcome in self.tested(hierarchy):
+            model = models.models.get(outcome)
+            if model is None:
+                record["models"][outcome] = {"competence": 0.0, "goals": 0, "present": False, "reached": 0}
+                scores.append(0.0)
+                continue
+            values, reached = [], 0
+            for i, case in enumerate(self.cases(outcome)):
+                episode = self._run_case(case, models, planner, iteration, i)
+                values.append(episode.competence)
+                reached += episode.reached
+                if i == 0:
+                    episodes.append(episode)
+            mean = float(np.mean(values))
+            record["models"][outcome] = {"competence": round(mean, 4), "goals": len(values), "present": True,
+                                         "reached": reached}
+            scores.append(mean)
+        record["mean"] = round(float(np.mean(scores)), 4) if scores else 0.0
+        return record, episodes
+
+    def _run_case(self, case: TestCase, models: Hierarchy, planner: Planner, iteration: int, i: int) -> Episode:
+        env = self.env
+        env.set_state(case.state)
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, iteration, self.layout.by_name[case.outcome].index, i]))
+        executor = Executor(env, self.layout, Dataset(self.layout, capacity=64), models, planner,
+                            self.execution, rng, on_iteration=lambda row: None)
+        space = self.layout.by_name[case.outcome].space
+        episode = Episode(case.outcome, space.lows + case.goal * space.range, [executor.obs.copy()], env_state=case.state)
+        def record(name: str, value: np.ndarray, after: np.ndarray) -> None:
+            episode.primitives.append((name, value.copy()))
+            episode.observations.append(after.copy())
+
+        executor.trajectory_hook = record
+        executor.budget = self.execution.step_budget
+        result = executor.pursue(models.models[case.outcome], case.goal)
+        episode.reached = result.success
+        episode.competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
+        return episode
