@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from chime_core.errors import ChimeError, did_you_mean
-from chime_core.interfaces import Environment
+from chime_core.interfaces import Environment, GroundTruth, TrueEdge
 from chime_core.spaces import Space
 from chime_plugins_pymunk.params import PLACEMENT_CLEARANCE, RoomParams, WorldChange
 from chime_plugins_pymunk.placement import Layout, object_margin, random_free_position, reset_layout
@@ -133,6 +133,36 @@ class RoomEnvironment(Environment):
         if state.params_json != self.params.model_dump_json():
             raise ChimeError("room: this snapshot was taken from a room with different parameters")
         self._state = copy.deepcopy(state.state)  # the snapshot itself stays untouched: restorable again
+
+    # -- optional capabilities (chime_core.interfaces.benchmark) ----------------------------
+
+    def test_goal(self, outcome: str, rng: np.random.Generator) -> np.ndarray | None:
+        """A meaningful test goal for ``outcome`` from the current state (see :mod:`.testbench`)."""
+        from chime_plugins_pymunk.testbench import test_goal
+
+        return test_goal(self, outcome, rng)
+
+    def ground_truth(self) -> GroundTruth:
+        """DESIGN §6: wheels → robot; robot (obstacle as context) → object 1, object 2;
+        object 1 or 2 (spot as context) → r_spots. Models of the offsets, the obstacle or the
+        spot are legitimate extras; nothing may be built on a distractor."""
+        names = [s.name for s in (*self._primitives, *self._observables)]
+        return GroundTruth(
+            edges=(
+                TrueEdge("robot", (WHEELS,)),
+                TrueEdge("object1", ("robot",), ("obstacle",)),
+                TrueEdge("object2", ("robot",), ("obstacle",)),
+                TrueEdge("r_spots", ("object1", "object2"), ("spot",)),
+            ),
+            legitimate_extra=frozenset({"object1_offset", "object2_offset", "obstacle_offset", "obstacle", "spot"}),
+            distractors=GroundTruth.distractors_by_prefix(names, ("distractor_", "noise_", "constant_")),
+        )
+
+    def draw(self, ax, trajectory=None, title: str | None = None, goal=None):
+        """The room as it is now on matplotlib ``ax``, with episode tracks and a goal (see ``render``)."""
+        from chime_plugins_pymunk.render import draw_episode  # matplotlib only when drawing
+
+        return draw_episode(ax, self, trajectory, title, goal)
 
     # -- helpers for tests, renderers and curious users ---------------------------------
 

@@ -1,6 +1,7 @@
 """Pictures of the room (PNG through matplotlib's Agg backend, imported only when drawing).
 
 :func:`draw_room` draws on any matplotlib axes (for run reports);
+:func:`draw_episode` adds where an episode ended and the goal it pursued;
 :func:`render_room` writes a PNG. Removed objects and spots are drawn as
 dashed outlines where they were.
 """
@@ -17,7 +18,7 @@ import numpy as np
 from chime_plugins_pymunk.environment import RoomEnvironment
 from chime_plugins_pymunk.world import WALL_THICKNESS
 
-__all__ = ["draw_room", "render_room"]
+__all__ = ["draw_episode", "draw_goal", "draw_room", "render_room"]
 
 _OBJECT_COLOURS = ("tab:orange", "tab:blue")
 
@@ -99,3 +100,69 @@ def render_room(env: RoomEnvironment, path: str | Path, trajectory: Any = None, 
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     return path
+
+
+_POSITIONS = ("robot", "object1", "object2", "obstacle", "spot")  # observables whose first two dims are (x, y)
+_OFFSETS = {"object1_offset": "object1", "object2_offset": "object2", "obstacle_offset": "obstacle"}
+
+
+def _goal_colour(name: str) -> str:
+    if name.startswith("object"):
+        return _OBJECT_COLOURS[int(name[6]) - 1]
+    return {"robot": "tab:red", "spot": "#2d6b2d"}.get(name, "k")
+
+
+def draw_goal(ax: Any, env: RoomEnvironment, space: str, goal: Any, final: np.ndarray | None = None) -> Any:
+    """Mark a goal of outcome ``space`` (absolute value in its units) on ``ax``.
+
+    A position goal is a star where the thing should end; a robot goal adds
+    the wanted heading; an offset goal (thing minus robot) is a star where
+    the robot should end, given where the thing is in ``final`` (the last
+    observation; the current state if omitted). Other goals (r_spots, a
+    distractor) are written in the corner.
+    """
+    g = np.asarray(goal, dtype=float).reshape(-1)
+    obs = env.observe() if final is None else np.asarray(final, dtype=float)
+    sl = env.observation_slices()
+    style = dict(marker="*", ms=16, mec="k", mew=0.8, ls="none", zorder=7)
+    if space in _POSITIONS and g.size >= 2:
+        ax.plot(g[0], g[1], color=_goal_colour(space), label=f"goal of {space}", **style)
+        if space == "robot" and g.size >= 3:
+            r = env.params.robot_radius
+            ax.annotate("", (g[0] + 1.8 * r * math.cos(g[2]), g[1] + 1.8 * r * math.sin(g[2])), (g[0], g[1]),
+                        arrowprops=dict(arrowstyle="->", color="tab:red", lw=1.2), zorder=7)
+    elif space in _OFFSETS and g.size == 2:
+        thing = obs[sl[_OFFSETS[space]]][:2]
+        target = thing - g
+        ax.plot(target[0], target[1], color="tab:red", label=f"goal of {space}: robot here", **style)
+        ax.plot([target[0], thing[0]], [target[1], thing[1]], color="tab:red", ls=":", lw=1.0, zorder=6)
+    else:
+        text = ", ".join(f"{v:.3g}" for v in g)
+        ax.text(0.02, 0.98, f"goal {space} = {text}", transform=ax.transAxes, ha="left", va="top", fontsize=8,
+                bbox=dict(boxstyle="round", facecolor="white", alpha=0.85), zorder=8)
+    return ax
+
+
+def draw_episode(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str | None = None,
+                 goal: tuple[str, Any] | None = None) -> Any:
+    """:func:`draw_room` (the state at the episode's start), outlines where robot and objects ended, the goal.
+
+    ``trajectory`` as for :func:`draw_room`; with ``(T, observation dim)``
+    observations the end positions are known and drawn as dashed outlines.
+    """
+    from matplotlib.patches import Circle
+
+    draw_room(ax, env, trajectory, title)
+    final = None
+    arr = None if trajectory is None or isinstance(trajectory, Mapping) else np.asarray(trajectory, dtype=float)
+    if arr is not None and arr.ndim == 2 and arr.shape[1] == sum(s.dim for s in env.observable_spaces):
+        final = arr[-1]
+        sl, p = env.observation_slices(), env.params
+        for name, radius, colour in (("robot", p.robot_radius, "tab:red"), ("object1", p.object_radius,
+                                     _OBJECT_COLOURS[0]), ("object2", p.object_radius, _OBJECT_COLOURS[1])):
+            end = final[sl[name]][:2]
+            if np.hypot(*(end - arr[0][sl[name]][:2])) > 0.5:  # only what moved
+                ax.add_patch(Circle(end, radius, facecolor="none", edgecolor=colour, lw=1.2, linestyle="--", zorder=4))
+    if goal is not None:
+        draw_goal(ax, env, goal[0], goal[1], final)
+    return ax

@@ -1,0 +1,9 @@
+"""Reports on finished runs: competence curves, the hierarchy graph, a trajectory, ``summary.md``.
+
+:func:`build_report` does it all; :mod:`chime_core.report.command` is the
+``chime report`` command around it. The figures follow the paper's Fig. 4.
+"""
+
+from chime_core.report.build import Report, build_report
+
+__all__ = ["Report", "build_report"]

@@ -1,0 +1,111 @@
+"""Write a run's report: figures and ``summary.md`` into ``RUN_DIR/report``.
+
+Each part that cannot be made (no matplotlib for one figure, an environment
+plugin no longer installed, no saved episodes) becomes a note in the
+summary instead of failing the whole report; only an unusable run folder is
+an error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from chime_core.errors import ChimeError
+from chime_core.experiment.atomic import write_bytes_atomic, write_text_atomic
+from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery, history
+from chime_core.interfaces.benchmark import DrawableEnvironment, GroundTruth, ground_truth_of
+from chime_core.registry import Registry
+from chime_core.report.figures import competence_figure, model_order
+from chime_core.report.graph import SpaceInfo, hierarchy_figure
+from chime_core.report.markdown import summary_markdown
+from chime_core.report.run_folder import RunFolder, load_run
+from chime_core.report.style import model_colours, png_bytes
+from chime_core.report.trajectory import pick_episode, rebuild_environment, trajectory_figure
+
+__all__ = ["Report", "build_report"]
+
+
+@dataclass
+class Report:
+    """What :func:`build_report` wrote and found."""
+
+    folder: Path
+    files: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    comparison: dict[str, Any] | None = None
+    discovery: int | None = None
+
+
+def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) -> Any:
+    if registry is None:
+        notes.append("no plugin registry given: no ground truth and no trajectory")
+        return None
+    try:
+        return rebuild_environment(run, registry)
+    except ChimeError as exc:
+        notes.append(f"could not rebuild the environment ({exc}): no ground truth and no trajectory")
+    except Exception as exc:  # a plugin's own failure must not cost the rest of the report
+        notes.append(f"building the environment failed ({type(exc).__name__}: {exc}): no ground truth and no trajectory")
+    return None
+
+
+def _notes_for_nodes(run: RunFolder) -> dict[str, str]:
+    """Under each controlled space: when its model was created and its latest competence."""
+    test = run.evaluations[-1]["models"] if run.evaluations else {}
+    notes = {}
+    for name, record in run.summary.get("models", {}).items():
+        competence = test.get(name, {}).get("competence", record.get("competence"))
+        text = f"created {record.get('created_at', '?')}"
+        if competence is not None:
+            text += f" · comp. {float(competence):.2f}"
+        notes[name] = text
+    return notes
+
+
+def build_report(run_dir: str | Path, registry: Registry | None = None, output: str | Path | None = None) -> Report:
+    """Read the finished run in ``run_dir``; write PNGs and ``summary.md`` to ``output`` (default ``run_dir/report``)."""
+    run = load_run(run_dir)
+    report = Report(Path(output) if output is not None else run.path / "report")
+    notes = report.notes
+    env = _environment(run, registry, notes)
+    truth: GroundTruth | None = None
+    spaces = SpaceInfo()
+    if env is not None:
+        spaces = SpaceInfo(tuple(s.name for s in env.primitive_spaces), tuple(s.name for s in env.observable_spaces))
+        truth = ground_truth_of(env)
+    order = model_order(run)
+    colours = model_colours(order)
+    hist = None
+    if truth is not None:
+        report.comparison = compare(run.structures, truth)
+        hist = history(run.events, truth)
+        report.discovery = first_full_discovery(run.events, truth)
+    figures: dict[str, str] = {}
+
+    def save(fig: Any, file: str, caption: str) -> None:
+        report.files.append(write_bytes_atomic(report.folder / file, png_bytes(fig)))
+        figures[caption] = file
+
+    fig = competence_figure(run, colours, hist, report.discovery)
+    if fig is None:
+        notes.append("no competence recorded (metrics.jsonl and evaluation.jsonl empty or absent)")
+    else:
+        save(fig, "competence.png", "Competence per model (cf. the paper's Fig. 4, bottom)")
+    save(hierarchy_figure(run.structures, truth, spaces, _notes_for_nodes(run),
+                          title=f"Hierarchy discovered by {run.name} after {run.summary['iterations']} iterations"),
+         "hierarchy.png", "Discovered hierarchy (cf. the paper's Fig. 4, top)")
+    if env is not None:
+        picked = pick_episode(run)
+        if picked is None:
+            notes.append("no evaluation episodes saved (evaluation/iter_*_<model>.pkl): no trajectory figure")
+        elif not isinstance(env, DrawableEnvironment):
+            notes.append(f"environment {run.spec['environment'].get('type')!r} cannot draw itself: no trajectory figure")
+        else:
+            path, episode = picked
+            save(trajectory_figure(run, env, episode), "trajectory.png",
+                 f"A test-bench goal of {episode['model']} ({path.name})")
+    text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes)
+    report.files.append(write_text_atomic(report.folder / "summary.md", text))
+    return report

@@ -1,0 +1,111 @@
+"""``summary.md``: the run in one page — what ran, what was discovered, how it compares, the figures."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from chime_core.report.run_folder import RunFolder
+
+__all__ = ["summary_markdown"]
+
+_COMPONENTS = ("environment", "inverse_model", "competence", "planner", "interest")
+
+
+def _component(spec: dict[str, Any], kind: str) -> str:
+    section = spec.get(kind)
+    if not isinstance(section, dict):
+        return "?"
+    extra = f" (preset {section['preset']})" if section.get("preset") else ""
+    return f"`{section.get('type', '?')}`{extra}"
+
+
+def _verdict(name: str, structure: dict[str, Any], truth_result: dict[str, Any] | None) -> str:
+    if truth_result is None:
+        return ""
+    if any(p == structure["policy"] and o == name for p, o in truth_result["wrong"]):
+        return "wrong"
+    if name in truth_result["extra"]:
+        return "legitimate extra"
+    for edge in truth_result["edges"]:
+        if edge["outcome"] == name and edge["found"]:
+            missing = edge["missing_contexts"]
+            return "true edge" + (f", lacks context {', '.join(missing)}" if missing else "")
+    return ""
+
+
+def _wall(seconds: float) -> str:
+    return f"{seconds:.1f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
+
+
+def summary_markdown(run: RunFolder, order: list[str], truth_result: dict[str, Any] | None,
+                     discovery: int | None, figures: dict[str, str], notes: list[str]) -> str:
+    """The text of ``summary.md``. ``figures``: caption → file name inside the report folder."""
+    s, spec = run.summary, run.spec
+    lines = [f"# Run report: {run.name}", ""]
+    lines += [
+        f"- run folder: `{run.path}`",
+        f"- seed {s.get('seed', spec.get('seed', '?'))}, {s['iterations']} iterations, "
+        f"{s.get('episodes', '?')} episodes, wall time {_wall(float(s.get('wall_s', 0.0)))}",
+        "- " + ", ".join(f"{kind.replace('_', ' ')} {_component(spec, kind)}" for kind in _COMPONENTS),
+        "",
+        "## Discovered hierarchy",
+        "",
+    ]
+    created = {e["outcome"]: e["iteration"] for e in run.events if e.get("action") == "create"}
+    last_eval = run.evaluations[-1]["models"] if run.evaluations else {}
+    header = "| model (outcome ← policy) | contexts | created at | training competence |"
+    rule = "|---|---|---:|---:|"
+    if run.evaluations:
+        header += " test competence |"
+        rule += "---:|"
+    if truth_result is not None:
+        header += " vs ground truth |"
+        rule += "---|"
+    lines += [header, rule]
+    for name in order:
+        structure = run.structures.get(name)
+        if structure is None:
+            continue
+        record = s["models"][name]
+        policy = structure["policy"]
+        if structure.get("policy_dims"):
+            policy += f"[{','.join(map(str, structure['policy_dims']))}]"
+        contexts = ", ".join(structure["contexts"]) or "—"
+        row = (f"| {name} ← {policy} | {contexts} | {record.get('created_at', created.get(name, '?'))} | "
+               f"{float(record.get('competence', float('nan'))):.2f} |")
+        if run.evaluations:
+            test = last_eval.get(name, {})
+            row += f" {test['competence']:.2f} |" if test.get("present", True) and "competence" in test else " — |"
+        if truth_result is not None:
+            row += f" {_verdict(name, structure, truth_result)} |"
+        lines.append(row)
+    if not run.structures:
+        lines.append("| (no model was created) | | | |")
+    lines.append("")
+    if run.evaluations and run.evaluations[-1].get("mean") is not None:
+        lines += [f"Mean test-bench competence at iteration {run.evaluations[-1]['iteration']}: "
+                  f"{run.evaluations[-1]['mean']:.2f}.", ""]
+    lines += ["## Comparison with the ground truth", ""]
+    if truth_result is None:
+        lines += ["The environment does not declare a ground-truth hierarchy.", ""]
+    else:
+        r = truth_result
+        yes = lambda flag: "yes" if flag else "no"  # noqa: E731
+        lines += [
+            f"- recall {r['recall']:.2f} (true edges found), precision {r['precision']:.2f} "
+            f"(models that are not wrong), recall with contexts {r['context_recall']:.2f}",
+            f"- exact: {yes(r['exact'])}; exact with the expected contexts: {yes(r['exact_contexts'])}",
+            f"- missing true edges: {', '.join(r['missing']) or 'none'}",
+            f"- wrong models: {', '.join(f'{o} ← {p}' for p, o in r['wrong']) or 'none'}",
+            f"- distractor spaces used: {', '.join(r['distractors']) or 'none'}",
+            f"- legitimate extras: {', '.join(r['extra']) or 'none'}",
+            "- hierarchy first complete and exact at iteration "
+            + (f"{discovery}" if discovery is not None else "— (not within this run)"),
+            "",
+        ]
+    lines += ["## Figures", ""]
+    for caption, file in figures.items():
+        lines += [f"### {caption}", "", f"![{caption}]({file})", ""]
+    if notes:
+        lines += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
+    return "\n".join(lines)

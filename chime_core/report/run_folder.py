@@ -1,0 +1,131 @@
+"""Reading a finished run folder (see :mod:`chime_core.experiment.runner`) for a report.
+
+Everything a report needs is loaded here, once, and checked: a folder that
+is missing, not a run, or not finished gives a :class:`ChimeError` naming the
+folder and what is missing, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import re
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from chime_core.errors import ChimeError
+from chime_core.experiment.atomic import read_jsonl
+from chime_core.experiment.hierarchy_metrics import structure_dict
+
+__all__ = ["RunFolder", "load_run", "EPISODE_PATTERN"]
+
+#: ``evaluation/iter_NNNNNN_<model>.pkl``: one test-bench episode kept for pictures.
+EPISODE_PATTERN = re.compile(r"^iter_(?P<iteration>\d+)_(?P<model>.+)\.pkl$")
+
+
+@dataclass
+class RunFolder:
+    """The contents of a finished run folder."""
+
+    path: Path
+    spec: dict[str, Any]
+    summary: dict[str, Any]
+    metrics: list[dict[str, Any]]
+    events: list[dict[str, Any]]
+    evaluations: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return str(self.summary.get("name") or self.spec.get("name") or self.path.name)
+
+    @cached_property
+    def structures(self) -> dict[str, dict[str, Any]]:
+        """Final hierarchy: outcome → structure dict (summary.json's models)."""
+        return {name: structure_dict(record) for name, record in self.summary.get("models", {}).items()}
+
+    def depth(self, space: str) -> int:
+        """0 for a space without a model, else 1 + the depth of its model's policy (final hierarchy)."""
+        seen: set[str] = set()
+        d = 0
+        while space in self.structures and space not in seen:
+            seen.add(space)
+            space = self.structures[space]["policy"]
+            d += 1
+        return d
+
+    def episode_files(self) -> list[tuple[int, str, Path]]:
+        """``(iteration, model, path)`` of every saved evaluation episode, in iteration order."""
+        folder = self.path / "evaluation"
+        if not folder.is_dir():
+            return []
+        found = []
+        for path in folder.iterdir():
+            match = EPISODE_PATTERN.match(path.name)
+            if match:
+                found.append((int(match.group("iteration")), match.group("model"), path))
+        return sorted(found)
+
+    def load_episode(self, path: Path) -> dict[str, Any]:
+        """One episode pickle (trusted: written by this run's own evaluation)."""
+        try:
+            with open(path, "rb") as handle:
+                episode = pickle.load(handle)
+        except Exception as exc:  # a torn or foreign file: name it
+            raise ChimeError(f"cannot read evaluation episode {path}: {type(exc).__name__}: {exc}") from None
+        missing = [k for k in ("model", "goal", "observations", "env_state") if k not in episode]
+        if missing:
+            raise ChimeError(f"evaluation episode {path} lacks {', '.join(missing)}")
+        return episode
+
+
+def _json(path: Path, what: str) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ChimeError(f"{path}: {what} is not valid JSON (line {exc.lineno}): {exc.msg}") from None
+    except OSError as exc:
+        raise ChimeError(f"cannot read {path}: {exc.strerror}") from None
+    if not isinstance(data, dict):
+        raise ChimeError(f"{path}: {what} should be a JSON object, got {type(data).__name__}")
+    return data
+
+
+def _lines(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    try:
+        return list(read_jsonl(path))
+    except ValueError as exc:
+        raise ChimeError(str(exc)) from None
+
+
+def load_run(run_dir: str | Path) -> RunFolder:
+    """Load and check the run folder ``run_dir``."""
+    path = Path(run_dir)
+    if not path.exists():
+        raise ChimeError(f"run folder {path} does not exist")
+    if not path.is_dir():
+        raise ChimeError(f"{path} is a file, not a run folder (give the folder `chime run -o` wrote)")
+    if not (path / "spec.json").exists():
+        raise ChimeError(f"{path} is not a run folder: no spec.json (give the folder `chime run -o` wrote)")
+    if not (path / "summary.json").exists():
+        raise ChimeError(
+            f"run in {path} is unfinished: no summary.json yet (still running, or interrupted; "
+            "resume it or wait for it to finish)"
+        )
+    spec = _json(path / "spec.json", "the resolved spec")
+    summary = _json(path / "summary.json", "the run summary")
+    for key in ("iterations", "models"):
+        if key not in summary:
+            raise ChimeError(f"{path / 'summary.json'} lacks {key!r}: not a summary written by `chime run`")
+    events = _lines(path / "events.jsonl") or list(summary.get("events", []))
+    return RunFolder(
+        path=path,
+        spec=spec,
+        summary=summary,
+        metrics=_lines(path / "metrics.jsonl"),
+        events=events,
+        evaluations=_lines(path / "evaluation.jsonl"),
+    )
