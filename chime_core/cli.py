@@ -23,7 +23,7 @@ from pathlib import Path
 
 from chime_core import __version__
 from chime_core.errors import ChimeError
-from chime_core.experiment.atomic import write_text_atomic
+from chime_core.experiment.atomic import write_json_atomic, write_text_atomic
 from chime_core.registry import KINDS, Registry, load_registry
 from chime_core.spec import RunSpec, load_spec, resolved_spec_dict, spec_json_schema
 
@@ -176,6 +176,88 @@ def _print_hierarchy(summary: dict) -> None:
         print("  (no model yet)")
 
 
+# --------------------------------------------------------------------------- ablate
+
+
+def _default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _configure_ablate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("spec", metavar="SPEC", type=Path, help="ablation file: a base spec, variants and seeds")
+    parser.add_argument("-o", "--output", type=Path, metavar="DIR", help="ablation folder (overrides its output)")
+    parser.add_argument(
+        "--executor", choices=("local", "dask", "serial"), default="local",
+        help="local: a process pool (default); dask: Dask distributed; serial: one run after the other, here",
+    )
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="runs at once (default: the CPUs this process may use)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="with --executor dask: a running scheduler, e.g. tcp://10.0.0.5:8786 "
+                        "(default: a local cluster of --workers processes)")
+    parser.add_argument("--summary-only", action="store_true",
+                        help="rebuild the summary from finished runs; run nothing")
+    parser.add_argument("--no-progress", action="store_true", help="do not show the progress line")
+
+
+def _run_ablate(args: argparse.Namespace, context: Context) -> int:
+    from chime_core.experiment.ablation import check_run_folders, expand, load_ablation
+    from chime_core.experiment.summary import write_summary
+
+    ablation, base, source = load_ablation(args.spec)
+    folder = args.output if args.output is not None else ablation.folder()
+    jobs = expand(ablation, base, context.registry, folder)  # every variant validated before any run
+    check_run_folders(jobs)
+    variants = list(ablation.variants)
+    if args.scheduler and args.executor != "dask":
+        raise ChimeError("--scheduler needs --executor dask")
+    if not args.summary_only:
+        from chime_core.experiment.pool import run_jobs
+
+        write_json_atomic(folder / "ablation.json", {
+            "ablation": ablation.model_dump(mode="json"), "base": source,
+            "runs": [{k: v for k, v in job.as_dict().items() if k != "spec"} for job in jobs],
+        })
+        workers = args.workers if args.workers is not None else _default_workers()
+        print(f"{ablation.name}: {len(variants)} variants x {len(jobs) // len(variants)} seeds = {len(jobs)} runs, "
+              f"{args.executor} executor, {workers} worker{'s' if workers > 1 else ''}; folder {folder}")
+        run_jobs(jobs, args.executor, workers, args.scheduler, progress=not args.no_progress,
+                 registry=context.registry if args.executor == "serial" else None)
+    written = write_summary(folder / "summary", ablation.name, jobs, variants)
+    statuses = json.loads(written["json"].read_text())["runs"]
+    failed = [r for r in statuses if r["status"] == "failed"]
+    finished = sum(r["status"] == "finished" for r in statuses)
+    print(f"{finished} of {len(jobs)} runs finished, {len(failed)} failed; summary: {written['markdown']}")
+    for run in failed:
+        print(f"  failed: {run['variant']} seed index {run['seed_index']}: {run['error']}", file=sys.stderr)
+    if failed:
+        print(f"chime: {len(failed)} run{'s' if len(failed) > 1 else ''} failed (error.json in each run folder); "
+              "run the same command again to retry them", file=sys.stderr)
+        return BUG
+    return 0
+
+
+# --------------------------------------------------------------------------- resume
+
+
+def _configure_resume(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder of an interrupted run")
+    parser.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
+
+
+def _run_resume(args: argparse.Namespace, context: Context) -> int:
+    from chime_core.experiment.runner import resume_run
+
+    folder, start = resume_run(args.run_dir, context.registry, progress=not args.no_progress)
+    _print_hierarchy(json.loads((Path(folder) / "summary.json").read_text()))
+    how = f"resumed from iteration {start}" if start else "no checkpoint yet: ran again from the start"
+    print(f"run finished ({how}): {folder}")
+    return 0
+
+
 # --------------------------------------------------------------------------- table and entry point
 
 COMMANDS: dict[str, Command] = {
@@ -183,6 +265,8 @@ COMMANDS: dict[str, Command] = {
     "validate": Command("check a spec file without running it", _configure_validate, _run_validate),
     "schema": Command("print the JSON Schema of specs for the installed plugins", _configure_schema, _run_schema),
     "run": Command("run a spec", _configure_run, _run_run),
+    "resume": Command("continue an interrupted run from its last checkpoint", _configure_resume, _run_resume),
+    "ablate": Command("run variants x seeds of a spec and summarise them", _configure_ablate, _run_ablate),
 }
 
 

@@ -3,9 +3,16 @@
 The run folder holds ``spec.json`` (the resolved spec), ``metrics.jsonl``
 (one line every report interval), ``events.jsonl`` (every hierarchy change),
 ``hierarchy/iter_NNNNNN.json`` (node-link snapshots after each change),
-``dataset.npz`` and ``summary.json``. Every file is written atomically or
-appended line by line, so an interrupted run never leaves a half-written file;
-``summary.json`` appears last and marks the run finished.
+``checkpoint.pkl`` (every ``checkpoint_every`` iterations, removed when the
+run finishes), ``dataset.npz`` and ``summary.json``. Every file is written
+atomically or appended line by line, so an interrupted run never leaves a
+half-written file; ``summary.json`` appears last and marks the run finished.
+
+:func:`resume_run` continues a run from its last checkpoint. Checkpoints are
+taken at report boundaries only (the first one at or after each multiple of
+``checkpoint_every``), and the run goes on from the checkpoint's own bytes
+(:func:`~chime_core.experiment.checkpoint.checkpoint_and_reload`), so a
+resumed run writes the same records as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -21,10 +28,17 @@ from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import append_jsonl, write_bytes_atomic, write_json_atomic
+from chime_core.experiment.checkpoint import (
+    CHECKPOINT_FILE,
+    checkpoint_and_reload,
+    load_checkpoint,
+    loads_learner,
+    rewind_run_folder,
+)
 from chime_core.experiment.progress import ProgressLine
 from chime_core.registry import Registry
 
-__all__ = ["run_from_spec", "write_npz_atomic"]
+__all__ = ["report_interval", "resume_run", "run_from_spec", "write_npz_atomic"]
 
 
 def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -32,6 +46,11 @@ def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     write_bytes_atomic(path, buffer.getvalue())
+
+
+def report_interval(iterations: int) -> int:
+    """Iterations between two metrics records (and the grid checkpoints fall on)."""
+    return max(10, iterations // 100)
 
 
 def _prepare(run_dir: Path) -> None:
@@ -45,29 +64,50 @@ def _prepare(run_dir: Path) -> None:
         raise ChimeError(f"cannot create run folder {run_dir}: {exc.strerror}") from None
 
 
-def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None, progress: bool = True) -> Path:
-    """Run ``spec`` to its iteration budget; return the run folder."""
-    from chime_core.spec import resolved_spec_dict
+class _Recorder:
+    """The learner's callbacks: what it reports goes into the run folder.
 
-    run_dir = Path(output_dir) if output_dir is not None else spec.run_folder()
-    _prepare(run_dir)
-    write_json_atomic(run_dir / "spec.json", resolved_spec_dict(spec))
-    learner = Learner(spec, registry)
-    started = time.perf_counter()
+    Attached again to every learner the run continues with (after each
+    checkpoint, after a resume), since checkpoints carry no callbacks.
+    """
 
-    def on_event(event: HierarchyEvent) -> None:
-        append_jsonl(run_dir / "events.jsonl", event.as_dict(), fsync=False)
-        write_json_atomic(run_dir / "hierarchy" / f"iter_{event.iteration:06d}.json", learner.hierarchy.node_link())
+    def __init__(self, run_dir: Path):
+        self.run_dir = run_dir
+        self.learner: Learner | None = None
 
-    learner.on_event = on_event
+    def attach(self, learner: Learner) -> Learner:
+        self.learner = learner
+        learner.on_event = self.on_event
+        return learner
+
+    def on_event(self, event: HierarchyEvent) -> None:
+        append_jsonl(self.run_dir / "events.jsonl", event.as_dict(), fsync=False)
+        write_json_atomic(
+            self.run_dir / "hierarchy" / f"iter_{event.iteration:06d}.json", self.learner.hierarchy.node_link()
+        )
+
+
+def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float) -> Path:
+    """Run ``learner`` to the budget, recording, checkpointing; write the summary."""
+    recorder = _Recorder(run_dir)
+    recorder.attach(learner)
+    started = time.perf_counter() - spent_s
     bar = ProgressLine(spec.iterations, enabled=progress)
-    report_every = max(10, spec.iterations // 100)
+    report_every = report_interval(spec.iterations)
+    every = spec.checkpoint_every
+    next_checkpoint = (learner.iteration // every + 1) * every if every else None
     while learner.iteration < spec.iterations:
         learner.run(until=learner.iteration + report_every)
         record = learner.metrics()
         record["wall_s"] = round(time.perf_counter() - started, 3)
         append_jsonl(run_dir / "metrics.jsonl", record, fsync=False)
-        bar.update(learner.iteration, f"models: {len(learner.hierarchy)}  {', '.join(sorted(learner.hierarchy.models))}")
+        models = learner.hierarchy.models
+        bar.update(learner.iteration, f"models: {len(models)}  {', '.join(sorted(models))}")
+        if next_checkpoint is not None and next_checkpoint <= learner.iteration < spec.iterations:
+            learner = recorder.attach(
+                checkpoint_and_reload(run_dir, learner, time.perf_counter() - started, registry)
+            )
+            next_checkpoint = (learner.iteration // every + 1) * every
     bar.close(learner.iteration, f"models: {len(learner.hierarchy)}")
 
     write_npz_atomic(run_dir / "dataset.npz", learner.dataset.state_dict())
@@ -82,4 +122,40 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
         "hierarchy": learner.hierarchy.node_link(),
     }
     write_json_atomic(run_dir / "summary.json", summary)
+    (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is finished: the summary replaces it
     return run_dir
+
+
+def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None, progress: bool = True) -> Path:
+    """Run ``spec`` to its iteration budget; return the run folder."""
+    from chime_core.spec import resolved_spec_dict
+
+    run_dir = Path(output_dir) if output_dir is not None else spec.run_folder()
+    _prepare(run_dir)
+    write_json_atomic(run_dir / "spec.json", resolved_spec_dict(spec))
+    return _run_loop(run_dir, spec, Learner(spec, registry), registry, progress, 0.0)
+
+
+def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tuple[Path, int]:
+    """Continue the unfinished run in ``run_dir`` from its last checkpoint.
+
+    Returns the run folder and the iteration it resumed from (0 when it had
+    no checkpoint yet: the run starts again from the beginning, in the same
+    folder). The spec is read back from ``spec.json`` and validated against
+    ``registry``, which must provide the run's components.
+    """
+    from chime_core.spec import load_spec
+
+    run_dir = Path(run_dir)
+    if (run_dir / "summary.json").exists():
+        raise ChimeError(f"run folder {run_dir} holds a finished run (summary.json); nothing to resume")
+    if not (run_dir / "spec.json").exists():
+        raise ChimeError(f"{run_dir} is not a run folder: it has no spec.json")
+    spec = load_spec(run_dir / "spec.json", registry)
+    checkpoint = load_checkpoint(run_dir)
+    rewind_run_folder(run_dir, checkpoint)
+    (run_dir / "hierarchy").mkdir(exist_ok=True)
+    if checkpoint is None:
+        return _run_loop(run_dir, spec, Learner(spec, registry), registry, progress, 0.0), 0
+    learner = loads_learner(checkpoint.learner, spec, registry)
+    return _run_loop(run_dir, spec, learner, registry, progress, checkpoint.wall_s), checkpoint.iteration

@@ -1,0 +1,274 @@
+"""Checkpoints of a whole run, so that ``chime resume RUN_DIR`` continues a killed run.
+
+A checkpoint is the whole :class:`~chime_core.engine.learner.Learner` pickled
+(its dataset, models, generators, environment) plus what the run folder held
+at that moment: the number of lines of every ``*.jsonl`` file and the
+hierarchy snapshots. Resuming rewinds the folder to exactly that — each log
+cut back to its line count (records written after the checkpoint, such as
+the events of the hierarchy update that opens the next episode at the same
+iteration, go), later snapshots deleted — and runs the same loop on.
+
+Three things in a learner do not pickle, and are handled here without
+touching the engine:
+
+* the spec's component sections (and the spec itself) are instances of
+  pydantic models built at run time from the registry
+  (:func:`chime_core.spec.build_spec_model`), which pickle cannot find by
+  name. They are written as *persistent ids* and resolved on loading against
+  the spec re-validated from ``spec.json``;
+* the registry (plugin manager, factories) is written the same way and
+  becomes the registry of the resuming process, which loads its own plugins
+  (``load_registry()``), as a worker of an ablation does;
+* callbacks (every callable ``on_*`` attribute of the learner: ``on_event``,
+  ``on_evaluation``, …) are closures of the runner; they are set to ``None``
+  while pickling, restored after, and the caller attaches its own on loading.
+
+The room's physics (pymunk) does not survive a pickle round trip bit for bit:
+a restored space solves simultaneous contacts in another order, and the
+trajectories part after a few hundred steps. A run therefore always
+*continues from its own checkpoint* (:func:`checkpoint_and_reload`), so that a
+resumed run and an uninterrupted one go on from the same bytes and stay
+identical.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import pickle
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel
+
+from chime_core.errors import ChimeError
+from chime_core.experiment.atomic import write_bytes_atomic
+from chime_core.registry import KINDS, Registry
+
+__all__ = [
+    "CHECKPOINT_FILE",
+    "Checkpoint",
+    "checkpoint_and_reload",
+    "detached_callbacks",
+    "dumps_learner",
+    "load_checkpoint",
+    "loads_learner",
+    "rewind_run_folder",
+    "save_checkpoint",
+]
+
+CHECKPOINT_FILE = "checkpoint.pkl"
+FORMAT = 1
+_REGISTRY = "registry"
+
+
+@dataclass
+class Checkpoint:
+    """What ``checkpoint.pkl`` holds: the pickled learner and the run folder's state at that moment."""
+
+    iteration: int
+    wall_s: float  # run time spent before the checkpoint, so that resumed wall times keep counting
+    learner: bytes  # :func:`dumps_learner`
+    jsonl_lines: dict[str, int] = field(default_factory=dict)  # file name -> complete lines
+    snapshots: list[str] = field(default_factory=list)  # hierarchy/*.json present
+    format: int = FORMAT
+
+
+# --------------------------------------------------------------------------- pickling the learner
+
+
+def _callback_names(learner: Any) -> list[str]:
+    return [name for name, value in vars(learner).items() if name.startswith("on_") and callable(value)]
+
+
+@contextmanager
+def detached_callbacks(learner: Any) -> Iterator[dict[str, Any]]:
+    """Set every callable ``on_*`` attribute of ``learner`` to ``None`` for the block; yield them."""
+    saved = {name: getattr(learner, name) for name in _callback_names(learner)}
+    for name in saved:
+        setattr(learner, name, None)
+    try:
+        yield saved
+    finally:
+        for name, value in saved.items():
+            setattr(learner, name, value)
+
+
+def _spec_parts(spec: Any) -> dict[int, str]:
+    """``id -> path`` of the spec and of its sections (``""`` is the spec itself)."""
+    parts = {id(spec): ""}
+    for name in (*KINDS, "learner", "evaluation"):
+        value = getattr(spec, name, None)
+        if isinstance(value, BaseModel):
+            parts[id(value)] = name
+    return parts
+
+
+def _is_run_time_model(obj: Any) -> bool:
+    """An instance of a pydantic class that pickle cannot find by module and name."""
+    cls = type(obj)
+    if not isinstance(obj, BaseModel):
+        return False
+    module = sys.modules.get(cls.__module__)
+    return getattr(module, cls.__qualname__, None) is not cls
+
+
+class _LearnerPickler(pickle.Pickler):
+    def __init__(self, buffer: io.BytesIO, spec: Any, registry: Any):
+        super().__init__(buffer, protocol=pickle.HIGHEST_PROTOCOL)
+        self._parts = _spec_parts(spec)
+        self._sections = {type(getattr(spec, kind)): kind for kind in KINDS if hasattr(spec, kind)}
+        self._registry = id(registry) if registry is not None else None
+
+    def persistent_id(self, obj: Any) -> Any:
+        key = id(obj)
+        if key == self._registry:
+            return (_REGISTRY,)
+        if key in self._parts:
+            return ("spec", self._parts[key])
+        if _is_run_time_model(obj):  # a copy of a section, kept by a component: rebuilt from its values
+            kind = self._sections.get(type(obj))
+            if kind is not None:
+                return ("section_copy", kind, obj.model_dump(mode="python", by_alias=True))
+        return None
+
+
+class _LearnerUnpickler(pickle.Unpickler):
+    def __init__(self, buffer: io.BytesIO, spec: Any, registry: Registry):
+        super().__init__(buffer)
+        self._spec, self._registry = spec, registry
+
+    def persistent_load(self, pid: Any) -> Any:
+        if pid[0] == _REGISTRY:
+            return self._registry
+        if pid[0] == "spec":
+            return self._spec if pid[1] == "" else getattr(self._spec, pid[1])
+        if pid[0] == "section_copy":
+            return type(getattr(self._spec, pid[1])).model_validate(pid[2])
+        raise pickle.UnpicklingError(f"unknown persistent id {pid!r} in a checkpoint")
+
+
+def _unpicklable_path(obj: Any, path: str, depth: int = 0) -> str:
+    """The deepest attribute under ``obj`` that does not pickle, for the error message."""
+    if depth > 12:
+        return path
+    if isinstance(obj, dict):
+        items = [(f"{path}[{k!r}]", v) for k, v in obj.items()]
+    elif isinstance(obj, list | tuple):
+        items = [(f"{path}[{i}]", v) for i, v in enumerate(obj)]
+    elif isinstance(getattr(obj, "__dict__", None), dict):
+        items = [(f"{path}.{k}", v) for k, v in vars(obj).items()]
+    else:
+        return path
+    for sub_path, value in items:
+        try:
+            pickle.dumps(value)
+        except Exception:  # noqa: BLE001 - any failure: look deeper
+            return _unpicklable_path(value, sub_path, depth + 1)
+    return path
+
+
+def dumps_learner(learner: Any) -> bytes:
+    """``learner`` as bytes: callbacks detached, spec and registry as persistent ids."""
+    buffer = io.BytesIO()
+    with detached_callbacks(learner):
+        try:
+            _LearnerPickler(buffer, learner.spec, getattr(learner, "registry", None)).dump(learner)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            where = _unpicklable_path(learner, "learner")
+            raise ChimeError(f"cannot checkpoint the run: {where} does not pickle ({exc})") from exc
+    return buffer.getvalue()
+
+
+def loads_learner(blob: bytes, spec: Any, registry: Registry) -> Any:
+    """The learner of :func:`dumps_learner`, bound to ``spec`` and ``registry``, without callbacks."""
+    return _LearnerUnpickler(io.BytesIO(blob), spec, registry).load()
+
+
+# --------------------------------------------------------------------------- the run folder
+
+
+def _jsonl_lines(path: Path) -> int:
+    """Complete lines of ``path`` (a torn last line does not count); fsynced first."""
+    with open(path, "rb+") as handle:
+        os.fsync(handle.fileno())  # the appends skip fsync; the checkpoint must not outlive them
+        data = handle.read()
+    return data.count(b"\n")
+
+
+def save_checkpoint(run_dir: Path, learner: Any, wall_s: float) -> bytes:
+    """Write ``checkpoint.pkl`` atomically; return the learner's bytes."""
+    run_dir = Path(run_dir)
+    blob = dumps_learner(learner)
+    checkpoint = Checkpoint(
+        iteration=learner.iteration,
+        wall_s=wall_s,
+        learner=blob,
+        jsonl_lines={p.name: _jsonl_lines(p) for p in sorted(run_dir.glob("*.jsonl"))},
+        snapshots=sorted(p.name for p in (run_dir / "hierarchy").glob("*.json")),
+    )
+    write_bytes_atomic(run_dir / CHECKPOINT_FILE, pickle.dumps(checkpoint, protocol=pickle.HIGHEST_PROTOCOL))
+    return blob
+
+
+def checkpoint_and_reload(run_dir: Path, learner: Any, wall_s: float, registry: Registry) -> Any:
+    """Checkpoint ``learner`` and return the learner loaded back from the checkpoint's bytes.
+
+    The run goes on with the loaded copy, exactly as a resumed run would
+    (see the module docstring: a pickle round trip is not neutral for every
+    environment). Callbacks must be attached again by the caller.
+    """
+    blob = save_checkpoint(run_dir, learner, wall_s)
+    return loads_learner(blob, learner.spec, registry)
+
+
+def load_checkpoint(run_dir: Path) -> Checkpoint | None:
+    """The checkpoint of ``run_dir``, or ``None`` if it has none."""
+    path = Path(run_dir) / CHECKPOINT_FILE
+    if not path.exists():
+        return None
+    try:
+        checkpoint = pickle.loads(path.read_bytes())
+    except Exception as exc:  # noqa: BLE001 - written atomically, so this is another file or another version
+        raise ChimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+    if not isinstance(checkpoint, Checkpoint) or checkpoint.format != FORMAT:
+        raise ChimeError(f"{path}: not a checkpoint of this version of CHIME")
+    return checkpoint
+
+
+def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:
+    """Put the run folder back as it was at ``checkpoint`` (``None``: as a fresh run's).
+
+    Every ``*.jsonl`` is cut to the lines it had (a file born later is
+    removed), hierarchy snapshots written since are deleted, and the files of
+    a finished run that a crash may have left (``dataset.npz``) go.
+    """
+    run_dir = Path(run_dir)
+    kept = checkpoint.jsonl_lines if checkpoint else {}
+    for path in run_dir.glob("*.jsonl"):
+        lines = kept.get(path.name, 0)
+        if lines == 0:
+            path.unlink()
+            continue
+        data = path.read_bytes()
+        cut = 0
+        for _ in range(lines):
+            cut = data.find(b"\n", cut) + 1
+            if cut == 0:
+                raise ChimeError(
+                    f"{path}: holds fewer records than when the checkpoint was taken ({lines}); "
+                    "the run folder was changed or damaged, so the run cannot be resumed exactly"
+                )
+        with open(path, "rb+") as handle:
+            handle.truncate(cut)
+    snapshots = set(checkpoint.snapshots) if checkpoint else set()
+    for path in (run_dir / "hierarchy").glob("*.json"):
+        if path.name not in snapshots:
+            path.unlink()
+    (run_dir / "dataset.npz").unlink(missing_ok=True)
+    if checkpoint is None:
+        (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)

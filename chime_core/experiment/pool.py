@@ -1,0 +1,262 @@
+"""Run the jobs of an ablation on a local process pool, a Dask cluster, or in this process.
+
+Runs are independent and sequential inside (DESIGN §8), so the pool hands out
+whole runs. A job is plain data (:class:`~chime_core.experiment.ablation.Job`:
+a resolved spec dict and a run folder); the worker loads its own plugins
+(``load_registry()``, once per worker process) — registries hold plugin
+managers and factories that are neither portable nor worth shipping.
+
+Every executor is a :class:`concurrent.futures.Executor`:
+
+* ``local``: :class:`~concurrent.futures.ProcessPoolExecutor` with a
+  ``forkserver`` context (``spawn`` where there is none): fresh interpreters,
+  no state forked from a parent that may hold threads or open plots;
+* ``dask``: ``distributed.Client(...).get_executor()`` — on a
+  ``LocalCluster`` of worker processes, or on a running cluster given its
+  scheduler address (the ablation folder must then be on a file system the
+  workers share);
+* ``serial``: in this process, one run after the other (debugging, and
+  registries of in-process plugins, which other processes cannot load).
+
+A failing run (a plugin raising, say) writes ``error.json`` in its folder and
+is reported as failed; the others go on. A finished run (``summary.json``) is
+skipped, an interrupted one resumes from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, TextIO
+
+from chime_core.errors import ChimeError
+from chime_core.experiment.ablation import Job
+from chime_core.experiment.atomic import write_json_atomic
+from chime_core.experiment.progress import ProgressLine
+from chime_core.registry import Registry, load_registry
+
+__all__ = ["EXECUTORS", "job_status", "open_executor", "run_job", "run_jobs"]
+
+EXECUTORS = ("local", "dask", "serial")
+ERROR_FILE = "error.json"
+
+
+@lru_cache(maxsize=1)
+def _worker_registry() -> Registry:
+    return load_registry()
+
+
+def job_status(run_dir: str | Path) -> str:
+    """``finished``, ``failed``, ``interrupted`` (started, not finished) or ``pending``."""
+    run_dir = Path(run_dir)
+    if (run_dir / "summary.json").exists():
+        return "finished"
+    if (run_dir / ERROR_FILE).exists():
+        return "failed"
+    if (run_dir / "spec.json").exists():
+        return "interrupted"
+    return "pending"
+
+
+def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
+    """Run (or resume, or skip) one job; never raises for a failing run: it is recorded instead.
+
+    Returns ``{"label", "status", "wall_s", "error", "resumed_from"}`` with
+    status ``finished``, ``skipped`` or ``failed``.
+    """
+    from chime_core.experiment.runner import resume_run, run_from_spec
+    from chime_core.spec import validate_spec
+
+    started = time.perf_counter()
+    run_dir = Path(job.run_dir)
+    result: dict[str, Any] = {"label": job.label, "status": "finished", "error": None, "resumed_from": None}
+    try:
+        if (run_dir / "summary.json").exists():
+            result["status"] = "skipped"
+            return result
+        registry = registry if registry is not None else _worker_registry()
+        (run_dir / ERROR_FILE).unlink(missing_ok=True)
+        if (run_dir / "spec.json").exists():
+            _, result["resumed_from"] = resume_run(run_dir, registry, progress=False)
+        else:
+            if run_dir.exists():  # created, killed before its spec was written: nothing to keep
+                shutil.rmtree(run_dir)
+            spec = validate_spec(job.spec, registry, source=job.label)
+            run_from_spec(spec, registry, output_dir=run_dir, progress=False)
+    except Exception as exc:  # noqa: BLE001 - one bad run must not stop the ablation
+        result["status"] = "failed"
+        result["error"] = f"{type(exc).__name__}: {exc}"
+        try:
+            write_json_atomic(
+                run_dir / ERROR_FILE,
+                {"label": job.label, "error": result["error"], "traceback": traceback.format_exc()},
+            )
+        except OSError:
+            pass
+    finally:
+        result["wall_s"] = round(time.perf_counter() - started, 3)
+    return result
+
+
+# --------------------------------------------------------------------------- executors
+
+
+class _SerialExecutor(Executor):
+    """Runs each call at submit time, in this process."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 - delivered through the future
+            if isinstance(exc, KeyboardInterrupt):
+                raise
+            future.set_exception(exc)
+        return future
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+@contextmanager
+def open_executor(kind: str, workers: int, scheduler: str | None = None) -> Iterator[tuple[Executor, int]]:
+    """``(executor, slots)``: a ``concurrent.futures`` executor and how many runs it takes at once."""
+    if kind not in EXECUTORS:
+        raise ChimeError(f"unknown executor {kind!r}; choose one of {', '.join(EXECUTORS)}")
+    if workers < 1:
+        raise ChimeError(f"--workers must be at least 1, got {workers}")
+    if kind == "serial":
+        yield _SerialExecutor(), 1
+        return
+    if kind == "local":
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+        try:
+            yield pool, workers
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ChimeError(
+            "--executor dask needs Dask distributed: pip install 'chime[dask]'"
+        ) from None
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address=None, silence_logs=logging.ERROR,
+        )
+        client = Client(cluster)
+    try:
+        slots = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()) or workers
+        yield client.get_executor(pure=False), max(slots, 1)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --------------------------------------------------------------------------- the driver
+
+
+class _RunProgress(ProgressLine):
+    """:class:`ProgressLine` counting runs: ``[####....] 3/20 runs  1.2 runs/min  finished: 3 ...``."""
+
+    def update(self, done: int, note: str = "", force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not force and now - self._last < (0.2 if self._tty else 5.0):
+            return
+        self._last = now
+        filled = int((done / self.total if self.total else 1.0) * self.width)
+        rate = 60.0 * done / max(now - self.start, 1e-9)
+        line = f"[{'#' * filled}{'.' * (self.width - filled)}] {done}/{self.total} runs  {rate:.1f} runs/min  {note}"
+        self.stream.write(("\r" + line[:160].ljust(100)) if self._tty else line + "\n")
+        self.stream.flush()
+
+
+def _status_line(stream: TextIO, text: str) -> None:
+    if getattr(stream, "isatty", lambda: False)():
+        stream.write("\r" + text.ljust(100) + "\n")
+    else:
+        stream.write(text + "\n")
+    stream.flush()
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    executor: str = "local",
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+    registry: Registry | None = None,
+    stream: TextIO | None = None,
+) -> list[dict[str, Any]]:
+    """Run every job not finished yet; return one result per job, in job order.
+
+    ``registry`` is only used by the ``serial`` executor (other executors'
+    workers load their own). A progress line counts runs, and each run that
+    ends prints one status line.
+    """
+    stream = stream or sys.stderr
+    results: dict[int, dict[str, Any]] = {}
+    todo = []
+    for number, job in enumerate(jobs):
+        if (Path(job.run_dir) / "summary.json").exists():
+            results[number] = {"label": job.label, "status": "skipped", "error": None, "wall_s": 0.0,
+                               "resumed_from": None}
+        else:
+            todo.append(number)
+    bar = _RunProgress(len(jobs), enabled=progress, stream=stream)
+    counts = {"finished": 0, "failed": 0, "skipped": len(results)}
+
+    def note() -> str:
+        return "  ".join(f"{k}: {v}" for k, v in counts.items()) + f"  running: {len(running)}"
+
+    running: dict[Future, int] = {}
+    if progress and results:
+        _status_line(stream, f"skipping {len(results)} finished run{'s' if len(results) > 1 else ''}")
+    if not todo:
+        bar.close(len(jobs), note())
+        return [results[n] for n in range(len(jobs))]
+    with open_executor(executor, workers, scheduler) as (pool, slots):
+        pending = list(reversed(todo))
+        args = (registry,) if executor == "serial" else ()
+        while pending or running:
+            while pending and len(running) < slots:
+                number = pending.pop()
+                running[pool.submit(run_job, jobs[number], *args)] = number
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for future in done:
+                number = running.pop(future)
+                try:
+                    result = future.result()
+                except Exception as exc:  # noqa: BLE001 - a worker died (killed, out of memory)
+                    result = {"label": jobs[number].label, "status": "failed", "wall_s": None,
+                              "error": f"worker lost: {type(exc).__name__}: {exc}", "resumed_from": None}
+                results[number] = result
+                counts[result["status"]] = counts.get(result["status"], 0) + 1
+                if progress:
+                    detail = result["error"] if result["status"] == "failed" else f"{result['wall_s']:.1f} s"
+                    if result.get("resumed_from"):
+                        detail += f", resumed from iteration {result['resumed_from']}"
+                    _status_line(stream, f"{result['status']:>8s}  {result['label']}  ({detail})")
+                if len(results) < len(jobs):
+                    bar.update(len(results), note(), force=True)
+    bar.close(len(results), note())
+    return [results[n] for n in range(len(jobs))]

@@ -1,0 +1,277 @@
+"""``chime ablate``: variants × seeds, validated up front, on a process pool or Dask, resumable, summarised."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chime_core.cli import main
+from chime_core.errors import SpecError
+from chime_core.experiment.ablation import Job, SeedCount, expand, load_ablation, run_seeds
+from chime_core.experiment.atomic import append_jsonl, write_json_atomic
+from chime_core.experiment.summary import bootstrap_ci, write_summary
+from chime_core.registry import load_registry
+
+BASE = """\
+name: tiny
+iterations: 120
+checkpoint_every: 50
+environment: {type: room, preset: plain}
+learner:
+  hierarchy: {every: 20}
+evaluation: {every: 0}
+"""
+
+# Valid for pydantic, impossible for the room: nowhere to put object1 once the
+# big robot stands at random in a 100 cm room. Fails when the run builds it.
+CROWDED = ("environment={type: room, width: 100, height: 100, robot_radius: 30, robot_position: [50, 50], "
+           "object_positions: [[10, 90], [90, 10]], obstacle_positions: [[90, 90]], obstacle_radius: 5, "
+           "spot_positions: [[50, 50]], random_placement: true}")
+
+ABLATION = f"""\
+name: tiny-ablation
+base: base.yaml
+seeds: {{count: 2, root: 7}}
+variants:
+  chime: []
+  flat: [learner.hierarchy.policies=primitive, learner.execution.context_planning=false]
+  crowded: ["{CROWDED}"]
+"""
+
+
+@pytest.fixture(scope="module")
+def registry():
+    registry = load_registry()
+    if "room" not in registry.names("environment"):
+        pytest.skip(f"the room is not installed: {registry.errors}")
+    return registry
+
+
+def _write(folder: Path, ablation: str = ABLATION, base: str = BASE) -> Path:
+    (folder / "base.yaml").write_text(base)
+    (folder / "ablation.yaml").write_text(ablation)
+    return folder / "ablation.yaml"
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _without_wall(rows: list[dict]) -> list[tuple]:
+    return sorted((r["variant"], r["seed"], r["metric"], r["value"]) for r in rows if r["metric"] != "wall_s")
+
+
+# --------------------------------------------------------------------------- spec and validation
+
+
+def test_bad_variants_are_rejected_by_name_before_any_run(tmp_path, fake_registry, capsys):
+    ablation = """\
+base: {environment: {type: line}, iterations: 10}
+seeds: [0, 1]
+variants:
+  good: [planner.type=rrt]
+  typo: [learner.hierarchy.betta=0.1]
+  range: [learner.p_random=2]
+  unknown: [planner.type=rtt]
+  syntax: [learner.p_random]
+"""
+    path = tmp_path / "ablation.yaml"
+    path.write_text(ablation)
+    status = main(["ablate", str(path), "-o", str(tmp_path / "out")], registry_factory=lambda: fake_registry)
+    err = capsys.readouterr().err
+    assert status == 2
+    assert "4 bad variants (nothing was run)" in err
+    assert "variant 'typo': learner.hierarchy.betta: unknown key (did you mean 'beta'?)" in err
+    assert "variant 'range': learner.p_random: Input should be less than or equal to 1 (got 2)" in err
+    assert "variant 'unknown': planner.type: unknown planner 'rtt' (did you mean 'rrt'?)" in err
+    assert "variant 'syntax': override 'learner.p_random': expected KEY=VALUE" in err
+    assert "'good'" not in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("base: {}\nseeds: []\nvariants: {a: []}\n", "seeds: Value error, give at least one seed"),
+    ("base: {}\nseeds: [1, 1]\nvariants: {a: []}\n", "seeds: Value error, seeds must be different"),
+    ("base: {}\nseeds: [1]\nvariants: {}\n", "variants: Dictionary should have at least 1 item"),
+    ("base: {}\nseeds: [1]\nvariants: {'a b': []}\n", "variant names must be letters, digits"),
+    ("base: {}\nseeds: [1]\nvariants: {a: []}\nvariant: {}\n", "variant: unknown key; valid keys: name, base,"),
+    ("base: nothere.yaml\nseeds: [1]\nvariants: {a: []}\n", "nothere.yaml: spec file not found"),
+])
+def test_malformed_ablation_files_say_what_is_wrong(tmp_path, fake_registry, text, message):
+    path = tmp_path / "a.yaml"
+    path.write_text(text)
+    with pytest.raises(SpecError, match=re.escape(message)):
+        ablation, base, _ = load_ablation(path)
+        expand(ablation, base, fake_registry, tmp_path / "out")
+
+
+def test_seeds_spawn_from_a_seed_sequence_and_are_shared_by_variants(tmp_path, fake_registry):
+    seeds = run_seeds(SeedCount(count=3, root=5))
+    children = np.random.SeedSequence(5).spawn(3)
+    assert seeds == [int(c.generate_state(1, dtype=np.uint32)[0]) for c in children]
+    assert run_seeds(SeedCount(count=5, root=5))[:3] == seeds  # more seeds keep the old ones
+    assert len(set(seeds)) == 3 and run_seeds([4, 2]) == [4, 2]
+    path = tmp_path / "a.yaml"
+    path.write_text("base: {environment: {type: line}, iterations: 10, seed: 99}\n"
+                    "overrides: [iterations=20]\nseeds: {count: 3, root: 5}\n"
+                    "variants: {a: [], b: [planner.type=rrt]}\n")
+    ablation, base, _ = load_ablation(path)
+    jobs = expand(ablation, base, fake_registry, tmp_path / "out")
+    assert [(j.variant, j.seed_index, j.seed) for j in jobs] == [
+        (v, i, s) for i, s in enumerate(seeds) for v in ("a", "b")]
+    assert all(j.spec["seed"] == j.seed and j.spec["iterations"] == 20 and j.spec["name"] == j.variant for j in jobs)
+    assert jobs[1].spec["planner"]["type"] == "rrt" and jobs[0].spec["planner"]["type"] == "straight_line"
+    assert jobs[0].run_dir == str((tmp_path / "out" / "runs" / "a" / "seed0").resolve())
+
+
+# --------------------------------------------------------------------------- running
+
+
+@pytest.fixture(scope="module")
+def local_ablation(tmp_path_factory, registry):
+    """3 variants × 2 seeds on a local pool of 2 workers; one variant cannot build its room."""
+    folder = tmp_path_factory.mktemp("ablation")
+    path = _write(folder)
+    status = main(["ablate", str(path), "-o", str(folder / "out"), "--workers", "2", "--no-progress"],
+                  registry_factory=lambda: registry)
+    return folder, status
+
+
+def test_local_pool_runs_every_variant_and_records_the_failing_one(local_ablation):
+    folder, status = local_ablation
+    out = folder / "out"
+    assert status == 1  # a run failed
+    for variant in ("chime", "flat"):
+        for index in (0, 1):
+            run = out / "runs" / variant / f"seed{index}"
+            summary = json.loads((run / "summary.json").read_text())
+            spec = json.loads((run / "spec.json").read_text())
+            assert summary["iterations"] == 120 and spec["name"] == variant
+            assert spec["seed"] == run_seeds(SeedCount(count=2, root=7))[index]
+    flat = json.loads((out / "runs" / "flat" / "seed0" / "spec.json").read_text())
+    assert flat["learner"]["hierarchy"]["policies"] == "primitive"
+    for index in (0, 1):
+        run = out / "runs" / "crowded" / f"seed{index}"
+        assert not (run / "summary.json").exists()
+        error = json.loads((run / "error.json").read_text())
+        assert error["error"].startswith("ChimeError: room: no free place") and "Traceback" in error["traceback"]
+    runs = json.loads((out / "summary" / "summary.json").read_text())["runs"]
+    statuses = {(r["variant"], r["seed_index"]): r for r in runs}
+    assert statuses[("crowded", 1)]["status"] == "failed" and "too crowded" in statuses[("crowded", 1)]["error"]
+    assert sum(r["status"] == "finished" for r in statuses.values()) == 4
+    markdown = (out / "summary" / "summary.md").read_text()
+    assert "| crowded | 0 |" in markdown and "too crowded" in markdown
+
+
+def test_running_again_skips_finished_runs_and_retries_failed_ones(local_ablation, registry, capsys):
+    folder, _ = local_ablation
+    out = folder / "out"
+    finished = sorted(out.glob("runs/*/seed*/summary.json"))
+    stamps = [p.stat().st_mtime_ns for p in finished]
+    capsys.readouterr()
+    status = main(["ablate", str(folder / "ablation.yaml"), "-o", str(out), "--executor", "serial"],
+                  registry_factory=lambda: registry)
+    captured = capsys.readouterr()
+    assert status == 1
+    assert "skipping 4 finished runs" in captured.err
+    assert captured.err.count("failed  crowded/seed") == 2  # retried, failed again
+    assert [p.stat().st_mtime_ns for p in finished] == stamps
+
+
+def test_a_changed_ablation_does_not_mix_with_old_runs(local_ablation, registry, capsys):
+    folder, _ = local_ablation
+    changed = folder / "changed.yaml"
+    changed.write_text((folder / "ablation.yaml").read_text().replace("base: base.yaml", "base: base.yaml\n"
+                                                                       "overrides: [iterations=130]"))
+    status = main(["ablate", str(changed), "-o", str(folder / "out")], registry_factory=lambda: registry)
+    assert status == 2
+    assert "holds a run of another spec (differs in: iterations)" in capsys.readouterr().err
+
+
+def test_summary_only_rebuilds_the_summary_from_finished_runs(local_ablation, registry):
+    folder, _ = local_ablation
+    summary = folder / "out" / "summary"
+    before = (summary / "metrics.csv").read_text()
+    for path in summary.iterdir():
+        path.unlink()
+    assert main(["ablate", str(folder / "ablation.yaml"), "-o", str(folder / "out"), "--summary-only"],
+                registry_factory=lambda: registry) == 1
+    assert (summary / "metrics.csv").read_text() == before
+    assert (summary / "competence.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (summary / "models.png").exists()
+
+
+def test_dask_local_cluster_gives_the_runs_the_local_pool_gave(local_ablation, registry, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    folder, _ = local_ablation
+    two = folder / "two.yaml"
+    two.write_text((folder / "ablation.yaml").read_text().split("  crowded:")[0])
+    with distributed.LocalCluster(n_workers=2, processes=True, host="127.0.0.1", dashboard_address=None,
+                                  threads_per_worker=1) as cluster:
+        status = main(["ablate", str(two), "-o", str(tmp_path / "dask"), "--executor", "dask",
+                       "--scheduler", cluster.scheduler_address, "--no-progress"], registry_factory=lambda: registry)
+    assert status == 0
+    local = _without_wall([r for r in _rows(folder / "out" / "summary" / "metrics.csv") if r["variant"] != "crowded"])
+    assert local and _without_wall(_rows(tmp_path / "dask" / "summary" / "metrics.csv")) == local
+
+
+# --------------------------------------------------------------------------- summary
+
+
+def _fake_run(folder: Path, variant: str, index: int, seed: int, competence: float, create_at: int,
+              evaluation: bool) -> Job:
+    run = folder / "runs" / variant / f"seed{index}"
+    for it in (50, 100):
+        models = {"robot": {"competence": competence * it / 100}} if it >= create_at else {}
+        append_jsonl(run / "metrics.jsonl", {"iteration": it, "models": models, "wall_s": 1.0})
+        if evaluation:
+            append_jsonl(run / "evaluation.jsonl", {"iteration": it, "mean": competence / 2, "models": {}})
+    write_json_atomic(run / "spec.json", {"seed": seed})
+    write_json_atomic(run / "summary.json", {
+        "iterations": 100, "wall_s": 2.0 + index, "models": {"robot": {"competence": competence}},
+        "events": [{"iteration": create_at, "action": "create", "outcome": "robot"},
+                   {"iteration": 90, "action": "add_context", "outcome": "robot"}]})
+    return Job(variant, index, seed, str(run), {})
+
+
+def test_summary_tables_bootstrap_and_plots(tmp_path):
+    comps = {"a": [0.2, 0.4, 0.9, 0.5, 0.3], "b": [0.6, 0.7, 0.65, 0.8, 0.75]}
+    jobs = [_fake_run(tmp_path, v, i, 100 + i, c, 50 if v == "a" else 100, evaluation=(v == "b"))
+            for v, cs in comps.items() for i, c in enumerate(cs)]
+    written = write_summary(tmp_path / "summary", "fake", jobs, ["a", "b"])
+    rows = _rows(written["csv"])
+    assert len(rows) == 10 * 4 + 5 * 1  # models, competence, first_create, wall_s; eval_mean for b
+    assert {"variant": "a", "seed_index": "2", "seed": "102", "metric": "competence.robot", "value": "0.9"} in rows
+    assert {r["value"] for r in rows if r["metric"] == "first_create.robot" and r["variant"] == "b"} == {"100.0"}
+    pivot = json.loads(written["json"].read_text())["pivot"]
+    for variant, values in comps.items():
+        cell = pivot["competence.robot"][variant]
+        assert cell["mean"] == pytest.approx(np.mean(values)) and cell["std"] == pytest.approx(np.std(values, ddof=1))
+        assert cell["lo"] < cell["mean"] < cell["hi"] and cell["n"] == 5
+        assert min(values) <= cell["lo"] and cell["hi"] <= max(values)
+    markdown = written["markdown"].read_text()
+    a = pivot["competence.robot"]["a"]
+    cell = f"{a['mean']:.3f} ± {a['std']:.3f} [{a['lo']:.3f}, {a['hi']:.3f}] (5/5)"
+    assert f"| `competence.robot` | {cell} |" in markdown
+    assert "| `eval_mean` | – (0/5) |" in markdown
+    for png in ("competence.png", "models.png", "evaluation.png"):
+        assert (tmp_path / "summary" / png).read_bytes()[:4] == b"\x89PNG" and f"]({png})" in markdown
+    again = write_summary(tmp_path / "again", "fake", jobs, ["a", "b"])
+    assert again["markdown"].read_text() == markdown  # deterministic: seeded bootstrap
+
+
+def test_bootstrap_interval_is_seeded_and_narrows_with_more_seeds():
+    values = np.random.default_rng(1).normal(0.5, 0.1, 40)
+    a = bootstrap_ci(values, np.random.default_rng(3))
+    assert a == bootstrap_ci(values, np.random.default_rng(3)) != bootstrap_ci(values, np.random.default_rng(4))
+    assert a[0] < values.mean() < a[1]
+    assert a[1] - a[0] == pytest.approx(2 * 1.96 * values.std(ddof=1) / np.sqrt(40), rel=0.25)  # ~ the normal CI
+    few = bootstrap_ci(values[:5], np.random.default_rng(3))
+    assert few[1] - few[0] > a[1] - a[0]
+    assert bootstrap_ci([0.3], np.random.default_rng(0)) == (0.3, 0.3)
