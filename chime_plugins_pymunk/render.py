@@ -126,6 +126,9 @@ def draw_goal(ax: Any, env: RoomEnvironment, space: str, goal: Any, final: np.nd
     sl = env.observation_slices()
     style = dict(marker="*", ms=16, mec="k", mew=0.8, ls="none", zorder=7)
     if space in _POSITIONS and g.size >= 2:
+        start = env.observe()[sl[space]][:2]  # the state drawn: where the episode began
+        ax.annotate("", (g[0], g[1]), (start[0], start[1]), zorder=6,
+                    arrowprops=dict(arrowstyle="->", color=_goal_colour(space), lw=1.2, ls=":", shrinkA=4, shrinkB=8))
         ax.plot(g[0], g[1], color=_goal_colour(space), label=f"goal of {space}", **style)
         if space == "robot" and g.size >= 3:
             r = env.params.robot_radius

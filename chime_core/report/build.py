@@ -22,7 +22,7 @@ from chime_core.report.graph import SpaceInfo, hierarchy_figure
 from chime_core.report.markdown import summary_markdown
 from chime_core.report.run_folder import RunFolder, load_run
 from chime_core.report.style import model_colours, png_bytes
-from chime_core.report.trajectory import pick_episode, rebuild_environment, trajectory_figure
+from chime_core.report.trajectory import pick_episodes, rebuild_environment, trajectory_figure
 
 __all__ = ["Report", "build_report"]
 
@@ -52,16 +52,29 @@ def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) ->
 
 
 def _notes_for_nodes(run: RunFolder) -> dict[str, str]:
-    """Under each controlled space: when its model was created and its latest competence."""
+    """Under each controlled space: when its model was created and its latest competence, saying which one."""
     test = run.evaluations[-1]["models"] if run.evaluations else {}
     notes = {}
     for name, record in run.summary.get("models", {}).items():
-        competence = test.get(name, {}).get("competence", record.get("competence"))
         text = f"created {record.get('created_at', '?')}"
-        if competence is not None:
-            text += f" · comp. {float(competence):.2f}"
+        if test.get(name, {}).get("present") and test[name].get("competence") is not None:
+            text += f" · test {float(test[name]['competence']):.2f}"
+        elif record.get("competence") is not None:
+            text += f" · train {float(record['competence']):.2f}"
         notes[name] = text
     return notes
+
+
+def _trajectory(run: RunFolder, env: Any, save: Any, notes: list[str]) -> None:
+    picked = pick_episodes(run)
+    if not picked:
+        notes.append("no evaluation episodes saved (evaluation/iter_*_<model>.pkl): no trajectory figure")
+    elif not isinstance(env, DrawableEnvironment):
+        notes.append(f"environment {run.spec['environment'].get('type')!r} cannot draw itself: no trajectory figure")
+    else:
+        names = ", ".join(path.name for path, _ in picked)
+        save(trajectory_figure(run, env, [episode for _, episode in picked]), "trajectory.png",
+             f"Test-bench goal{'s' if len(picked) > 1 else ''} through the hierarchy ({names})")
 
 
 def build_report(run_dir: str | Path, registry: Registry | None = None, output: str | Path | None = None) -> Report:
@@ -75,7 +88,8 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
     if env is not None:
         spaces = SpaceInfo(tuple(s.name for s in env.primitive_spaces), tuple(s.name for s in env.observable_spaces))
         truth = ground_truth_of(env)
-    order = model_order(run)
+    series_names = {n for r in (run.evaluations or run.metrics) for n in r.get("models", {})}
+    order = model_order(run, sorted(series_names))
     colours = model_colours(order)
     hist = None
     if truth is not None:
@@ -97,15 +111,10 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
                           title=f"Hierarchy discovered by {run.name} after {run.summary['iterations']} iterations"),
          "hierarchy.png", "Discovered hierarchy (cf. the paper's Fig. 4, top)")
     if env is not None:
-        picked = pick_episode(run)
-        if picked is None:
-            notes.append("no evaluation episodes saved (evaluation/iter_*_<model>.pkl): no trajectory figure")
-        elif not isinstance(env, DrawableEnvironment):
-            notes.append(f"environment {run.spec['environment'].get('type')!r} cannot draw itself: no trajectory figure")
-        else:
-            path, episode = picked
-            save(trajectory_figure(run, env, episode), "trajectory.png",
-                 f"A test-bench goal of {episode['model']} ({path.name})")
+        try:
+            _trajectory(run, env, save, notes)
+        except ChimeError as exc:  # a torn episode file costs this figure only
+            notes.append(f"no trajectory figure: {exc}")
     text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes)
     report.files.append(write_text_atomic(report.folder / "summary.md", text))
     return report

@@ -66,7 +66,9 @@ def model_order(run: RunFolder, extra: list[str] = ()) -> list[str]:
 
 def model_label(run: RunFolder, name: str) -> str:
     s = run.structures.get(name)
-    return f"{name} ← {s['policy']}" if s is not None else f"{name} (removed)"
+    if s is not None:
+        return f"{name} ← {s['policy']}"
+    return f"{name} (removed)" if any(e["outcome"] == name for e in run.events) else f"{name} (no model)"
 
 
 def _events_by_kind(run: RunFolder) -> dict[str, list[tuple[int, str]]]:
@@ -83,9 +85,10 @@ def _events_by_kind(run: RunFolder) -> dict[str, list[tuple[int, str]]]:
 
 def _draw_curves(ax: Any, run: RunFolder, series: CompetenceSeries, names: list[str], colours: dict[str, str]) -> None:
     x = series.iterations
+    marker = dict(marker="o", ms=3.5) if len(x) <= 40 else {}  # few evaluations: show where they were taken
     for name in names:
         if name in series.models:
-            ax.plot(x, series.models[name], color=colours[name], lw=1.6, label=model_label(run, name))
+            ax.plot(x, series.models[name], color=colours[name], lw=1.6, label=model_label(run, name), **marker)
     mean_label = "mean over the test bench" if series.source == "evaluation" else "mean over the models"
     ax.plot(x, series.mean, color="0.25", lw=1.6, ls="--", label=mean_label)
     ax.set_ylim(-0.02, 1.05)
@@ -97,9 +100,10 @@ def _draw_curves(ax: Any, run: RunFolder, series: CompetenceSeries, names: list[
 
 
 def _draw_events(ax: Any, run: RunFolder, names: list[str], colours: dict[str, str]) -> None:
-    """One lane per model: ▲ created, | structure changed (context or policy), ✕ removed."""
-    lane = {name: i for i, name in enumerate(reversed(names))}
+    """One lane per model that ever existed: ▲ created, | structure changed (context or policy), ✕ removed."""
     events = _events_by_kind(run)
+    had = {name for kind in events.values() for _, name in kind}
+    lane = {name: i for i, name in enumerate(reversed([n for n in names if n in had]))}
     for it, name in events["change"]:
         ax.plot(it, lane[name], marker="|", ms=7, mew=1.3, color=colours[name], ls="none")
     for it, name in events["create"]:
@@ -145,7 +149,8 @@ def competence_figure(run: RunFolder, colours: dict[str, str], history: list[dic
     if series is None:
         return None
     names = [n for n in model_order(run, list(series.models)) if n in colours]
-    heights = [3.4, 0.2 * max(len(names), 1) + 0.3] + ([1.2] if history is not None else [])
+    lanes = len({e["outcome"] for e in run.events} & set(names))
+    heights = [3.4, 0.2 * max(lanes, 1) + 0.3] + ([1.2] if history is not None else [])
     fig = new_figure(9.5, sum(heights) + 0.9)
     axes = fig.subplots(len(heights), 1, sharex=True, height_ratios=heights)
     _draw_curves(axes[0], run, series, names, colours)

@@ -108,6 +108,12 @@ def hierarchy_graph(structures: dict[str, dict], truth: GroundTruth | None = Non
             s = structures.get(edge.outcome)
             if s is None or s["policy"] not in edge.policies:
                 g.nodes[edge.outcome]["truth_note"] = "true policy: " + " or ".join(edge.policies)
+            else:
+                seen = {space_of(c) for c in s["contexts"]}
+                lacking = [c for c in edge.contexts if c not in seen]
+                if lacking:
+                    g.nodes[edge.outcome]["truth_note"] = "lacks context " + ", ".join(lacking)
+                    g.nodes[edge.outcome]["truth_colour"] = "#b35806"
     for name, level in _levels(g).items():
         g.nodes[name]["level"] = level
     for name, note in (node_notes or {}).items():
@@ -258,7 +264,7 @@ def _draw_nodes(ax: Any, g: nx.MultiDiGraph, pos: dict) -> dict:
                              facecolor=face, edgecolor=edge, lw=1.3, linestyle=ls, zorder=3)
         ax.add_patch(box)
         boxes[name] = box
-        lines = [(t, c) for t, c in ((data.get("note"), "0.3"), (data.get("truth_note"), "#b01c1c")) if t]
+        lines = [(t, c) for t, c in ((data.get("note"), "0.3"), (data.get("truth_note"), data.get("truth_colour", "#b01c1c"))) if t]
         label = name + (" (missing)" if data["kind"] == "missing" else "")
         top = y + 0.06 * len(lines)
         ax.text(x, top, label, ha="center", va="center", fontsize=9.5, zorder=4,
@@ -294,7 +300,7 @@ def _draw_edges(ax: Any, g: nx.MultiDiGraph, pos: dict, boxes: dict) -> None:
             _arrow(ax, boxes, u, v, pos, rad=rad, colour=colour, lw=1.0, style="dotted", head=8, zorder=1)
 
 
-def _legend(ax: Any, truth: GroundTruth | None) -> None:
+def _legend(ax: Any, truth: GroundTruth | None, notes: bool) -> None:
     from matplotlib.lines import Line2D
 
     context = Line2D([], [], color="0.55", lw=1.1, ls=":", label="context")
@@ -316,6 +322,8 @@ def _legend(ax: Any, truth: GroundTruth | None) -> None:
                label="controlled space (has a model)"),
         Line2D([], [], marker="s", ls="none", ms=10, mfc="white", mec="0.45", label="observed only (context)"),
     ]
+    if notes:
+        handles.append(Line2D([], [], ls="none", label="test / train: competence on the test\nbench / on its own recent goals"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
 
 
@@ -341,7 +349,7 @@ def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = No
     ax.set_xlim(left, right)
     ax.set_ylim(bottom, n_levels - 1 + 0.6)
     ax.axis("off")
-    _legend(ax, truth)
+    _legend(ax, truth, bool(node_notes))
     ax.set_title(title or "Discovered hierarchy", fontsize=11, loc="left")
     fig.draw_without_rendering()  # settle the layout, then freeze it: arrows are routed in display space
     fig.set_layout_engine("none")

@@ -22,7 +22,7 @@ from chime_core.registry import Registry
 from chime_core.report.run_folder import RunFolder
 from chime_core.report.style import new_figure
 
-__all__ = ["pick_episode", "rebuild_environment", "trajectory_figure"]
+__all__ = ["pick_episodes", "rebuild_environment", "trajectory_figure"]
 
 _MAX_LOADS = 40  # episodes opened while looking for a reached one
 
@@ -35,21 +35,28 @@ def rebuild_environment(run: RunFolder, registry: Registry) -> Any:
     return registry.build("environment", section["type"], section)
 
 
-def pick_episode(run: RunFolder) -> tuple[Path, dict[str, Any]] | None:
-    """The episode to picture: highest model, reached if possible, latest; ``None`` if none was saved."""
+def pick_episodes(run: RunFolder) -> list[tuple[Path, dict[str, Any]]]:
+    """The episodes to picture, best first: a goal of the highest model, reached if one was, the latest;
+    if that one failed, also the latest reached goal of the highest model that reached one."""
     files = run.episode_files()
     if not files:
-        return None
-    top = max(run.depth(model) for _, model, _ in files)
-    candidates = sorted(((it, path) for it, model, path in files if run.depth(model) == top), reverse=True)
+        return []
+    by_depth = sorted({run.depth(model) for _, model, _ in files}, reverse=True)
     first = None
-    for _, path in candidates[:_MAX_LOADS]:
-        episode = run.load_episode(path)
-        if first is None:
-            first = (path, episode)
-        if episode.get("reached"):
-            return path, episode
-    return first
+    loads = 0
+    for depth in by_depth:
+        for _, model, path in sorted(((it, m, p) for it, m, p in files if run.depth(m) == depth), reverse=True):
+            if loads >= _MAX_LOADS:
+                return [first] if first else []
+            episode = run.load_episode(path)
+            loads += 1
+            if first is None:
+                first = (path, episode)
+            if episode.get("reached"):
+                return [first] if first[1] is episode else [first, (path, episode)]
+            if depth != by_depth[0] and first is not None:
+                break  # below the top only a reached goal is worth a second panel
+    return [first]
 
 
 def _accepts_goal(draw: Any) -> bool:
@@ -73,24 +80,26 @@ def _title(run: RunFolder, episode: dict[str, Any]) -> str:
     comp = f", competence {competence:.2f}" if competence is not None else ""
     prims = Counter(name for name, _ in episode.get("primitives", ()))
     used = ", ".join(f"{n} ×{c}" for n, c in prims.most_common()) or "none"
+    route = f"through {' ← '.join(chain)}" if len(chain) > 1 else f"(no model of {model} in the final hierarchy)"
     return (f"Test goal for {model} at iteration {episode.get('iteration', '?')}: {status}{comp}\n"
-            f"through {' ← '.join(chain)};  primitives executed: {used}")
+            f"{route}\nprimitives executed: {used}")
 
 
-def trajectory_figure(run: RunFolder, env: Any, episode: dict[str, Any]) -> Any:
-    """The environment at the episode's start with its tracks and goal, or a :class:`ChimeError`."""
+def trajectory_figure(run: RunFolder, env: Any, episodes: list[dict[str, Any]]) -> Any:
+    """The environment at each episode's start with its tracks and goal, side by side."""
     if not isinstance(env, DrawableEnvironment):
         raise ChimeError(f"environment {type(env).__name__} cannot draw itself (it has no draw(ax, ...) method)")
-    env.set_state(episode["env_state"])
-    fig = new_figure(6.4, 6.9)
-    ax = fig.add_subplot(1, 1, 1)
-    goal = (episode["model"], episode["goal"])
-    if _accepts_goal(env.draw):
-        env.draw(ax, episode["observations"], title=None, goal=goal)
-    else:
-        env.draw(ax, episode["observations"], title=None)
-    ax.set_title(_title(run, episode), fontsize=9, loc="left")
-    handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(handles, labels, loc="lower right", fontsize=8, framealpha=0.9)
+    fig = new_figure(6.2 * len(episodes), 6.9)
+    axes = fig.subplots(1, len(episodes), squeeze=False)[0]
+    for ax, episode in zip(axes, episodes):
+        env.set_state(episode["env_state"])
+        goal = (episode["model"], episode["goal"])
+        if _accepts_goal(env.draw):
+            env.draw(ax, episode["observations"], title=None, goal=goal)
+        else:
+            env.draw(ax, episode["observations"], title=None)
+        ax.set_title(_title(run, episode), fontsize=9, loc="left")
+        handles, labels = ax.get_legend_handles_labels()
+        if handles:
+            ax.legend(handles, labels, loc="lower right", fontsize=8, framealpha=0.9)
     return fig

@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from chime_core.errors import did_you_mean
-from chime_core.interfaces import Environment
+from chime_core.interfaces import Environment, GroundTruth, TrueEdge
 from chime_core.spaces import Space
 
 __all__ = ["ArmEnvironment", "ArmParams", "hand_position", "link_lengths"]
@@ -120,6 +120,10 @@ class ArmEnvironment(Environment):
         hand = hand_position(self._angles, self.lengths)
         noise = self._rng.standard_normal(2)  # drawn even when noise is 0: same stream for any σ
         return np.clip(hand + self.params.noise * noise, -1.0, 1.0)
+
+    def ground_truth(self) -> GroundTruth:
+        """The one true model: the joints control the hand (optional capability, see chime_core.interfaces)."""
+        return GroundTruth(edges=(TrueEdge("hand", ("joints",)),))
 
     def get_state(self) -> dict:
         return {"angles": self._angles.copy(), "hand": self._hand.copy(), "rng": copy.deepcopy(self._rng)}

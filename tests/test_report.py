@@ -1,0 +1,374 @@
+"""Ground truth, hierarchy metrics and ``chime report`` on a real (tiny) run folder."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import pickle
+import struct
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from chime_core.engine.model import ContextRef, ModelStructure
+from chime_core.errors import ChimeError
+from chime_core.experiment.hierarchy_metrics import (
+    compare,
+    first_full_discovery,
+    history,
+    parse_label,
+    space_of,
+    structures_at,
+)
+from chime_core.interfaces import BenchmarkEnvironment, DrawableEnvironment, GroundTruth, TrueEdge, ground_truth_of
+from chime_core.registry import load_registry
+from chime_core.report import build_report
+from chime_core.report.command import HELP, configure_report, run_report
+from chime_core.report.graph import SpaceInfo, hierarchy_graph, layered_positions
+from chime_plugins_pymunk.environment import RoomEnvironment
+from chime_plugins_pymunk.params import RoomParams
+from chime_plugins_pymunk.scripted import push_commands
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def registry():
+    return load_registry()
+
+
+@pytest.fixture(scope="module")
+def truth() -> GroundTruth:
+    return RoomEnvironment(RoomParams(preset="paper")).ground_truth()
+
+
+def S(outcome, policy, *contexts, dims=None):  # noqa: N802 - reads like the paper's M(outcome <- policy)
+    return {"outcome": outcome, "policy": policy, "policy_dims": dims, "contexts": list(contexts)}
+
+
+EXACT = [
+    S("robot", "wheels", "robot[2]"),
+    S("object1", "robot", "obstacle", "robot"),
+    S("object2", "robot", "obstacle[0,1]", "robot"),
+    S("r_spots", "object2", "object2", "spot"),
+    S("object1_offset", "robot"),  # a legitimate extra
+]
+
+
+# --------------------------------------------------------------------------- ground truth
+
+
+def test_room_declares_its_ground_truth_and_can_draw(truth):
+    env = RoomEnvironment(RoomParams(preset="paper"))
+    assert isinstance(env, BenchmarkEnvironment) and isinstance(env, DrawableEnvironment)
+    assert [e.outcome for e in truth.edges] == ["robot", "object1", "object2", "r_spots"]
+    assert truth.edge("r_spots").policies == ("object1", "object2")
+    assert truth.edge("object1").contexts == ("obstacle",)
+    assert len(truth.distractors) == 9 + 94
+    assert {"distractor_0", "noise_0", "constant_46"} <= truth.distractors
+    assert not truth.distractors & truth.spaces()
+    assert ground_truth_of(RoomEnvironment()).distractors == frozenset()  # plain room: none
+    assert ground_truth_of(object()) is None
+
+
+def test_ground_truth_rejects_contradictions():
+    with pytest.raises(ValueError, match="more than one edge into a"):
+        GroundTruth(edges=(TrueEdge("a", ("p",)), TrueEdge("a", ("q",))))
+    with pytest.raises(ValueError, match="distractors: noise_1"):
+        GroundTruth(edges=(TrueEdge("a", ("p",), ("noise_1",)),), distractors={"noise_1"})
+    with pytest.raises(ValueError, match="no policy"):
+        TrueEdge("a", ())
+
+
+def test_arm_ground_truth_is_joints_to_hand():
+    arm = pytest.importorskip("chime_arm.environment")
+    truth = arm.ArmEnvironment().ground_truth()
+    assert compare([S("hand", "joints")], truth)["exact"]
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def test_labels_and_feature_names_parse():
+    assert space_of("robot[2]") == "robot" and space_of("obstacle[0,1]") == "obstacle" and space_of("spot") == "spot"
+    assert parse_label("object1 <- robot[0,1] | obstacle, robot[2]") == S(
+        "object1", "robot", "obstacle", "robot[2]", dims=[0, 1])
+    assert parse_label("robot <- wheels") == S("robot", "wheels")
+    with pytest.raises(ValueError, match="not a model label"):
+        parse_label("robot wheels")
+
+
+def test_exact_hierarchy(truth):
+    r = compare(EXACT, truth)
+    assert (r["recall"], r["precision"], r["context_recall"]) == (1.0, 1.0, 1.0)
+    assert r["exact"] and r["exact_contexts"]
+    assert r["extra"] == ["object1_offset"] and r["wrong"] == [] and r["distractors"] == []
+
+
+def test_missing_reward(truth):
+    r = compare(EXACT[:3] + EXACT[4:], truth)
+    assert r["recall"] == 0.75 and r["precision"] == 1.0
+    assert r["missing"] == ["r_spots"] and not r["exact"]
+
+
+def test_distractor_context_spoils_exactness_but_not_the_edges(truth):
+    tainted = [S("robot", "wheels", "noise_3"), *EXACT[1:]]
+    r = compare(tainted, truth)
+    assert r["distractors"] == ["noise_3"]
+    assert r["recall"] == 1.0 and r["precision"] == 1.0 and not r["exact"]
+
+
+def test_wrong_policy_and_model_on_a_distractor(truth):
+    r = compare([*EXACT[:1], S("object1", "object2_offset"), *EXACT[2:], S("noise_5", "distractor_2")], truth)
+    assert r["wrong"] == [("distractor_2", "noise_5"), ("object2_offset", "object1")]
+    assert r["recall"] == 0.75 and r["precision"] == pytest.approx(1 - 2 / 6)
+    assert r["missing"] == ["object1"] and set(r["distractors"]) == {"noise_5", "distractor_2"}
+
+
+def test_missing_context_is_reported_apart_from_the_edge(truth):
+    r = compare([S("robot", "wheels"), S("object1", "robot"), *EXACT[2:]], truth)
+    assert r["exact"] and not r["exact_contexts"]
+    assert r["context_recall"] == 0.75
+    assert next(e for e in r["edges"] if e["outcome"] == "object1")["missing_contexts"] == ["obstacle"]
+
+
+def test_accepts_model_structures_and_summary_records(truth):
+    structures = [ModelStructure("robot", "wheels", (ContextRef("robot", (2,)),))]
+    assert compare(structures, truth)["recall"] == 0.25
+    records = {"robot": {"structure": S("robot", "wheels"), "created_at": 600, "competence": 0.5}}
+    assert compare(records, truth)["recall"] == 0.25
+
+
+def _paper_run():
+    spec = importlib.util.spec_from_file_location("paper_run", ROOT / "benchmarks" / "paper_run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _as_hierarchy(structures):
+    models = {}
+    for s in structures:
+        contexts = tuple(ContextRef(space_of(c)) for c in s["contexts"])
+        models[s["outcome"]] = SimpleNamespace(structure=ModelStructure(s["outcome"], s["policy"], contexts))
+    return SimpleNamespace(models=models)
+
+
+def test_same_verdicts_as_the_paper_run_benchmark(truth):
+    paper_run = _paper_run()
+    rng = np.random.default_rng(7)
+    names = ["robot", "object1", "object2", "r_spots", "object1_offset", "obstacle", "spot", "noise_1", "constant_2"]
+    policies = ["wheels", "distractor_0", "robot", "object1", "object2", "object1_offset"]
+    cases = [EXACT, EXACT[:3], [S("robot", "wheels", "noise_3"), *EXACT[1:]]]
+    for _ in range(300):
+        outcomes = rng.choice(names, size=rng.integers(0, 7), replace=False)
+        case = []
+        for o in outcomes:
+            pol = [p for p in policies if p != o]
+            ctx = list(rng.choice(names + ["noise_2"], size=rng.integers(0, 3), replace=False))
+            case.append(S(str(o), str(rng.choice(pol)), *map(str, ctx)))
+        cases.append(case)
+    for case in cases:
+        ours, theirs = compare(case, truth), paper_run.compare(_as_hierarchy(case))
+        for key in ("recall", "precision", "distractors", "wrong", "exact"):
+            assert ours[key] == pytest.approx(theirs[key]) if isinstance(theirs[key], float) else ours[key] == theirs[key], (
+                key, case)
+
+
+def _event(it, action, label):
+    return {"iteration": it, "action": action, "outcome": label.split(" <- ")[0], "model": label,
+            "previous": None, "gain": 0.5, "previous_gain": None, "samples": 100}
+
+
+EVENTS = [
+    _event(600, "create", "robot <- wheels | robot"),
+    _event(600, "create", "object1_offset <- wheels"),
+    _event(1000, "create", "object1 <- object1_offset | object1"),
+    _event(1200, "swap_policy", "object1 <- robot | object1, robot"),
+    _event(1300, "create", "object2 <- robot | object2, robot"),
+    _event(1500, "create", "r_spots <- object1 | object1, spot"),
+    _event(1600, "add_context", "robot <- wheels | noise_4, robot"),
+    _event(1700, "remove_context", "robot <- wheels | robot"),
+]
+
+
+def test_history_and_first_full_discovery(truth):
+    h = history(EVENTS, truth)
+    assert [x["iteration"] for x in h] == [e["iteration"] for e in EVENTS]
+    assert [x["recall"] for x in h] == [0.25, 0.25, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]
+    assert h[2]["precision"] == pytest.approx(2 / 3)  # object1 through an offset: wrong
+    assert [x["exact"] for x in h] == [False] * 5 + [True, False, True]
+    assert first_full_discovery(EVENTS, truth) == 1500
+    assert first_full_discovery(EVENTS, truth, contexts=True) is None  # nobody looked at the obstacle
+    assert first_full_discovery(EVENTS[:5], truth) is None
+    assert structures_at(EVENTS, 1250)["object1"]["policy"] == "robot"
+    gone = [*EVENTS, {"iteration": 1800, "action": "remove_model", "outcome": "r_spots", "model": None}]
+    assert "r_spots" not in structures_at(gone) and not history(gone, truth)[-1]["exact"]
+
+
+def test_events_within_one_update_are_judged_together(truth):
+    events = [_event(600, "create", "robot <- wheels"), _event(600, "create", "object1 <- robot"),
+              _event(600, "create", "object2 <- robot"), _event(600, "create", "r_spots <- object2"),
+              _event(600, "create", "noise_1 <- distractor_0")]
+    assert first_full_discovery(events, truth) is None
+
+
+# --------------------------------------------------------------------------- graph layout
+
+
+def test_layers_follow_depth_and_distractors_show_only_when_used(truth):
+    structures = {s["outcome"]: s for s in [*EXACT, S("spot", "robot", "constant_3")]}
+    spaces = SpaceInfo(("wheels", "distractor_0"), ("robot", "object1", "object2", "r_spots", "spot", "constant_3"))
+    g = hierarchy_graph(structures, truth, spaces)
+    level = {n: d["level"] for n, d in g.nodes(data=True)}
+    assert level["wheels"] == 0 and level["robot"] == 1 and level["object1"] == 2 and level["r_spots"] == 3
+    assert g.nodes["constant_3"]["kind"] == "distractor" and "distractor_0" not in g
+    assert g.nodes["obstacle"]["kind"] == "context" and level["obstacle"] == 1  # just below its reader
+    assert g.edges["wheels", "robot", "policy"]["status"] == "true"
+    assert g.edges["robot", "object1_offset", "policy"]["status"] == "extra"
+    assert g.edges["obstacle", "object1", "context"]["status"] == "true"  # an expected context
+    pos = layered_positions(g)
+    assert pos == layered_positions(hierarchy_graph(structures, truth, spaces))  # no randomness
+    for lvl in set(level.values()):
+        xs = sorted(x for n, (x, y) in pos.items() if y == lvl)
+        assert all(b - a >= 1.0 for a, b in zip(xs, xs[1:]))  # boxes never overlap
+
+
+def test_missing_true_edges_become_nodes_and_dashed_edges(truth):
+    g = hierarchy_graph({"robot": S("robot", "wheels")}, truth)
+    assert g.nodes["r_spots"]["kind"] == "missing"
+    assert g.has_edge("robot", "object1", "missing") and g.has_edge("object2", "r_spots", "missing")
+    assert "true policy: robot" == g.nodes["object1"]["truth_note"]
+
+
+# --------------------------------------------------------------------------- report on a real run
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory, registry):
+    """A real 300-iteration run of a small room, plus test-bench files as the evaluation writes them."""
+    from chime_core.experiment.runner import run_from_spec
+    from chime_core.spec import validate_spec
+
+    data = {
+        "name": "tiny-room", "seed": 3, "iterations": 300,
+        "environment": {"type": "room", "preset": "plain", "distractor_primitives": 2, "noise_observables": 2,
+                        "constant_observables": 1, "reset_every": 0},
+        "inverse_model": {"type": "knn"}, "competence": {"type": "knn_gain"},
+        "planner": {"type": "straight_line"}, "interest": {"type": "sagg_riac"},
+        "learner": {"hierarchy": {"every": 25}}, "evaluation": {"every": 0},
+    }
+    folder = tmp_path_factory.mktemp("runs") / "tiny"
+    run_from_spec(validate_spec(data, registry), registry, folder, progress=False)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["models"], "the tiny run should discover some models"
+    # An evaluation record per 100 iterations and one recorded push of object 1 (the scripted pusher).
+    with open(folder / "evaluation.jsonl", "w") as f:
+        for it in (100, 200, 300):
+            models = {n: {"competence": 0.1 * it / 100, "goals": 5, "present": m["created_at"] <= it}
+                      for n, m in summary["models"].items()}
+            f.write(json.dumps({"iteration": it, "models": models, "mean": 0.05 * it / 100}) + "\n")
+    spec = json.loads((folder / "spec.json").read_text())
+    env = registry.build("environment", "room", spec["environment"])
+    start = env.get_state()
+    goal = np.array([60.0, 180.0])  # onto spot 1, as the room tests push it
+    commands = list(push_commands(env, 0, tuple(goal), max_steps=40))
+    env.set_state(start)
+    observations = [env.observe()] + [env.step("wheels", c) for c in commands]
+    obj = env.observation_slices()["object1"]
+    assert np.linalg.norm(observations[-1][obj] - observations[0][obj]) > 15.0  # a real push happened
+    episode = {"iteration": 300, "model": "object1", "goal": goal, "observations": np.array(observations),
+               "primitives": [("wheels", c) for c in commands], "env_state": start, "reached": True,
+               "competence": 0.9}
+    (folder / "evaluation").mkdir()
+    (folder / "evaluation" / "iter_000300_object1.pkl").write_bytes(pickle.dumps(episode))
+    return folder
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path.name} is not a PNG"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_report_writes_figures_and_summary(run_dir, registry):
+    report = build_report(run_dir, registry)
+    names = sorted(p.name for p in report.files)
+    assert names == ["competence.png", "hierarchy.png", "summary.md", "trajectory.png"], report.notes
+    for png in ("competence.png", "hierarchy.png", "trajectory.png"):
+        width, height = _png_size(run_dir / "report" / png)
+        assert 600 <= width <= 6000 and 400 <= height <= 4000, (png, width, height)
+        import matplotlib.image
+
+        pixels = matplotlib.image.imread(run_dir / "report" / png)
+        assert pixels[..., :3].std() > 0.05  # not blank
+    text = (run_dir / "report" / "summary.md").read_text()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    for name, model in summary["models"].items():
+        assert f"| {name} ← {model['structure']['policy']}" in text
+    assert "tiny-room" in text and "recall" in text and "![" in text
+    assert report.comparison is not None and 0.0 <= report.comparison["recall"] <= 1.0
+    assert not list((run_dir / "report").glob(".*.tmp"))  # atomic writes leave no temp files
+
+
+def test_report_command_prints_what_it_wrote(run_dir, registry, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    configure_report(parser)
+    args = parser.parse_args([str(run_dir), "-o", str(tmp_path / "out")])
+    assert run_report(args, SimpleNamespace(registry=registry)) == 0
+    out = capsys.readouterr().out
+    assert f"wrote {tmp_path / 'out' / 'summary.md'}" in out and "vs ground truth: recall" in out
+    assert "finished run" in HELP
+
+
+def test_report_without_registry_still_has_curves_and_graph(run_dir, tmp_path):
+    report = build_report(run_dir, None, tmp_path / "bare")
+    assert sorted(p.name for p in report.files) == ["competence.png", "hierarchy.png", "summary.md"]
+    assert "no ground truth" in report.notes[0]
+    assert "does not declare a ground-truth" in (tmp_path / "bare" / "summary.md").read_text()
+
+
+def test_training_competence_when_there_is_no_evaluation(run_dir, registry, tmp_path):
+    import shutil
+
+    copy = tmp_path / "noeval"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("evaluation*", "report"))
+    report = build_report(copy, registry)
+    assert any("no evaluation episodes" in n for n in report.notes)
+    assert (copy / "report" / "competence.png").exists()
+
+
+def test_a_broken_episode_costs_only_the_trajectory(run_dir, registry, tmp_path):
+    import shutil
+
+    copy = tmp_path / "broken"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("report"))
+    (copy / "evaluation" / "iter_000300_object1.pkl").write_bytes(b"not a pickle")
+    report = build_report(copy, registry)
+    assert any("iter_000300_object1.pkl" in n for n in report.notes)
+    assert (copy / "report" / "hierarchy.png").exists() and not (copy / "report" / "trajectory.png").exists()
+
+
+def test_bad_folders_give_clear_errors(tmp_path, run_dir):
+    with pytest.raises(ChimeError, match=r"run folder .*nowhere does not exist"):
+        build_report(tmp_path / "nowhere")
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(ChimeError, match="is a file, not a run folder"):
+        build_report(tmp_path / "file.txt")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ChimeError, match="not a run folder: no spec.json"):
+        build_report(tmp_path / "empty")
+    unfinished = tmp_path / "unfinished"
+    unfinished.mkdir()
+    (unfinished / "spec.json").write_text((run_dir / "spec.json").read_text())
+    with pytest.raises(ChimeError, match="unfinished: no summary.json"):
+        build_report(unfinished)
+    (unfinished / "summary.json").write_text("{not json")
+    with pytest.raises(ChimeError, match="summary.json: the run summary is not valid JSON"):
+        build_report(unfinished)
+    (unfinished / "summary.json").write_text("{}")
+    with pytest.raises(ChimeError, match="lacks 'iterations'"):
+        build_report(unfinished)
