@@ -65,6 +65,13 @@ class KnnParams(BaseModel):
         ge=0.0,
         description="Weight of the context dimensions in neighbour distances (0: ignore the context).",
     )
+    inverse_context_weight: float | None = Field(
+        None,
+        ge=0.0,
+        description="Weight of the context in inverse look-ups only (default: context_weight). Below 1 the "
+        "inverse prefers examples that achieved the wanted outcome elsewhere, whose context the engine then "
+        "reaches first (context planning); forward predictions keep context_weight.",
+    )
     mode: Literal["nearest", "local_linear"] = Field(
         "local_linear",
         description="'nearest': the policy of the nearest example; 'local_linear': a locally weighted "
@@ -160,7 +167,7 @@ class KnnInverseModel(InverseModel):
         return self._nearest(goal, context, k)
 
     def _nearest(self, goal: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        return self._inverse_index.query_one(np.concatenate([goal, self.params.context_weight * context]), k)
+        return self._inverse_index.query_one(np.concatenate([goal, self._inverse_weight * context]), k)
 
     def predict(self, goal: np.ndarray, context: np.ndarray) -> Prediction:
         self._require_data("predict")
@@ -213,8 +220,13 @@ class KnnInverseModel(InverseModel):
     def _fit_size(self, k: int) -> int:
         return max(int(k), self.policy_dim + self.context_dim + 2)
 
+    @property
+    def _inverse_weight(self) -> float:
+        w = self.params.inverse_context_weight
+        return self.params.context_weight if w is None else w
+
     def _inverse_keys(self, outcomes: np.ndarray, contexts: np.ndarray) -> np.ndarray:
-        return np.concatenate([outcomes, self.params.context_weight * contexts], axis=1)
+        return np.concatenate([outcomes, self._inverse_weight * contexts], axis=1)
 
     def _forward_keys(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         return np.concatenate([policies, self.params.context_weight * contexts], axis=1)

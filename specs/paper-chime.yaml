@@ -10,6 +10,7 @@ inverse_model:
   type: knn
   k: 5
   mode: nearest
+  inverse_context_weight: 0.2  # pick examples by what they achieved; context planning reaches their context
 competence:
   type: knn_gain
 planner:

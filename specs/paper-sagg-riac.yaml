@@ -10,6 +10,7 @@ inverse_model:
   type: knn
   k: 5
   mode: nearest
+  inverse_context_weight: 0.2
 competence:
   type: knn_gain
 planner:

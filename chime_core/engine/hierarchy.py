@@ -110,6 +110,8 @@ class HierarchyUpdater:
         self.rng = rng
         self._screen: dict[tuple[str, str], tuple[int, float]] = {}
         self._refine_turn = 0
+        self._decision_seed: int | None = None  # set while candidates of one decision are compared
+        self._unsettled: set[str] = set()  # models changed at their last refinement: refined again first
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
         self._moved_upto = 0
 
@@ -140,8 +142,11 @@ class HierarchyUpdater:
         rows = model_rows(structure, dataset)
         if len(rows) < 10:
             return -1.0, len(rows), 0
+        # Common random numbers: candidates compared in one decision see the same
+        # subsample, so their difference is not drowned in subsampling noise.
+        rng = self.rng if self._decision_seed is None else np.random.default_rng(self._decision_seed)
         moved = np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD
-        rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, self.rng)
+        rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, rng)
         policies, outcomes, contexts = model_arrays(structure, dataset, rows)
         n_events = int((np.linalg.norm(outcomes, axis=1) > EVENT_THRESHOLD).sum())
         if permute is not None:
@@ -149,10 +154,10 @@ class HierarchyUpdater:
             start = sum(c.width(dataset.layout) for c in structure.contexts[:permute])
             stop = start + ref.width(dataset.layout)
             contexts = contexts.copy()
-            contexts[:, start:stop] = contexts[self.rng.permutation(len(rows)), start:stop]
+            contexts[:, start:stop] = contexts[rng.permutation(len(rows)), start:stop]
         if permute_policy:
-            policies = policies[self.rng.permutation(len(rows))]
-        gain = self.competence.data_competence(outcomes, policies, contexts, self.rng)
+            policies = policies[rng.permutation(len(rows))]
+        gain = self.competence.data_competence(outcomes, policies, contexts, rng)
         return float(gain), len(rows), n_events
 
     def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
@@ -193,7 +198,10 @@ class HierarchyUpdater:
                     rare.append(moved)
             rows = enriched_subsample(rows_all, rare, self.config.screen_samples, self.rng)
             feat = dataset.feature(feature, rows)
-            scores = distance_correlations(feat, [dataset.deltas(o, rows) for o in stale])
+            deltas_o = [dataset.deltas(o, rows) for o in stale]
+            # a policy may act through some of its dimensions: screen each way, keep the best
+            scores = np.max([distance_correlations(feat if dims is None else feat[:, list(dims)], deltas_o)
+                             for dims in self.policy_options(feature, dataset)], axis=0)
             for o, s in zip(stale, scores):
                 self._screen[(o, feature)] = (n, float(s))
         return {o: self._screen[(o, feature)][1] for o in outcomes if (o, feature) in self._screen}
@@ -232,6 +240,7 @@ class HierarchyUpdater:
                     passing.setdefault(outcome, []).append(feature)
         events = []
         for outcome, features in sorted(passing.items()):
+            self._decision_seed = int(self.rng.integers(2**63))
             scored = []
             for feature in features:
                 for dims in self.policy_options(feature, dataset):
@@ -241,6 +250,8 @@ class HierarchyUpdater:
                     gain, n_rows, n_events = self.evaluate(structure, dataset)
                     if self.accepts(gain, n_rows, n_events):
                         scored.append((structure, gain, n_rows))
+            if scored:
+                scored += self._with_best_context(scored, dataset, hierarchy)
             best = self._parsimonious(scored, hierarchy)
             if best is not None:
                 # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
@@ -248,11 +259,43 @@ class HierarchyUpdater:
                 null, _, _ = self.evaluate(best[0], dataset, permute_policy=True)
                 if best[1] - max(null, 0.0) < max(self.config.beta, 1.7 / np.sqrt(max(best[2], 1))):
                     best = None
+            self._decision_seed = None
             if best is not None:
                 hierarchy.models[outcome] = build(best[0], iteration)
                 hierarchy.gains[outcome] = best[1]
+                self._unsettled.add(outcome)
                 events.append(HierarchyEvent(iteration, "create", outcome, best[0].label, None, best[1], None, best[2]))
         return events
+
+    def _with_best_context(self, scored, dataset: Dataset, hierarchy: Hierarchy, top: int = 5):
+        """The best candidate of each of the few best policy spaces, with the one extra context
+        space that helps it most.
+
+        Which policy explains an outcome best depends on what the model looks
+        at: with absolute positions as context the robot's motion predicts a
+        push poorly, with the object's offset from the robot it predicts it
+        well. Judging policies on their best single context, not only on the
+        default one, keeps a proxy from winning by the choice of context.
+        """
+        refs = [ContextRef(name) for name in self.stateful_observables(dataset)]
+        extra = []
+        per_policy: dict[str, tuple] = {}
+        for cand in sorted(scored, key=lambda c: -c[1]):
+            per_policy.setdefault(cand[0].policy, cand)  # the best way to use each policy space
+        for structure, gain, _ in list(per_policy.values())[:top]:
+            best = None
+            for ref in refs:
+                if ref in structure.contexts:
+                    continue
+                cand = structure.with_contexts((*structure.contexts, ref))
+                if not hierarchy.acyclic_with(cand):
+                    continue
+                g, n_rows, n_events = self.evaluate(cand, dataset)
+                if g > gain + self.config.epsilon and self.accepts(g, n_rows, n_events) and (best is None or g > best[1]):
+                    best = (cand, g, n_rows)
+            if best is not None:
+                extra.append(best)
+        return extra
 
     def _parsimonious(self, scored, hierarchy: Hierarchy):
         """Among candidates within ε of the best gain, the one whose policy is closest to the primitives.
@@ -264,7 +307,7 @@ class HierarchyUpdater:
         if not scored:
             return None
         top = max(g for _, g, _ in scored)
-        near = [c for c in scored if c[1] >= top - self.config.epsilon]
+        near = [c for c in scored if c[1] >= top - self._deeper_margin(top)]
         return min(near, key=lambda c: (*hierarchy.parsimony_key(c[0].policy), -c[1]))
 
     # -- refinement -----------------------------------------------------------------------
@@ -310,11 +353,36 @@ class HierarchyUpdater:
             contexts.append(ContextRef(feature))
         return current.with_policy(feature, dims).with_contexts(tuple(contexts))
 
+    def _swap_candidates(self, current: ModelStructure, feature: str, dims, dataset: Dataset) -> list[ModelStructure]:
+        """The swap as a new model would have it, and without the new policy's own value as context
+        (a model that already looks at the object's offset needs no absolute robot position)."""
+        full = self._swapped(current, feature, dataset, dims)
+        lean = full.with_contexts(tuple(c for c in full.contexts if c.space != feature or c in current.contexts))
+        return [full] if lean == full or not lean.contexts else [full, lean]
+
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
-        outcomes = sorted(hierarchy.models)
-        outcome = outcomes[self._refine_turn % len(outcomes)]
-        self._refine_turn += 1
+        self._unsettled &= set(hierarchy.models)
+        if self._unsettled:  # a model that just changed is refined again until it settles
+            outcome = sorted(self._unsettled)[0]
+        else:
+            outcomes = sorted(hierarchy.models)
+            outcome = outcomes[self._refine_turn % len(outcomes)]
+            self._refine_turn += 1
         model = hierarchy.models[outcome]
+        current = model.structure
+        self._decision_seed = int(self.rng.integers(2**63))
+        try:
+            return self._refine_model(iteration, dataset, hierarchy, build, outcome, model)
+        finally:
+            self._decision_seed = None
+
+    def _deeper_margin(self, base: float) -> float:
+        """What a policy further from the primitives must add: ε, or 10 % of the gain when larger.
+        A proxy (another object's offset, which moves exactly as the robot) explains an outcome
+        about as well as the true parent; noise alone must not promote it."""
+        return max(self.config.epsilon, 0.1 * abs(base))
+
+    def _refine_model(self, iteration, dataset, hierarchy, build, outcome, model) -> list[HierarchyEvent]:
         current = model.structure
         base, n_rows, _ = self.evaluate(current, dataset)
         eps = self.config.epsilon
@@ -350,17 +418,20 @@ class HierarchyUpdater:
                 for dims in self.policy_options(feature, dataset):
                     if (feature, dims) == (current.policy, current.policy_dims):
                         continue
-                    cand = self._swapped(current, feature, dataset, dims)
-                    if not hierarchy.acyclic_with(cand):
-                        break
-                    gain, rows_c, events_c = self.evaluate(cand, dataset)
-                    simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
-                    needed = base - eps / 2 if simpler else base + eps
-                    if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
-                        best = (cand, gain, "swap_policy")
+                    for cand in self._swap_candidates(current, feature, dims, dataset):
+                        if not hierarchy.acyclic_with(cand):
+                            break
+                        gain, rows_c, events_c = self.evaluate(cand, dataset)
+                        simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
+                        deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
+                        needed = base - eps / 2 if simpler else base + (self._deeper_margin(base) if deeper else eps)
+                        if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
+                            best = (cand, gain, "swap_policy")
         hierarchy.gains[outcome] = base
         if best is None:
+            self._unsettled.discard(outcome)
             return []
+        self._unsettled.add(outcome)
         cand, gain, action = best
         hierarchy.models[outcome] = build(cand, model.created_at, previous=model)
         hierarchy.gains[outcome] = gain
