@@ -47,7 +47,8 @@ def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) ->
     except ChimeError as exc:
         notes.append(f"could not rebuild the environment ({exc}): no ground truth and no trajectory")
     except Exception as exc:  # a plugin's own failure must not cost the rest of the report
-        notes.append(f"building the environment failed ({type(exc).__name__}: {exc}): no ground truth and no trajectory")
+        notes.append(f"building the environment failed ({type(exc).__name__}: {exc}): "
+                     "no ground truth and no trajectory")
     return None
 
 
@@ -78,7 +79,8 @@ def _trajectory(run: RunFolder, env: Any, save: Any, notes: list[str]) -> None:
 
 
 def build_report(run_dir: str | Path, registry: Registry | None = None, output: str | Path | None = None) -> Report:
-    """Read the finished run in ``run_dir``; write PNGs and ``summary.md`` to ``output`` (default ``run_dir/report``)."""
+    """Read the finished run in ``run_dir``; write PNGs and ``summary.md`` to ``output``
+    (default ``run_dir/report``)."""
     run = load_run(run_dir)
     report = Report(Path(output) if output is not None else run.path / "report")
     notes = report.notes

@@ -125,6 +125,7 @@ def _draw_events(ax: Any, run: RunFolder, names: list[str], colours: dict[str, s
 
 def _draw_discovery(ax: Any, run: RunFolder, history: list[dict], discovery: int | None) -> None:
     end = int(run.summary["iterations"])
+    history = list({h["iteration"]: h for h in history}.values())  # the state after each update, not within it
     it = [0] + [h["iteration"] for h in history] + [end]
     for key, colour, style, lw, label in (("recall", "#2ca02c", "-", 2.8, "recall (true edges found)"),
                                           ("context_recall", "#1f77b4", "--", 1.4, "recall with contexts"),
@@ -158,7 +159,7 @@ def competence_figure(run: RunFolder, colours: dict[str, str], history: list[dic
     if history is not None:
         _draw_discovery(axes[2], run, history, discovery)
     end = max(int(run.summary["iterations"]), int(series.iterations.max()) if len(series.iterations) else 1)
-    axes[0].set_xlim(0, end)
+    axes[0].set_xlim(0, end * 1.015)  # room for the last evaluation's marker
     if series.source == "evaluation":
         axes[0].set_title("Test-bench competence per model", fontsize=11, loc="left")
     else:

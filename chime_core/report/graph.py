@@ -132,7 +132,8 @@ def _policy_parents(g: nx.MultiDiGraph) -> dict[str, str]:
 
 
 def _levels(g: nx.MultiDiGraph) -> dict[str, int]:
-    """Primitives 0; a modelled space 1 + its policy's level; a space seen only as context just below its first reader."""
+    """Primitives 0; a modelled space 1 + its policy's level; a space seen only as context
+    one layer below the lowest model that reads it."""
     parent = _policy_parents(g)
     levels: dict[str, int] = {}
 
@@ -264,7 +265,8 @@ def _draw_nodes(ax: Any, g: nx.MultiDiGraph, pos: dict) -> dict:
                              facecolor=face, edgecolor=edge, lw=1.3, linestyle=ls, zorder=3)
         ax.add_patch(box)
         boxes[name] = box
-        lines = [(t, c) for t, c in ((data.get("note"), "0.3"), (data.get("truth_note"), data.get("truth_colour", "#b01c1c"))) if t]
+        notes = ((data.get("note"), "0.3"), (data.get("truth_note"), data.get("truth_colour", "#b01c1c")))
+        lines = [(text, colour) for text, colour in notes if text]
         label = name + (" (missing)" if data["kind"] == "missing" else "")
         top = y + 0.06 * len(lines)
         ax.text(x, top, label, ha="center", va="center", fontsize=9.5, zorder=4,
@@ -323,7 +325,8 @@ def _legend(ax: Any, truth: GroundTruth | None, notes: bool) -> None:
         Line2D([], [], marker="s", ls="none", ms=10, mfc="white", mec="0.45", label="observed only (context)"),
     ]
     if notes:
-        handles.append(Line2D([], [], ls="none", label="test / train: competence on the test\nbench / on its own recent goals"))
+        handles.append(Line2D([], [], ls="none",
+                              label="test / train: competence on the test\nbench / on its own recent goals"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
 
 

@@ -25,7 +25,9 @@ def new_figure(width: float, height: float) -> Any:
     try:
         from matplotlib.figure import Figure
     except ImportError:
-        raise ChimeError("`chime report` draws with matplotlib, which is not installed: pip install 'chime[plot]'") from None
+        raise ChimeError(
+            "`chime report` draws with matplotlib, which is not installed: pip install 'chime[plot]'"
+        ) from None
     return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
 
 
