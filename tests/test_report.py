@@ -174,8 +174,8 @@ def test_same_verdicts_as_the_paper_run_benchmark(truth):
     for case in cases:
         ours, theirs = compare(case, truth), paper_run.compare(_as_hierarchy(case))
         for key in ("recall", "precision", "distractors", "wrong", "exact"):
-            assert ours[key] == pytest.approx(theirs[key]) if isinstance(theirs[key], float) else ours[key] == theirs[key], (
-                key, case)
+            expected = pytest.approx(theirs[key]) if isinstance(theirs[key], float) else theirs[key]
+            assert ours[key] == expected, (key, case)
 
 
 def _event(it, action, label):
