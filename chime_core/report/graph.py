@@ -167,7 +167,8 @@ def layered_positions(g: nx.MultiDiGraph) -> dict[str, tuple[float, float]]:
     children: dict[str, list[str]] = {}
     for child, p in parent.items():
         children.setdefault(p, []).append(child)
-    roots = sorted((n for n in g if n not in parent or parent[n] not in g),
+    loose = {n for n in g if n not in parent and n not in children and g.nodes[n]["kind"] != "primitive"}
+    roots = sorted((n for n in g if (n not in parent or parent[n] not in g) and n not in loose),
                    key=lambda n: (g.nodes[n]["kind"] != "primitive", g.nodes[n]["level"], n))
     x: dict[str, float] = {}
     slot = [0.0]
@@ -185,8 +186,15 @@ def layered_positions(g: nx.MultiDiGraph) -> dict[str, tuple[float, float]]:
     for root in roots:
         place(root, frozenset())
     for name in sorted(g):  # anything left (a cycle, which the engine forbids): on the right
-        if name not in x:
+        if name not in x and name not in loose:
             place(name, frozenset())
+    for name in sorted(loose):  # spaces only looked at: in the free spot nearest to the models reading them
+        readers = [x[v] for v in g.successors(name) if v in x] or [0.0]
+        target = sum(readers) / len(readers)
+        taken = [x[n] for n in x if g.nodes[n]["level"] == g.nodes[name]["level"]]
+        spots = [target] + [t + d for t in taken for d in (-1.0, 1.0)]
+        free = [c for c in spots if all(abs(c - t) >= 1.0 - 1e-9 for t in taken)]
+        x[name] = min(free, key=lambda c: (abs(c - target), c))
     mid = (min(x.values()) + max(x.values())) / 2 if x else 0.0
     return {n: (x[n] - mid, float(g.nodes[n]["level"])) for n in g}
 
@@ -296,13 +304,14 @@ def _draw_edges(ax: Any, g: nx.MultiDiGraph, pos: dict, boxes: dict) -> None:
                 _arrow(ax, boxes, u, v, pos, rad=rad, colour=EDGE_COLOURS[MISSING], lw=1.6, style="dashed",
                        head=12, zorder=2)
         else:
-            rad, _ = _route(ax, pos, extents, u, v,
-                            tuple(sign * r for r in (0.2, -0.2, 0.35, -0.35, 0.5, -0.5, 0.7, -0.7, 1.0, -1.0)))
+            parallel = g.has_edge(u, v, "policy") or g.has_edge(u, v, "missing")  # keep off a straight arrow
+            bends = (0.2, -0.2) + (() if parallel else (0.0,)) + (0.35, -0.35, 0.5, -0.5, 0.7, -0.7, 1.0, -1.0)
+            rad, _ = _route(ax, pos, extents, u, v, tuple(sign * r for r in bends))
             colour = "0.55" if d["status"] == UNJUDGED else EDGE_COLOURS[d["status"]]
             _arrow(ax, boxes, u, v, pos, rad=rad, colour=colour, lw=1.0, style="dotted", head=8, zorder=1)
 
 
-def _legend(ax: Any, truth: GroundTruth | None, notes: bool) -> None:
+def _legend(ax: Any, truth: GroundTruth | None, notes: bool, distractors: bool) -> None:
     from matplotlib.lines import Line2D
 
     context = Line2D([], [], color="0.55", lw=1.1, ls=":", label="context")
@@ -324,6 +333,9 @@ def _legend(ax: Any, truth: GroundTruth | None, notes: bool) -> None:
                label="controlled space (has a model)"),
         Line2D([], [], marker="s", ls="none", ms=10, mfc="white", mec="0.45", label="observed only (context)"),
     ]
+    if distractors:
+        handles.append(Line2D([], [], marker="s", ls="none", ms=10, mfc=NODE_STYLE["distractor"][0],
+                              mec=NODE_STYLE["distractor"][1], label="distractor space (nothing may use it)"))
     if notes:
         handles.append(Line2D([], [], ls="none",
                               label="test / train: competence on the test\nbench / on its own recent goals"))
@@ -352,7 +364,7 @@ def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = No
     ax.set_xlim(left, right)
     ax.set_ylim(bottom, n_levels - 1 + 0.6)
     ax.axis("off")
-    _legend(ax, truth, bool(node_notes))
+    _legend(ax, truth, bool(node_notes), any(d["kind"] == "distractor" for _, d in g.nodes(data=True)))
     ax.set_title(title or "Discovered hierarchy", fontsize=11, loc="left")
     fig.draw_without_rendering()  # settle the layout, then freeze it: arrows are routed in display space
     fig.set_layout_engine("none")
