@@ -25,6 +25,8 @@ from chime_core import __version__
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_json_atomic, write_text_atomic
 from chime_core.registry import KINDS, Registry, load_registry
+from chime_core.report.command import HELP as _REPORT_HELP
+from chime_core.report.command import configure_report, run_report
 from chime_core.spec import RunSpec, load_spec, resolved_spec_dict, spec_json_schema
 
 __all__ = ["COMMANDS", "Command", "Context", "add_spec_arguments", "build_parser", "main"]
@@ -167,11 +169,15 @@ def _run_run(args: argparse.Namespace, context: Context) -> int:
 
 def _print_hierarchy(summary: dict) -> None:
     print(f"discovered hierarchy after {summary['iterations']} iterations ({summary['wall_s']:.0f} s):")
+    tested = (summary.get("evaluation") or {}).get("models", {})
     for model in summary["models"].values():
         s = model["structure"]
+        dims = s.get("policy_dims")
+        policy = s["policy"] if dims is None else f"{s['policy']}[{','.join(map(str, dims))}]"
         ctx = f"  (context: {', '.join(s['contexts'])})" if s["contexts"] else ""
-        print(f"  {s['policy']:>16s} -> {s['outcome']:<16s} created at {model['created_at']:>5d}, "
-              f"competence {model['competence']:.2f}{ctx}")
+        test = tested.get(s["outcome"])
+        score = f"test competence {test['competence']:.2f}" if test else f"competence {model['competence']:.2f}"
+        print(f"  {policy:>16s} -> {s['outcome']:<16s} created at {model['created_at']:>5d}, {score}{ctx}")
     if not summary["models"]:
         print("  (no model yet)")
 
@@ -265,6 +271,7 @@ COMMANDS: dict[str, Command] = {
     "validate": Command("check a spec file without running it", _configure_validate, _run_validate),
     "schema": Command("print the JSON Schema of specs for the installed plugins", _configure_schema, _run_schema),
     "run": Command("run a spec", _configure_run, _run_run),
+    "report": Command(_REPORT_HELP, configure_report, run_report),
     "resume": Command("continue an interrupted run from its last checkpoint", _configure_resume, _run_resume),
     "ablate": Command("run variants x seeds of a spec and summarise them", _configure_ablate, _run_ablate),
 }

@@ -121,6 +121,7 @@ class Executor:
         budget: int | None = None,
         weights: np.ndarray | None = None,
         depth: int = 0,
+        tolerance: float | None = None,
     ) -> PursuitResult:
         """Reach absolute normalised ``target`` of ``model.outcome`` (closed loop).
 
@@ -133,12 +134,13 @@ class Executor:
         w = np.ones(dim) if weights is None else np.asarray(weights, float)
         mask = w >= 0.5
         budget = self.config.step_budget if budget is None else budget
+        tol = self.config.tolerance if tolerance is None else tolerance
         steps = 0
         self.jumped = False
         while steps < budget and self.budget > 0:
             current = self.value_of(name)
             remaining = self.layout.wrap(target - current, name)
-            if np.linalg.norm(remaining[mask]) <= self.config.tolerance:
+            if np.linalg.norm(remaining[mask]) <= tol:
                 break
             wanted = self._first_step(model, current, target, remaining)
             wanted = np.where(mask, wanted, 0.0)
@@ -150,7 +152,7 @@ class Executor:
         end = self.last_after_unit[self.layout.by_name[name].columns].copy() if self.jumped else self.value_of(name)
         reached = self.layout.wrap(end - start, name)
         goal = self.layout.wrap(target - start, name)
-        ok = bool(np.linalg.norm(self.layout.wrap(target - end, name)[mask]) <= self.config.tolerance)
+        ok = bool(np.linalg.norm(self.layout.wrap(target - end, name)[mask]) <= tol)
         return PursuitResult(start, end, goal, reached, steps, ok)
 
     def _first_step(self, model: LearnedModel, current, target, remaining) -> np.ndarray:
@@ -228,7 +230,9 @@ class Executor:
                 full[d] = current[j] + gap[j]
                 weights[d] = 1.0
             budget = min(self.config.context_budget, self.budget)
-            result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1)
+            # reached when within half the gap worth reaching: a push needs the pose it was made from
+            result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1,
+                                 tolerance=self.config.context_tolerance / 2)
             spent += result.steps
             if self.jumped or self.budget <= 0:
                 break

@@ -3,6 +3,8 @@
 The run folder holds ``spec.json`` (the resolved spec), ``metrics.jsonl``
 (one line every report interval), ``events.jsonl`` (every hierarchy change),
 ``hierarchy/iter_NNNNNN.json`` (node-link snapshots after each change),
+``evaluation.jsonl`` and ``evaluation/iter_NNNNNN_<model>.pkl`` (testbench
+scores and one recorded episode per model, every ``evaluation.every``),
 ``checkpoint.pkl`` (every ``checkpoint_every`` iterations, removed when the
 run finishes), ``dataset.npz`` and ``summary.json``. Every file is written
 atomically or appended line by line, so an interrupted run never leaves a
@@ -18,6 +20,7 @@ resumed run writes the same records as an uninterrupted one.
 from __future__ import annotations
 
 import io
+import pickle
 import time
 from pathlib import Path
 from typing import Any
@@ -78,7 +81,17 @@ class _Recorder:
     def attach(self, learner: Learner) -> Learner:
         self.learner = learner
         learner.on_event = self.on_event
+        learner.on_evaluation = self.on_evaluation
         return learner
+
+    def on_evaluation(self, record: dict, episodes: list) -> None:
+        """A testbench score: one line of ``evaluation.jsonl``, one recorded episode per model."""
+        append_jsonl(self.run_dir / "evaluation.jsonl", record, fsync=False)
+        folder = self.run_dir / "evaluation"
+        folder.mkdir(exist_ok=True)
+        for episode in episodes:
+            data = pickle.dumps(episode.as_dict(record["iteration"]), protocol=pickle.HIGHEST_PROTOCOL)
+            write_bytes_atomic(folder / f"iter_{record['iteration']:06d}_{episode.outcome}.pkl", data)
 
     def on_event(self, event: HierarchyEvent) -> None:
         append_jsonl(self.run_dir / "events.jsonl", event.as_dict(), fsync=False)
@@ -120,6 +133,7 @@ def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, pr
         "models": learner.metrics()["models"],
         "events": [e.as_dict() for e in learner.events],
         "hierarchy": learner.hierarchy.node_link(),
+        "evaluation": learner.evaluations[-1] if learner.evaluations else None,
     }
     write_json_atomic(run_dir / "summary.json", summary)
     (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is finished: the summary replaces it
