@@ -78,8 +78,8 @@ class Hierarchy:
         g = nx.DiGraph()
         for s in structures if structures is not None else self.structures():
             g.add_edge(s.policy, s.outcome, role="policy", model=s.label)
-            for c in s.contexts:
-                if c.space != s.outcome:
+            for c in s.contexts:  # a policy's own value as context must not relabel the policy edge
+                if c.space != s.outcome and not g.has_edge(c.space, s.outcome):
                     g.add_edge(c.space, s.outcome, role="context", model=s.label)
         return g
 
@@ -338,7 +338,11 @@ class HierarchyUpdater:
             if dim > 1:
                 refs.extend(ContextRef(name, (d,)) for d in range(dim))
         have = set(structure.contexts)
-        return [r for r in refs if r not in have and not any(c.space == r.space and c.dims is None for c in have)]
+
+        def overlaps(a: ContextRef, b: ContextRef) -> bool:
+            return a.space == b.space and (a.dims is None or b.dims is None or bool(set(a.dims) & set(b.dims)))
+
+        return [r for r in refs if not any(overlaps(r, c) for c in have)]
 
     @staticmethod
     def _swapped(
