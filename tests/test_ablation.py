@@ -191,7 +191,8 @@ def test_a_changed_ablation_does_not_mix_with_old_runs(local_ablation, registry,
                                                                        "overrides: [iterations=130]"))
     status = main(["ablate", str(changed), "-o", str(folder / "out")], registry_factory=lambda: registry)
     assert status == 2
-    assert "holds a run of another spec (differs in: iterations)" in capsys.readouterr().err
+    assert "holds a run of another spec (iterations: 120 there, 130 now); the ablation file or a default changed" \
+        in capsys.readouterr().err
 
 
 def test_summary_only_rebuilds_the_summary_from_finished_runs(local_ablation, registry):
@@ -275,3 +276,36 @@ def test_bootstrap_interval_is_seeded_and_narrows_with_more_seeds():
     few = bootstrap_ci(values[:5], np.random.default_rng(3))
     assert few[1] - few[0] > a[1] - a[0]
     assert bootstrap_ci([0.3], np.random.default_rng(0)) == (0.3, 0.3)
+
+
+def test_an_interrupted_ablation_keeps_finished_runs_and_resumes_the_others(tmp_path, registry, monkeypatch, capsys):
+    import chime_core.experiment.runner as runner
+
+    path = _write(tmp_path, "base: base.yaml\nseeds: [1, 2]\nvariants: {chime: []}\n")
+    real = runner.checkpoint_and_reload
+
+    def interrupt_second_run(run_dir, *args, **kwargs):
+        learner = real(run_dir, *args, **kwargs)
+        if Path(run_dir).name == "seed1":
+            raise KeyboardInterrupt  # Ctrl-C in the middle of the second run, after its first checkpoint
+        return learner
+
+    monkeypatch.setattr(runner, "checkpoint_and_reload", interrupt_second_run)
+    argv = ["ablate", str(path), "-o", str(tmp_path / "out"), "--executor", "serial"]
+    assert main(argv, registry_factory=lambda: registry) == 130
+    first = tmp_path / "out" / "runs" / "chime" / "seed0" / "summary.json"
+    stamp = first.stat().st_mtime_ns
+    assert not (tmp_path / "out" / "runs" / "chime" / "seed1" / "summary.json").exists()
+    monkeypatch.setattr(runner, "checkpoint_and_reload", real)
+    capsys.readouterr()
+    assert main(argv, registry_factory=lambda: registry) == 0
+    err = capsys.readouterr().err
+    assert "skipping 1 finished run" in err and "chime/seed1  (" in err and "resumed from iteration 50" in err
+    assert first.stat().st_mtime_ns == stamp
+
+
+def test_the_shipped_ablation_specs_validate(registry, tmp_path):
+    for path in sorted((Path(__file__).resolve().parents[1] / "specs" / "ablations").glob("*.yaml")):
+        ablation, base, _ = load_ablation(path)
+        jobs = expand(ablation, base, registry, tmp_path)
+        assert {j.variant for j in jobs} == set(ablation.variants), path

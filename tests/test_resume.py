@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -28,7 +29,8 @@ from chime_core.registry import load_registry
 REPO = Path(__file__).resolve().parents[1]
 
 # The plain room, small hierarchy interval: models appear within ~100 iterations,
-# so checkpoints carry a real hierarchy (inverse models, interest trees).
+# so checkpoints carry a real hierarchy (inverse models, interest trees); the
+# testbench runs at 0, 150, 300 and 400 (evaluation.jsonl, evaluation/).
 TINY = """\
 name: tiny
 seed: 3
@@ -37,7 +39,7 @@ checkpoint_every: 100
 environment: {type: room, preset: plain}
 learner:
   hierarchy: {every: 20}
-evaluation: {every: 0}
+evaluation: {every: 150, goals: 3}
 """
 
 
@@ -68,8 +70,9 @@ def _records(path: Path) -> list[dict]:
 
 def assert_same_run(a: Path, b: Path) -> None:
     """Everything but wall-clock fields is identical."""
-    for name in ("metrics.jsonl", "events.jsonl"):
+    for name in ("metrics.jsonl", "events.jsonl", "evaluation.jsonl"):
         assert _records(a / name) == _records(b / name), name
+    assert [r["iteration"] for r in _records(a / "evaluation.jsonl")] == [0, 150, 300, 400]
     sa, sb = json.loads((a / "summary.json").read_text()), json.loads((b / "summary.json").read_text())
     sa.pop("wall_s"), sb.pop("wall_s")
     assert sa == sb
@@ -78,10 +81,29 @@ def assert_same_run(a: Path, b: Path) -> None:
     assert sorted(da) == sorted(db)
     for key in da:
         np.testing.assert_array_equal(da[key], db[key], err_msg=key)
-    snaps_a, snaps_b = sorted((a / "hierarchy").iterdir()), sorted((b / "hierarchy").iterdir())
-    assert [p.name for p in snaps_a] == [p.name for p in snaps_b]
-    assert all(p.read_text() == q.read_text() for p, q in zip(snaps_a, snaps_b))
+    for sub in ("hierarchy", "evaluation"):  # snapshots, recorded test episodes
+        files_a, files_b = sorted((a / sub).iterdir()), sorted((b / sub).iterdir())
+        assert files_a and [p.name for p in files_a] == [p.name for p in files_b], sub
+        for p, q in zip(files_a, files_b):
+            assert _same(_load(p), _load(q)), p.name
     assert not (a / CHECKPOINT_FILE).exists() and not (b / CHECKPOINT_FILE).exists()  # removed when finished
+
+
+def _load(path: Path):
+    return json.loads(path.read_text()) if path.suffix == ".json" else pickle.loads(path.read_bytes())
+
+
+def _same(a, b) -> bool:
+    """Deep equality of records holding arrays. A recorded environment state is compared by
+    its parameters only: pymunk spaces pickle to different bytes for the same state."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(
+            (a[k].params_json == b[k].params_json) if k == "env_state" else _same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return np.array_equal(a, b)
+    return a == b
 
 
 def _lines(path: Path) -> int:
@@ -120,7 +142,12 @@ def test_a_run_killed_after_a_checkpoint_resumes_to_the_same_result(tmp_path, re
 
 
 def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, registry, uninterrupted, monkeypatch):
-    """Fails 35 iterations after the second checkpoint, with records already written past it."""
+    """Fails after the third checkpoint, with records already written past it.
+
+    The testbench scores iteration 300 right after the checkpoint at 300 (when
+    the next episode opens): a record of the checkpoint's own iteration that
+    the checkpoint does not cover, so rewinding by iteration would keep it twice.
+    """
     real_checkpoint, real_append = runner.checkpoint_and_reload, runner.append_jsonl
     checkpoints = []
 
@@ -131,7 +158,7 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
 
     def failing_append(path, record, **kwargs):
         real_append(path, record, **kwargs)
-        if len(checkpoints) == 2 and Path(path).name == "metrics.jsonl" and record["iteration"] >= 230:
+        if len(checkpoints) == 3 and Path(path).name == "metrics.jsonl" and record["iteration"] >= 330:
             raise RuntimeError("injected crash")
 
     monkeypatch.setattr(runner, "checkpoint_and_reload", counting_checkpoint)
@@ -142,11 +169,13 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
     monkeypatch.setattr(runner, "checkpoint_and_reload", real_checkpoint)
     monkeypatch.setattr(runner, "append_jsonl", real_append)
     checkpoint = load_checkpoint(run_dir)
-    assert checkpoints == [100, 200] and checkpoint.iteration == 200
+    assert checkpoints == [100, 200, 300] and checkpoint.iteration == 300
     assert _lines(run_dir / "metrics.jsonl") == checkpoint.jsonl_lines["metrics.jsonl"] + 3
+    assert _lines(run_dir / "evaluation.jsonl") == checkpoint.jsonl_lines["evaluation.jsonl"] + 1
+    assert "evaluation/iter_000300_robot.pkl" not in checkpoint.files and (run_dir / "evaluation").exists()
 
     folder, start = runner.resume_run(run_dir, registry, progress=False)
-    assert (folder, start) == (run_dir, 200)
+    assert (folder, start) == (run_dir, 300)
     assert_same_run(uninterrupted, run_dir)
 
 

@@ -211,8 +211,20 @@ def check_run_folders(jobs: list[Job]) -> None:
         except (OSError, ValueError):
             continue  # unreadable: the run starts again
         if recorded != job.spec:
-            changed = sorted(k for k in set(recorded) | set(job.spec) if recorded.get(k) != job.spec.get(k))
+            changes = _differences(recorded, job.spec)
+            shown = "; ".join(f"{key}: {old!r} there, {new!r} now" for key, old, new in changes[:3])
+            more = f" (and {len(changes) - 3} more)" if len(changes) > 3 else ""
             raise SpecError(
-                f"{job.run_dir} holds a run of another spec (differs in: {', '.join(changed)}); "
-                "the ablation file changed since it ran: use another -o DIR or remove that folder"
+                f"{job.run_dir} holds a run of another spec ({shown}{more}); the ablation file or a default "
+                "changed since it ran: use another -o DIR, or remove that folder to run it again"
             )
+
+
+def _differences(old: Any, new: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """Dotted keys whose values differ between two spec dicts."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for key in [*old, *(k for k in new if k not in old)]:
+            out += _differences(old.get(key), new.get(key), f"{prefix}{key}.")
+        return out
+    return [] if old == new else [(prefix.rstrip("."), old, new)]

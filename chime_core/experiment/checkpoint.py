@@ -2,11 +2,12 @@
 
 A checkpoint is the whole :class:`~chime_core.engine.learner.Learner` pickled
 (its dataset, models, generators, environment) plus what the run folder held
-at that moment: the number of lines of every ``*.jsonl`` file and the
-hierarchy snapshots. Resuming rewinds the folder to exactly that — each log
-cut back to its line count (records written after the checkpoint, such as
-the events of the hierarchy update that opens the next episode at the same
-iteration, go), later snapshots deleted — and runs the same loop on.
+at that moment: the number of lines of every ``*.jsonl`` file and the list of
+the other files (hierarchy snapshots, recorded evaluation episodes). Resuming
+rewinds the folder to exactly that — each log cut back to its line count
+(records written after the checkpoint go, such as the events of the hierarchy
+update that opens the next episode at the same iteration), files written
+since deleted — and runs the same loop on.
 
 Three things in a learner do not pickle, and are handled here without
 touching the engine:
@@ -74,7 +75,7 @@ class Checkpoint:
     wall_s: float  # run time spent before the checkpoint, so that resumed wall times keep counting
     learner: bytes  # :func:`dumps_learner`
     jsonl_lines: dict[str, int] = field(default_factory=dict)  # file name -> complete lines
-    snapshots: list[str] = field(default_factory=list)  # hierarchy/*.json present
+    files: list[str] = field(default_factory=list)  # every other file of the run folder, relative
     format: int = FORMAT
 
 
@@ -200,6 +201,18 @@ def _jsonl_lines(path: Path) -> int:
     return data.count(b"\n")
 
 
+_KEPT = {"spec.json", CHECKPOINT_FILE}  # never rewound: the run's identity and the checkpoint itself
+
+
+def _other_files(run_dir: Path) -> list[str]:
+    """Files of the run folder besides the top-level logs, ``spec.json`` and the checkpoint."""
+    return sorted(
+        p.relative_to(run_dir).as_posix()
+        for p in run_dir.rglob("*")
+        if p.is_file() and not (p.parent == run_dir and (p.suffix == ".jsonl" or p.name in _KEPT))
+    )
+
+
 def save_checkpoint(run_dir: Path, learner: Any, wall_s: float) -> bytes:
     """Write ``checkpoint.pkl`` atomically; return the learner's bytes."""
     run_dir = Path(run_dir)
@@ -209,7 +222,7 @@ def save_checkpoint(run_dir: Path, learner: Any, wall_s: float) -> bytes:
         wall_s=wall_s,
         learner=blob,
         jsonl_lines={p.name: _jsonl_lines(p) for p in sorted(run_dir.glob("*.jsonl"))},
-        snapshots=sorted(p.name for p in (run_dir / "hierarchy").glob("*.json")),
+        files=_other_files(run_dir),
     )
     write_bytes_atomic(run_dir / CHECKPOINT_FILE, pickle.dumps(checkpoint, protocol=pickle.HIGHEST_PROTOCOL))
     return blob
@@ -244,8 +257,9 @@ def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:
     """Put the run folder back as it was at ``checkpoint`` (``None``: as a fresh run's).
 
     Every ``*.jsonl`` is cut to the lines it had (a file born later is
-    removed), hierarchy snapshots written since are deleted, and the files of
-    a finished run that a crash may have left (``dataset.npz``) go.
+    removed), and every other file written since (hierarchy snapshots,
+    evaluation episodes, the ``dataset.npz`` of a run killed while finishing,
+    an ``error.json``) is deleted.
     """
     run_dir = Path(run_dir)
     kept = checkpoint.jsonl_lines if checkpoint else {}
@@ -265,10 +279,9 @@ def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:
                 )
         with open(path, "rb+") as handle:
             handle.truncate(cut)
-    snapshots = set(checkpoint.snapshots) if checkpoint else set()
-    for path in (run_dir / "hierarchy").glob("*.json"):
-        if path.name not in snapshots:
-            path.unlink()
-    (run_dir / "dataset.npz").unlink(missing_ok=True)
+    kept_files = set(checkpoint.files) if checkpoint else set()
+    for name in _other_files(run_dir):
+        if name not in kept_files:
+            (run_dir / name).unlink()
     if checkpoint is None:
         (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)

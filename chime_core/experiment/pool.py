@@ -33,6 +33,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
@@ -129,6 +130,20 @@ def _pool_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
+def _terminate_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill the pool's worker processes (shutdown would wait for their runs to finish).
+
+    There is no public way before Python 3.14 (``terminate_workers``), hence
+    the private attribute; an interrupted run resumes from its checkpoint.
+    """
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+
+
 @contextmanager
 def open_executor(kind: str, workers: int, scheduler: str | None = None) -> Iterator[tuple[Executor, int]]:
     """``(executor, slots)``: a ``concurrent.futures`` executor and how many runs it takes at once."""
@@ -143,6 +158,9 @@ def open_executor(kind: str, workers: int, scheduler: str | None = None) -> Iter
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
         try:
             yield pool, workers
+        except BaseException:  # Ctrl-C, or a bug here: stop the runs now, they keep their checkpoints
+            _terminate_workers(pool)
+            raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
         return
@@ -190,6 +208,11 @@ class _RunProgress(ProgressLine):
         self.stream.flush()
 
 
+def _lost(job: Job, why: str) -> dict[str, Any]:
+    return {"label": job.label, "status": "failed", "wall_s": None, "error": f"worker lost: {why}",
+            "resumed_from": None}
+
+
 def _status_line(stream: TextIO, text: str) -> None:
     if getattr(stream, "isatty", lambda: False)():
         stream.write("\r" + text.ljust(100) + "\n")
@@ -231,32 +254,46 @@ def run_jobs(
     running: dict[Future, int] = {}
     if progress and results:
         _status_line(stream, f"skipping {len(results)} finished run{'s' if len(results) > 1 else ''}")
-    if not todo:
-        bar.close(len(jobs), note())
-        return [results[n] for n in range(len(jobs))]
-    with open_executor(executor, workers, scheduler) as (pool, slots):
-        pending = list(reversed(todo))
-        args = (registry,) if executor == "serial" else ()
-        while pending or running:
-            while pending and len(running) < slots:
-                number = pending.pop()
-                running[pool.submit(run_job, jobs[number], *args)] = number
-            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-            for future in done:
-                number = running.pop(future)
-                try:
-                    result = future.result()
-                except Exception as exc:  # noqa: BLE001 - a worker died (killed, out of memory)
-                    result = {"label": jobs[number].label, "status": "failed", "wall_s": None,
-                              "error": f"worker lost: {type(exc).__name__}: {exc}", "resumed_from": None}
-                results[number] = result
-                counts[result["status"]] = counts.get(result["status"], 0) + 1
-                if progress:
-                    detail = result["error"] if result["status"] == "failed" else f"{result['wall_s']:.1f} s"
-                    if result.get("resumed_from"):
-                        detail += f", resumed from iteration {result['resumed_from']}"
-                    _status_line(stream, f"{result['status']:>8s}  {result['label']}  ({detail})")
-                if len(results) < len(jobs):
-                    bar.update(len(results), note(), force=True)
+    pending = list(reversed(todo))
+    args = (registry,) if executor == "serial" else ()
+    lost: dict[int, int] = {}  # job -> times its pool broke under it
+    while pending:  # one pass per pool: a worker killed from outside breaks a process pool for good
+        with open_executor(executor, workers, scheduler) as (pool, slots):
+            broken = False
+            while running or (pending and not broken):
+                while pending and not broken and len(running) < slots:
+                    number = pending.pop()
+                    try:
+                        running[pool.submit(run_job, jobs[number], *args)] = number
+                    except BrokenProcessPool:
+                        pending.append(number)
+                        broken = True
+                if not running:
+                    break
+                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                for future in done:
+                    number = running.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        # Every run in flight fails with the pool, not only the one whose worker
+                        # died: each gets another go (it resumes from its checkpoint) in a new pool.
+                        broken = True
+                        lost[number] = lost.get(number, 0) + 1
+                        if lost[number] < 2:
+                            pending.append(number)
+                            continue
+                        result = _lost(jobs[number], "its worker process died twice")
+                    except Exception as exc:  # noqa: BLE001 - a Dask worker lost, an unpicklable result
+                        result = _lost(jobs[number], f"{type(exc).__name__}: {exc}")
+                    results[number] = result
+                    counts[result["status"]] = counts.get(result["status"], 0) + 1
+                    if progress:
+                        detail = result["error"] if result["status"] == "failed" else f"{result['wall_s']:.1f} s"
+                        if result.get("resumed_from"):
+                            detail += f", resumed from iteration {result['resumed_from']}"
+                        _status_line(stream, f"{result['status']:>8s}  {result['label']}  ({detail})")
+                    if len(results) < len(jobs):
+                        bar.update(len(results), note(), force=True)
     bar.close(len(results), note())
     return [results[n] for n in range(len(jobs))]

@@ -22,6 +22,8 @@ from __future__ import annotations
 import io
 import pickle
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -100,8 +102,34 @@ class _Recorder:
         )
 
 
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Run with single-threaded BLAS/OpenMP pools, as Dask workers do.
+
+    A multithreaded BLAS sums in an order that depends on its thread count,
+    so a Gaussian-process model gave different runs on a 2-thread pool and
+    on a Dask worker; one run is sequential anyway (DESIGN §8) and parallelism
+    comes from running several. Without threadpoolctl (it comes with
+    scikit-learn) nothing is changed.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(limits=1):
+        yield
+
+
 def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float) -> Path:
     """Run ``learner`` to the budget, recording, checkpointing; write the summary."""
+    with _one_blas_thread():
+        return _run_to_budget(run_dir, spec, learner, registry, progress, spent_s)
+
+
+def _run_to_budget(
+    run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float
+) -> Path:
     recorder = _Recorder(run_dir)
     recorder.attach(learner)
     started = time.perf_counter() - spent_s

@@ -1,0 +1,77 @@
+"""Wall time of one ablation on a local process pool (1 and 2 workers) and on a Dask LocalCluster.
+
+Run: ``python benchmarks/bench_ablation.py [--iterations N] [--seeds K]``.
+The ablation is specs/ablations/ablation-paper.yaml's four variants (chime, sagg_riac,
+rrt, gp) × 5 seeds on the paper room, shortened to a few seconds per run and
+without evaluation, each configuration in a fresh temporary folder. The
+speed-up is the 1-worker pool's time over the 2-worker time; it is bounded by
+the number of free cores and by the longest runs (the gp variant's) that
+finish last. Runs are bit-identical across executors, which the script
+checks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import tempfile
+import time
+from pathlib import Path
+
+from chime_core.experiment.ablation import expand, load_ablation
+from chime_core.experiment.pool import run_jobs
+from chime_core.experiment.summary import write_summary
+from chime_core.registry import load_registry
+
+SPEC = Path(__file__).resolve().parents[1] / "specs" / "ablations" / "ablation-paper.yaml"
+
+
+def _metrics(csv_path: Path) -> list[tuple]:
+    with open(csv_path, newline="") as handle:
+        return sorted((r["variant"], r["seed"], r["metric"], r["value"]) for r in csv.DictReader(handle)
+                      if r["metric"] != "wall_s")
+
+
+def timed(executor: str, workers: int, iterations: int, seeds: int) -> tuple[float, list[tuple], list[float]]:
+    ablation, base, _ = load_ablation(SPEC)
+    ablation = ablation.model_copy(update={
+        "overrides": [*ablation.overrides, f"iterations={iterations}", "evaluation.every=0"],
+        "seeds": ablation.seeds.model_copy(update={"count": seeds}),
+    })
+    with tempfile.TemporaryDirectory() as folder:
+        jobs = expand(ablation, base, load_registry(), folder)
+        started = time.perf_counter()
+        results = run_jobs(jobs, executor, workers, progress=False)
+        wall = time.perf_counter() - started
+        failed = [r for r in results if r["status"] != "finished"]
+        assert not failed, failed
+        write_summary(Path(folder) / "summary", ablation.name, jobs, list(ablation.variants), plots=False)
+        return wall, _metrics(Path(folder) / "summary" / "metrics.csv"), [r["wall_s"] for r in results]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=400)
+    parser.add_argument("--seeds", type=int, default=5)
+    args = parser.parse_args()
+    figures, reference = {}, None
+    for name, executor, workers in [("local_1_worker", "local", 1), ("local_2_workers", "local", 2),
+                                    ("dask_2_workers", "dask", 2)]:
+        wall, metrics, runs = timed(executor, workers, args.iterations, args.seeds)
+        if reference is None:
+            reference = metrics
+            print(f"{len(runs)} runs of {args.iterations} iterations: {sum(runs):.1f} s of runs in total, "
+                  f"mean {sum(runs) / len(runs):.1f} s, longest {max(runs):.1f} s")
+        assert metrics == reference, f"{name}: results differ from the 1-worker pool's"
+        figures[name] = wall
+        print(f"{name}: {wall:.1f} s")
+    print("results identical on every executor: yes")
+    print(f"wall_local_1_worker: {figures['local_1_worker']:.1f} s")
+    print(f"wall_local_2_workers: {figures['local_2_workers']:.1f} s")
+    print(f"wall_dask_2_workers: {figures['dask_2_workers']:.1f} s")
+    print(f"speedup_local_2_workers: {figures['local_1_worker'] / figures['local_2_workers']:.2f}")
+    print(f"speedup_dask_2_workers: {figures['local_1_worker'] / figures['dask_2_workers']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
