@@ -49,7 +49,7 @@ class ExecutionConfig(_Frozen):
     shooting_horizon: int = Field(
         4, ge=1, description="Commands per shooting sequence (>1 lets a robot turn before it drives)."
     )
-    context_tolerance: float = Field(0.08, gt=0.0, description="Context gap (normalised) worth reaching first.")
+    context_tolerance: float = Field(0.02, gt=0.0, description="Context gap (normalised) worth reaching first.")
     context_budget: int = Field(8, ge=1, description="Primitives allowed to reach one context.")
 
 

@@ -287,12 +287,13 @@ class HierarchyUpdater:
             for ref in refs:
                 if ref in structure.contexts:
                     continue
-                cand = structure.with_contexts((*structure.contexts, ref))
-                if not hierarchy.acyclic_with(cand):
-                    continue
-                g, n_rows, n_events = self.evaluate(cand, dataset)
-                if g > gain + self.config.epsilon and self.accepts(g, n_rows, n_events) and (best is None or g > best[1]):
-                    best = (cand, g, n_rows)
+                # the extra context added to the default ones, and in their place
+                for cand in (structure.with_contexts((*structure.contexts, ref)), structure.with_contexts((ref,))):
+                    if not hierarchy.acyclic_with(cand):
+                        continue
+                    g, n_rows, n_events = self.evaluate(cand, dataset)
+                    if g > gain + self.config.epsilon and self.accepts(g, n_rows, n_events) and (best is None or g > best[1]):
+                        best = (cand, g, n_rows)
             if best is not None:
                 extra.append(best)
         return extra
@@ -413,6 +414,7 @@ class HierarchyUpdater:
                 if gain >= base - eps / 2 and (best is None or gain > best[1]):
                     best = (cand, gain, "remove_context")
         if best is None and self.config.policies == "controllable":
+            same_context: dict[ModelStructure, float] = {}
             for feature in self.controllable(dataset, hierarchy):
                 if feature == current.outcome:
                     continue
@@ -426,9 +428,15 @@ class HierarchyUpdater:
                         if not hierarchy.acyclic_with(cand):
                             break
                         gain, rows_c, events_c = self.evaluate(cand, dataset)
+                        # Judge the policy, not the context it brings along: the current policy
+                        # is also scored with the candidate's contexts.
+                        same = current.with_contexts(cand.contexts)
+                        if same not in same_context:
+                            same_context[same] = base if same == current else self.evaluate(same, dataset)[0]
+                        ref = max(base, same_context[same])
                         simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
                         deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
-                        needed = base - eps / 2 if simpler else base + (self._deeper_margin(base) if deeper else eps)
+                        needed = ref - eps / 2 if simpler else ref + (self._deeper_margin(ref) if deeper else eps)
                         if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
                             best = (cand, gain, "swap_policy")
         hierarchy.gains[outcome] = base

@@ -46,6 +46,13 @@ class KnnGainParams(BaseModel):
     jitter: float = Field(
         1e-6, ge=0.0, description="Std of the tie-breaking noise added to standardised k-NN inputs."
     )
+    feature_scales: list[float] = Field(
+        [1.0, 0.35],
+        min_length=1,
+        description="Weights of the standardised feature columns relative to the context columns; the skill "
+        "is the best over them. How much a push depends on where the robot stands versus how it moves is "
+        "not known in advance, and a single fixed balance favours whichever candidate's scale happens to fit.",
+    )
 
 
 class KnnGain(CompetenceMeasure):
@@ -87,6 +94,11 @@ class KnnGain(CompetenceMeasure):
             if Y.var(axis=0).sum() <= _ZERO_VARIANCE:
                 return 0.0
         k, jitter = self.params.k, self.params.jitter
-        full = knn_skill(np.hstack([F, C]), Y, k, rng, jitter)
+        X = np.hstack([F, C])
+        scales = self.params.feature_scales if C.shape[1] else [1.0]  # without contexts only ratios matter
+        full = max(
+            knn_skill(X, Y, k, rng, jitter, np.concatenate([np.full(F.shape[1], s), np.ones(C.shape[1])]))
+            for s in scales
+        )
         baseline = knn_skill(C, Y, k, rng, jitter) if C.shape[1] else 0.0
         return float(np.clip(full - max(0.0, baseline), -1.0, 1.0))

@@ -36,7 +36,14 @@ def as_columns(name: str, values: np.ndarray, rows: int | None = None) -> np.nda
     return arr
 
 
-def knn_skill(X: np.ndarray, Y: np.ndarray, k: int, rng: np.random.Generator, jitter: float = 1e-6) -> float:
+def knn_skill(
+    X: np.ndarray,
+    Y: np.ndarray,
+    k: int,
+    rng: np.random.Generator,
+    jitter: float = 1e-6,
+    weights: np.ndarray | None = None,
+) -> float:
     """Leave-one-out k-NN skill of predicting ``Y`` from ``X``: 1 − MSE / Var.
 
     The R² of each outcome dimension, averaged with weights proportional to
@@ -47,6 +54,7 @@ def knn_skill(X: np.ndarray, Y: np.ndarray, k: int, rng: np.random.Generator, ji
     is predicted by the mean of its ``k`` nearest other rows (cKDTree query
     of ``k + 1``, self dropped). 0 means "no better than the mean"; it can
     be negative. No input columns, or a constant ``Y``, give 0.0.
+    ``weights`` (one per column of ``X``) scale the standardised columns.
     """
     X = as_columns("X", X)
     Y = as_columns("Y", Y, X.shape[0])
@@ -59,6 +67,8 @@ def knn_skill(X: np.ndarray, Y: np.ndarray, k: int, rng: np.random.Generator, ji
     if not live.any():
         return 0.0
     Z = (X[:, live] - mean[live]) / sd[live]
+    if weights is not None:
+        Z = Z * np.asarray(weights, dtype=float).reshape(-1)[live]
     if jitter > 0:
         Z = Z + rng.normal(0.0, jitter, Z.shape)
     k = max(1, min(int(k), n - 1))
