@@ -1,0 +1,154 @@
+"""Reproduce the paper's claims (§IV, Fig. 4) on the benchmark room: CHIME vs SAGG-RIAC, and adaptation.
+
+    python benchmarks/reproduce_paper.py [--seeds 10] [--iterations 5000] [--workers 2] [--out runs/reproduce]
+                                         [--adaptation-seeds 3] [--figures docs/img/results]
+
+Runs every seed of ``specs/paper-chime.yaml`` and ``specs/paper-sagg-riac.yaml``
+through ``chime run``'s own runner (one run folder each, testbench scored every
+``evaluation.every`` iterations), then an adaptation run per seed in which
+object 1 is taken out of the room and later put back (the room's world-change
+schedule). Prints, seed by seed, the hierarchy against the room's ground truth
+(DESIGN §6), the first iteration of full discovery, the final testbench
+competence of every ground-truth model and what SAGG-RIAC learned; then the
+adaptation figures; and ends with the headline lines::
+
+    exact_hierarchy: K/N
+    iterations_to_discovery_median: X
+    iterations_to_discovery_var: X
+    min_final_competence: X
+    sagg_riac_models_learned: X
+
+Finished run folders are reused (delete ``--out`` to start again), so an
+interrupted reproduction continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
+from chime_core.interfaces import ground_truth_of
+from chime_core.registry import load_registry
+from chime_core.spec import load_spec
+
+SPECS = {"chime": "specs/paper-chime.yaml", "sagg_riac": "specs/paper-sagg-riac.yaml"}
+REMOVED_AT, ADDED_AT = 3000, 3500  # adaptation: object 1 leaves the room, then comes back
+
+
+def _run(job: tuple[str, list[str], str]) -> str:
+    """One run in a worker process (the worker builds its own registry)."""
+    spec_path, overrides, folder = job
+    from chime_core.experiment.runner import run_from_spec
+
+    if (Path(folder) / "summary.json").exists():
+        return folder
+    if Path(folder).exists():  # an unfinished folder from an interrupted reproduction
+        import shutil
+
+        shutil.rmtree(folder)
+    registry = load_registry()
+    run_from_spec(load_spec(spec_path, registry, overrides), registry, Path(folder), progress=False)
+    return folder
+
+
+def _read(folder: str) -> dict:
+    root = Path(folder)
+    summary = json.loads((root / "summary.json").read_text())
+    evaluations = [json.loads(line) for line in (root / "evaluation.jsonl").read_text().splitlines() if line]
+    return {"summary": summary, "evaluations": evaluations}
+
+
+def _final_competence(run: dict, outcomes) -> dict[str, float]:
+    last = run["evaluations"][-1]["models"] if run["evaluations"] else {}
+    return {o: float(last.get(o, {}).get("competence", 0.0)) for o in outcomes}
+
+
+def _recovery(run: dict, outcome: str) -> tuple[float, float, int | None]:
+    """Competence before removal, right after the return, and iterations after the return to get
+    back to 90 % of the level before removal (None if it never does within the run)."""
+    ev = [(e["iteration"], e["models"].get(outcome, {}).get("competence", 0.0)) for e in run["evaluations"]]
+    before = [c for i, c in ev if REMOVED_AT - 1000 <= i <= REMOVED_AT]
+    level = max(before) if before else 0.0
+    after = [(i, c) for i, c in ev if i > ADDED_AT]
+    first_after = after[0][1] if after else 0.0
+    for i, c in after:
+        if c >= 0.9 * level:
+            return level, first_after, i - ADDED_AT
+    return level, first_after, None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--iterations", type=int, default=5000)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="runs/reproduce")
+    ap.add_argument("--adaptation-seeds", type=int, default=3)
+    args = ap.parse_args()
+
+    registry = load_registry()
+    truth = ground_truth_of(registry.build("environment", "room", load_spec(SPECS["chime"], registry).environment))
+    out = Path(args.out)
+    common = [f"iterations={args.iterations}"]
+    jobs = [(SPECS[v], [*common, f"seed={s}"], str(out / f"{v}-seed{s}")) for v in SPECS for s in range(args.seeds)]
+    changes = json.dumps([{"at": REMOVED_AT, "action": "remove", "target": "object1"},
+                          {"at": ADDED_AT, "action": "add", "target": "object1"}])
+    adaptation_iterations = max(args.iterations, ADDED_AT + 2000)
+    jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", f"environment.changes={changes}",
+                               "evaluation.every=250"], str(out / f"adaptation-seed{s}"))
+             for s in range(args.adaptation_seeds)]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for done, folder in enumerate(pool.map(_run, jobs), 1):
+            print(f"[{done}/{len(jobs)}] {folder}", flush=True)
+
+    print("\nCHIME on the paper room, seed by seed (testbench competence at the end):")
+    exact, discovery, minima = 0, [], []
+    outcomes = truth.outcomes
+    for s in range(args.seeds):
+        run = _read(str(out / f"chime-seed{s}"))
+        score = compare(run["summary"]["models"], truth)
+        first = first_full_discovery(run["summary"]["events"], truth)
+        final = _final_competence(run, outcomes)
+        exact += bool(score["exact"])
+        if first is not None:
+            discovery.append(first)
+        minima.append(min(final.values()))
+        comp = "  ".join(f"{o} {c:.2f}" for o, c in final.items())
+        print(f"  seed {s}: recall {score['recall']:.2f} precision {score['precision']:.2f} "
+              f"exact {score['exact']} full discovery at {first}  distractors {score['distractors'] or 'none'}  "
+              f"| {comp}")
+        if score["wrong"]:
+            print(f"          wrong edges: {score['wrong']}")
+    print("\nSAGG-RIAC (flat: primitive policies only), models learned per seed:")
+    sagg_counts = []
+    for s in range(args.seeds):
+        models = _read(str(out / f"sagg_riac-seed{s}"))["summary"]["models"]
+        learned = sorted(m["structure"]["outcome"] for m in models.values() if m["structure"]["outcome"] in outcomes)
+        sagg_counts.append(len(learned))
+        print(f"  seed {s}: ground-truth models {learned or 'none'}; all models {sorted(models)}")
+
+    print(f"\nAdaptation: object1 removed at {REMOVED_AT}, added back at {ADDED_AT} (testbench every 250):")
+    for s in range(args.adaptation_seeds):
+        run = _read(str(out / f"adaptation-seed{s}"))
+        level, right_after, recover = _recovery(run, "object1")
+        curve = " ".join(f"{e['iteration']}:{e['models'].get('object1', {}).get('competence', 0):.2f}"
+                         for e in run["evaluations"] if REMOVED_AT - 500 <= e["iteration"])
+        print(f"  seed {s}: object1 competence before removal {level:.2f}, first test after return "
+              f"{right_after:.2f}, iterations to recover 90 %: {recover}")
+        print(f"          {curve}")
+
+    median = statistics.median(discovery) if discovery else float("nan")
+    var = statistics.pvariance(discovery) if len(discovery) > 1 else float("nan")
+    print(f"\nexact_hierarchy: {exact}/{args.seeds}")
+    print(f"iterations_to_discovery_median: {median}")
+    print(f"iterations_to_discovery_var: {var}")
+    print(f"min_final_competence: {min(minima):.3f}")
+    print(f"sagg_riac_models_learned: {max(sagg_counts) if sagg_counts else 0}")
+
+
+if __name__ == "__main__":
+    main()
