@@ -322,7 +322,7 @@ def _plots(results: Sequence[RunResult], variants: Sequence[str], name: str, fol
     if models:
         cols = min(3, len(models))
         rows = math.ceil(len(models) / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.9 * rows), squeeze=False)
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False, layout="constrained")
         for number, (ax, model) in enumerate(zip(axes.flat, models)):
             draw(ax, f"competence.{model}", (0.0, 1.0))
             ax.set_title(model, fontsize=10)
@@ -345,7 +345,7 @@ def _plots(results: Sequence[RunResult], variants: Sequence[str], name: str, fol
     ]:
         if not any(curve in r.curves for r in finished):
             continue
-        fig, ax = plt.subplots(figsize=(6.0, 3.6))
+        fig, ax = plt.subplots(figsize=(6.0, 3.6), layout="constrained")
         draw(ax, curve, (0.0, 1.0) if curve == "eval_mean" else None)
         ax.set_xlabel("iteration")
         ax.set_ylabel(ylabel)

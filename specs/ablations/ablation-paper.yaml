@@ -2,13 +2,12 @@
 # planner against straight lines, and Gaussian-process inverse models against
 # k-NN. `chime ablate specs/ablations/ablation-paper.yaml --workers 2`; see docs/ablation.md.
 #
-# 3 seeds x 1500 iterations keeps the whole ablation under ~10 min on 2 cores
-# (the gp variant dominates: ~10x a k-NN run). Use {count: 5} and
-# iterations=2000 for the intended size (~25 min on 2 busy cores).
+# 20 runs; about 10 min with 2 workers on 2 busy cores (rrt and gp runs take
+# 3-4x a k-NN straight-line run). Results: docs/ablation/summary.md.
 name: ablation-paper
 base: ../paper-chime.yaml
-overrides: [iterations=1500]
-seeds: {count: 3, root: 0}
+overrides: [iterations=2000]
+seeds: {count: 5, root: 0}
 variants:
   chime: []
   # What turns paper-chime.yaml into paper-sagg-riac.yaml: models only from
