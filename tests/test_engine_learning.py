@@ -133,3 +133,30 @@ def test_same_spec_and_seed_give_identical_history_in_two_processes():
     first, second = (json.loads(o) for o in outs)
     assert first == second
     assert first["metrics"]["iteration"] == 300
+
+
+def test_testbench_evaluation_never_changes_the_run():
+    """Evaluating really executes goals — on copies: the run is the same with it on or off."""
+    reg = load_registry()
+    if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
+        pytest.skip("room environment not installed")
+    base = {
+        "name": "eval-isolation", "seed": 3, "iterations": 700,
+        "environment": {"type": "room", "preset": "paper"},
+        "inverse_model": {"type": "knn", "mode": "nearest"},
+        "learner": {"hierarchy": {"every": 50}},
+    }
+    runs = {}
+    for every in (0, 200):
+        learner = Learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4}}, reg), reg)
+        learner.run()
+        runs[every] = learner
+    off, on = runs[0], runs[200]
+    assert [e.as_dict() for e in off.events] == [e.as_dict() for e in on.events]
+    for column in ("command", "before", "after"):
+        np.testing.assert_array_equal(off.dataset.column(column), on.dataset.column(column))
+    assert not off.evaluations
+    assert [r["iteration"] for r in on.evaluations] == [0, 200, 400, 600, 700]
+    robot = on.evaluations[-1]["models"]["robot"]
+    assert robot["present"] and robot["goals"] == 4 and 0.0 <= robot["competence"] <= 1.0
+    assert set(on.evaluations[-1]["models"]) == {"robot", "object1", "object2", "r_spots"}  # the room's truth

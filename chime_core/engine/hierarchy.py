@@ -112,6 +112,8 @@ class HierarchyUpdater:
         self._refine_turn = 0
         self._decision_seed: int | None = None  # set while candidates of one decision are compared
         self._unsettled: set[str] = set()  # models changed at their last refinement: refined again first
+        self._settled_at: dict[str, int] = {}  # rows of D when a model's refinement last changed nothing
+        self._tried_at: dict[str, int] = {}  # rows of D when creating a model for an outcome last failed
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
         self._moved_upto = 0
 
@@ -240,6 +242,8 @@ class HierarchyUpdater:
                     passing.setdefault(outcome, []).append(feature)
         events = []
         for outcome, features in sorted(passing.items()):
+            if len(dataset) < 1.1 * self._tried_at.get(outcome, 0) + 50:
+                continue  # it failed on almost the same data: wait for 10 % more
             self._decision_seed = int(self.rng.integers(2**63))
             scored = []
             for feature in features:
@@ -260,6 +264,8 @@ class HierarchyUpdater:
                 if best[1] - max(null, 0.0) < max(self.config.beta, 1.7 / np.sqrt(max(best[2], 1))):
                     best = None
             self._decision_seed = None
+            if best is None:
+                self._tried_at[outcome] = len(dataset)
             if best is not None:
                 hierarchy.models[outcome] = build(best[0], iteration)
                 hierarchy.gains[outcome] = best[1]
@@ -370,8 +376,13 @@ class HierarchyUpdater:
         if self._unsettled:  # a model that just changed is refined again until it settles
             outcome = sorted(self._unsettled)[0]
         else:
-            outcomes = sorted(hierarchy.models)
-            outcome = outcomes[self._refine_turn % len(outcomes)]
+            # Round robin over the models whose data grew by a quarter since they last settled:
+            # refining a settled model on the same data would only re-roll the noise.
+            n = len(dataset)
+            due = [o for o in sorted(hierarchy.models) if n >= 1.25 * self._settled_at.get(o, 0) + 50]
+            if not due:
+                return []
+            outcome = due[self._refine_turn % len(due)]
             self._refine_turn += 1
         model = hierarchy.models[outcome]
         current = model.structure
@@ -394,7 +405,24 @@ class HierarchyUpdater:
         best: tuple[ModelStructure, float, str] | None = None
 
         if len(current.contexts) < self.config.max_context_spaces + 1:
-            for ref in self._context_candidates(current, dataset):
+            # Whole spaces first; single dimensions only of the two whole spaces that helped most
+            # (a dimension rarely helps when its whole space does not): ~16 evaluations, not ~30.
+            candidates = self._context_candidates(current, dataset)
+            whole = [r for r in candidates if r.dims is None]
+            scored_whole = []
+            for ref in whole:
+                cand = current.with_contexts((*current.contexts, ref))
+                if not hierarchy.acyclic_with(cand):
+                    continue
+                gain, _, _ = self.evaluate(cand, dataset)
+                scored_whole.append((gain, ref.space))
+                if gain > base + eps and (best is None or gain > best[1]):
+                    best = (cand, gain, "add_context")
+            promising = {space for _, space in sorted(scored_whole, reverse=True)[:2]}
+            promising |= {c.space for c in current.contexts if c.dims is not None}
+            for ref in candidates:
+                if ref.dims is None or ref.space not in promising:
+                    continue
                 cand = current.with_contexts((*current.contexts, ref))
                 if not hierarchy.acyclic_with(cand):
                     continue
@@ -442,6 +470,7 @@ class HierarchyUpdater:
         hierarchy.gains[outcome] = base
         if best is None:
             self._unsettled.discard(outcome)
+            self._settled_at[outcome] = len(dataset)
             return []
         self._unsettled.add(outcome)
         cand, gain, action = best
