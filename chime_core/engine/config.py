@@ -36,6 +36,12 @@ class HierarchyConfig(_Frozen):
     min_samples: int = Field(
         50, ge=10, description="Minimal examples before a candidate is judged (chance k-NN gains are large on fewer)."
     )
+    chance_scale: float = Field(
+        4.5,
+        ge=0.0,
+        description="A gain must also reach chance_scale/sqrt(N) on N examples: with ~10^3 distractor pairs "
+        "screened the best chance gain on 64 rows reached 0.52 (DESIGN §9's 1.7 held for 10 distractors).",
+    )
     max_context_spaces: int = Field(2, ge=0, description="Context spaces a model may hold.")
 
 

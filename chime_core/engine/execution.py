@@ -257,6 +257,10 @@ class Executor:
             return self.rng.uniform(0.0, 1.0, dim)
         if n == 0:
             return np.clip(guess, 0.0, 1.0)
+        guess = np.clip(guess, 0.0, 1.0)
+        predicted = model.inverse.forward(guess[None], context[None])[0]
+        if np.sqrt((((predicted - wanted) * weights) ** 2).sum()) <= 0.25 * self.config.tolerance:
+            return guess  # the inverse guess already gets there: no need to search
         first = np.concatenate(
             [
                 guess[None],

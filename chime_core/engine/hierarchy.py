@@ -34,6 +34,7 @@ from chime_core.interfaces import CompetenceMeasure
 __all__ = ["Hierarchy", "HierarchyEvent", "HierarchyUpdater"]
 
 EVENT_THRESHOLD = 1e-6  # normalised change below which an outcome "did not move"
+NULL_TRIALS = 5  # shuffles of the policy a new model's gain must beat, every one
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,12 @@ class HierarchyUpdater:
 
     # -- evaluation -----------------------------------------------------------------
     def evaluate(
-        self, structure: ModelStructure, dataset: Dataset, permute: int | None = None, permute_policy: bool = False
+        self,
+        structure: ModelStructure,
+        dataset: Dataset,
+        permute: int | None = None,
+        permute_policy: bool = False,
+        trial: int = 0,
     ) -> tuple[float, int, int]:
         """(gain, rows used, rows where the outcome changed) of a structure, from D alone.
 
@@ -147,6 +153,7 @@ class HierarchyUpdater:
         # Common random numbers: candidates compared in one decision see the same
         # subsample, so their difference is not drowned in subsampling noise.
         rng = self.rng if self._decision_seed is None else np.random.default_rng(self._decision_seed)
+        shuffle_rng = rng if trial == 0 else np.random.default_rng([self._decision_seed or 0, trial])
         moved = np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD
         rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, rng)
         policies, outcomes, contexts = model_arrays(structure, dataset, rows)
@@ -156,14 +163,18 @@ class HierarchyUpdater:
             start = sum(c.width(dataset.layout) for c in structure.contexts[:permute])
             stop = start + ref.width(dataset.layout)
             contexts = contexts.copy()
-            contexts[:, start:stop] = contexts[rng.permutation(len(rows)), start:stop]
+            contexts[:, start:stop] = contexts[shuffle_rng.permutation(len(rows)), start:stop]
         if permute_policy:
-            policies = policies[rng.permutation(len(rows))]
+            policies = policies[shuffle_rng.permutation(len(rows))]
         gain = self.competence.data_competence(outcomes, policies, contexts, rng)
         return float(gain), len(rows), n_events
 
+    def floor(self, n_rows: int) -> float:
+        """The gain a candidate on ``n_rows`` examples must reach: β, or what chance reaches."""
+        return max(self.config.beta, self.config.chance_scale / np.sqrt(max(n_rows, 1)))
+
     def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
-        floor = max(self.config.beta, 1.7 / np.sqrt(max(n_rows, 1)))
+        floor = self.floor(n_rows)
         return gain >= floor and n_events >= self.config.min_events and n_rows >= self.config.min_samples
 
     # -- creation ---------------------------------------------------------------------
@@ -259,9 +270,10 @@ class HierarchyUpdater:
             best = self._parsimonious(scored, hierarchy)
             if best is not None:
                 # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
-                # reached 0.6): the gain must also beat the same structure with the policy shuffled.
-                null, _, _ = self.evaluate(best[0], dataset, permute_policy=True)
-                if best[1] - max(null, 0.0) < max(self.config.beta, 1.7 / np.sqrt(max(best[2], 1))):
+                # reached 0.6; on 64 rows 0.5, one of ~850 distractor pairs): the gain must also beat
+                # the same structure with the policy shuffled, the best of several shuffles.
+                null = max(self.evaluate(best[0], dataset, permute_policy=True, trial=t)[0] for t in range(NULL_TRIALS))
+                if best[1] - max(null, 0.0) < self.floor(best[2]):
                     best = None
             self._decision_seed = None
             if best is None:
