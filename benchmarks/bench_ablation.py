@@ -51,7 +51,7 @@ def timed(executor: str, workers: int, iterations: int, seeds: int) -> tuple[flo
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=400)
+    parser.add_argument("--iterations", type=int, default=600)
     parser.add_argument("--seeds", type=int, default=5)
     args = parser.parse_args()
     figures, reference = {}, None

@@ -216,7 +216,10 @@ def _run_ablate(args: argparse.Namespace, context: Context) -> int:
     ablation, base, source = load_ablation(args.spec)
     folder = args.output if args.output is not None else ablation.folder()
     jobs = expand(ablation, base, context.registry, folder)  # every variant validated before any run
-    check_run_folders(jobs)
+    mismatched = check_run_folders(jobs, strict=not args.summary_only)
+    if mismatched:
+        print(f"chime: note: {len(mismatched)} run folder(s) hold a spec other than the ablation's now "
+              f"(first: {mismatched[0]}); summarising them anyway", file=sys.stderr)
     variants = list(ablation.variants)
     if args.scheduler and args.executor != "dask":
         raise ChimeError("--scheduler needs --executor dask")

@@ -193,6 +193,12 @@ def test_a_changed_ablation_does_not_mix_with_old_runs(local_ablation, registry,
     assert status == 2
     assert "holds a run of another spec (iterations: 120 there, 130 now); the ablation file or a default changed" \
         in capsys.readouterr().err
+    # A summary of what finished is still possible, with a note.
+    assert main(["ablate", str(changed), "-o", str(folder / "other"), "--summary-only"],
+                registry_factory=lambda: registry) == 0
+    assert main(["ablate", str(changed), "-o", str(folder / "out"), "--summary-only"],
+                registry_factory=lambda: registry) == 1  # the failed runs
+    assert "6 run folder(s) hold a spec other than the ablation's now" in capsys.readouterr().err
 
 
 def test_summary_only_rebuilds_the_summary_from_finished_runs(local_ablation, registry):

@@ -200,8 +200,13 @@ def expand(
     ]
 
 
-def check_run_folders(jobs: list[Job]) -> None:
-    """Refuse to mix runs: a run folder that already holds another spec is an error, naming it."""
+def check_run_folders(jobs: list[Job], strict: bool = True) -> list[str]:
+    """Refuse to mix runs: a run folder that holds another spec than its job's is an error, naming it.
+
+    With ``strict=False`` the problems are returned instead (a summary of
+    finished runs may still be wanted after a default changed in the code).
+    """
+    problems = []
     for job in jobs:
         spec_file = Path(job.run_dir) / "spec.json"
         if not spec_file.exists():
@@ -214,10 +219,14 @@ def check_run_folders(jobs: list[Job]) -> None:
             changes = _differences(recorded, job.spec)
             shown = "; ".join(f"{key}: {old!r} there, {new!r} now" for key, old, new in changes[:3])
             more = f" (and {len(changes) - 3} more)" if len(changes) > 3 else ""
-            raise SpecError(
-                f"{job.run_dir} holds a run of another spec ({shown}{more}); the ablation file or a default "
-                "changed since it ran: use another -o DIR, or remove that folder to run it again"
-            )
+            problems.append(f"{job.run_dir} holds a run of another spec ({shown}{more})")
+    if problems and strict:
+        raise SpecError(
+            f"{problems[0]}; the ablation file or a default changed since it ran: use another -o DIR, "
+            "or remove that folder to run it again"
+            + (f" ({len(problems) - 1} other run folder(s) differ too)" if len(problems) > 1 else "")
+        )
+    return problems
 
 
 def _differences(old: Any, new: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:

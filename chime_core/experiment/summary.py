@@ -305,15 +305,13 @@ def _plots(results: Sequence[RunResult], variants: Sequence[str], name: str, fol
     by_variant = {v: [r for r in finished if r.job.variant == v] for v in variants}
     written = []
 
-    def draw(ax: Any, curve: str, clip: tuple[float, float] | None) -> None:
+    def draw(ax: Any, curve: str, clip: tuple[float, float]) -> None:
         for variant, runs in by_variant.items():
             band = _band(runs, curve) if runs else None
             if band is None:
                 continue
             grid, mean, std = band
-            lo, hi = mean - std, mean + std
-            if clip:
-                lo, hi = np.clip(lo, *clip), np.clip(hi, *clip)
+            lo, hi = np.clip(mean - std, *clip), np.clip(mean + std, *clip)
             ax.plot(grid, mean, color=colours[variant], label=f"{variant} (n={len(runs)})", lw=1.4)
             ax.fill_between(grid, lo, hi, color=colours[variant], alpha=0.18, lw=0)
         ax.grid(alpha=0.3)
@@ -346,7 +344,7 @@ def _plots(results: Sequence[RunResult], variants: Sequence[str], name: str, fol
         if not any(curve in r.curves for r in finished):
             continue
         fig, ax = plt.subplots(figsize=(6.0, 3.6), layout="constrained")
-        draw(ax, curve, (0.0, 1.0) if curve == "eval_mean" else None)
+        draw(ax, curve, (0.0, 1.0) if curve == "eval_mean" else (0.0, np.inf))
         ax.set_xlabel("iteration")
         ax.set_ylabel(ylabel)
         ax.legend(fontsize=8)
