@@ -126,11 +126,14 @@ def main() -> None:
     n_shoot = spec.learner.execution.shooting_samples
     shoot_rng = np.random.default_rng(BENCH_SEED + 1)
     absolute = absolute_model(learner, spec, registry)
+    def query(g, h):  # what the model is asked: the hand's change, or its value for an absolute model
+        return g if model.structure.absolute else g - h
+
     rows = {
         "engine model, inverse only (headline)": lambda g, h: model.inverse.predict(
-            g - h, model.context_now(learner.layout, learner.executor.obs_unit)).policy,
+            query(g, h), model.context_now(learner.layout, learner.executor.obs_unit)).policy,
         f"engine model, shooting {n_shoot} via forward": lambda g, h: shoot(
-            model, g - h, model.context_now(learner.layout, learner.executor.obs_unit), n_shoot, shoot_rng),
+            model, query(g, h), model.context_now(learner.layout, learner.executor.obs_unit), n_shoot, shoot_rng),
         "same rows as absolute hand <- joints": lambda g, h: absolute.predict(g, np.empty(0)).policy,
     }
     print(f"\ntestbench: {BENCH_GOALS} reachable goals (seed {BENCH_SEED}); noise sd {spec.environment.noise}; "

@@ -1,8 +1,10 @@
 # Flat SAGG-RIAC on explauto's 7-joint planar arm (high_dim config): the only
 # model is hand <- joints. Compared with explauto in benchmarks/arm_peer.py.
-# local_linear beat nearest on the bench (seed 0: 0.189 vs 0.273 mean error);
-# the random-shooting default (64) is kept: with 0 the run is 3x faster but
-# explores worse (same-rows absolute model 0.047 vs 0.037).
+# The hierarchy update picks an absolute outcome here (hand <- joints (absolute):
+# the arm is position-controlled). local_linear beat nearest on the bench
+# (0.036 vs 0.048 mean error); random shooting is off: with an absolute model
+# the inverse answer is as good (0.032 vs 0.039 with 128 samples) at a fifth
+# of the cost.
 name: arm-sagg-riac
 seed: 0
 iterations: 2000
@@ -30,5 +32,6 @@ learner:
   execution:
     step_budget: 10
     context_planning: false
+    shooting_samples: 0
 evaluation:
   every: 0

@@ -68,9 +68,21 @@ class ChainWorld(Environment):
         self._rng.bit_generator.state = rng
 
 
+class ServoWorld(ChainWorld):
+    """A position-controlled joint: the angle goes *to* the command (a servo), not *by* it."""
+
+    def step(self, primitive, value):
+        if primitive == "motor":
+            self._x = float(np.clip(value[0] + self._rng.normal(0.0, 0.01), -1, 1))
+            self._lamp = float(np.clip(0.5 * self._x, -1, 1))
+        self._noise = float(self._rng.uniform())
+        return self.observe()
+
+
 @hookimpl
 def chime_register(registry):
     registry.add("environment", "chain", ChainWorld, params=ChainParams)
+    registry.add("environment", "servo", ServoWorld, params=ChainParams)
 
 
 toy = SimpleNamespace(chime_register=chime_register)
@@ -160,3 +172,22 @@ def test_testbench_evaluation_never_changes_the_run():
     robot = on.evaluations[-1]["models"]["robot"]
     assert robot["present"] and robot["goals"] == 4 and 0.0 <= robot["competence"] <= 1.0
     assert set(on.evaluations[-1]["models"]) == {"robot", "object1", "object2", "r_spots"}  # the room's truth
+
+
+def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_not(registry):
+    """DESIGN §4's change-of-outcome convention fits the cart; a servo's angle is the command itself."""
+    found = {}
+    for world in ("chain", "servo"):
+        spec = validate_spec({"seed": 5, "iterations": 600, "environment": {"type": world},
+                              "learner": {"hierarchy": {"every": 25}}, "evaluation": {"every": 0}}, registry)
+        learner = Learner(spec, registry)
+        learner.run()
+        found[world] = learner.hierarchy.models["cart"]
+    assert not found["chain"].structure.absolute
+    servo = found["servo"]
+    assert servo.structure.absolute and servo.structure.policy == "motor"
+    assert "(absolute)" in servo.structure.label and servo.structure.as_dict()["absolute"] is True
+    # it reaches values in one command: ask for 0.8 from wherever the joint is
+    learner.executor.budget = 5
+    result = learner.executor.pursue(servo, np.array([0.9]))  # normalised: 0.8 in [-1, 1]
+    assert abs(result.end[0] - 0.9) < 0.05 and result.steps <= 2

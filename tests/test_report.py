@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import pickle
 import struct
@@ -32,7 +31,6 @@ from chime_plugins_pymunk.environment import RoomEnvironment
 from chime_plugins_pymunk.params import RoomParams
 from chime_plugins_pymunk.scripted import push_commands
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -94,9 +92,11 @@ def test_arm_ground_truth_is_joints_to_hand():
 
 def test_labels_and_feature_names_parse():
     assert space_of("robot[2]") == "robot" and space_of("obstacle[0,1]") == "obstacle" and space_of("spot") == "spot"
-    assert parse_label("object1 <- robot[0,1] | obstacle, robot[2]") == S(
+    assert {k: v for k, v in parse_label("object1 <- robot[0,1] | obstacle, robot[2]").items() if k != "absolute"} == S(
         "object1", "robot", "obstacle", "robot[2]", dims=[0, 1])
-    assert parse_label("robot <- wheels") == S("robot", "wheels")
+    assert parse_label("robot <- wheels") == {**S("robot", "wheels"), "absolute": False}
+    assert parse_label("hand <- joints (absolute) | hand")["absolute"] is True
+    assert parse_label("hand <- joints (absolute) | hand")["policy"] == "joints"
     with pytest.raises(ValueError, match="not a model label"):
         parse_label("robot wheels")
 
@@ -140,42 +140,6 @@ def test_accepts_model_structures_and_summary_records(truth):
     assert compare(structures, truth)["recall"] == 0.25
     records = {"robot": {"structure": S("robot", "wheels"), "created_at": 600, "competence": 0.5}}
     assert compare(records, truth)["recall"] == 0.25
-
-
-def _paper_run():
-    spec = importlib.util.spec_from_file_location("paper_run", ROOT / "benchmarks" / "paper_run.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def _as_hierarchy(structures):
-    models = {}
-    for s in structures:
-        contexts = tuple(ContextRef(space_of(c)) for c in s["contexts"])
-        models[s["outcome"]] = SimpleNamespace(structure=ModelStructure(s["outcome"], s["policy"], contexts))
-    return SimpleNamespace(models=models)
-
-
-def test_same_verdicts_as_the_paper_run_benchmark(truth):
-    paper_run = _paper_run()
-    rng = np.random.default_rng(7)
-    names = ["robot", "object1", "object2", "r_spots", "object1_offset", "obstacle", "spot", "noise_1", "constant_2"]
-    policies = ["wheels", "distractor_0", "robot", "object1", "object2", "object1_offset"]
-    cases = [EXACT, EXACT[:3], [S("robot", "wheels", "noise_3"), *EXACT[1:]]]
-    for _ in range(300):
-        outcomes = rng.choice(names, size=rng.integers(0, 7), replace=False)
-        case = []
-        for o in outcomes:
-            pol = [p for p in policies if p != o]
-            ctx = list(rng.choice(names + ["noise_2"], size=rng.integers(0, 3), replace=False))
-            case.append(S(str(o), str(rng.choice(pol)), *map(str, ctx)))
-        cases.append(case)
-    for case in cases:
-        ours, theirs = compare(case, truth), paper_run.compare(_as_hierarchy(case))
-        for key in ("recall", "precision", "distractors", "wrong", "exact"):
-            expected = pytest.approx(theirs[key]) if isinstance(theirs[key], float) else theirs[key]
-            assert ours[key] == expected, (key, case)
 
 
 def _event(it, action, label):

@@ -75,6 +75,12 @@ class Dataset:
         """Normalised value of observable ``name`` before each iteration."""
         return self.column("before_unit")[rows, self.layout.by_name[name].columns]
 
+    def afters(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Normalised value of observable ``name`` after each iteration (periodic dimensions wrapped)."""
+        after = self.befores(name, rows) + self.deltas(name, rows)
+        periodic = np.asarray(self.layout.by_name[name].space.periodic)
+        return np.where(periodic, np.mod(after, 1.0), after) if periodic.any() else after
+
     def feature(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """A policy feature: the command of a primitive space, the change of an observable."""
         slot = self.layout.by_name[name]

@@ -177,7 +177,7 @@ class Executor:
             self.execute_primitive(policy_space, self.layout.denormalise_primitive(policy_space, unit))
             return 1
         try:
-            prediction = model.inverse.predict(wanted, context)
+            prediction = model.inverse.predict(self._query(model, wanted), context)
         except ValueError:
             return 0
         spent = 0
@@ -190,6 +190,14 @@ class Executor:
             return 0
         wanted_sub, weights_sub = self._policy_change(model, prediction.policy)
         return self.act(sub, wanted_sub, weights_sub, depth + 1)
+
+    def _query(self, model: LearnedModel, wanted: np.ndarray) -> np.ndarray:
+        """What the inverse model is asked: the wanted change, or for an absolute model the value it leads to."""
+        if not model.structure.absolute:
+            return wanted
+        value = self.value_of(model.outcome) + wanted
+        periodic = np.asarray(self.layout.by_name[model.outcome].space.periodic)
+        return np.where(periodic, np.mod(value, 1.0), value) if periodic.any() else value
 
     def _policy_change(self, model: LearnedModel, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The change asked of the policy space, and which of its dimensions matter.
@@ -252,9 +260,11 @@ class Executor:
         dim = self.layout.by_name[model.structure.policy].space.dim
         n, horizon = self.config.shooting_samples, self.config.shooting_horizon
         try:
-            guess = model.inverse.predict(wanted, context).policy
+            guess = model.inverse.predict(self._query(model, wanted), context).policy
         except ValueError:
             return self.rng.uniform(0.0, 1.0, dim)
+        if model.structure.absolute:
+            return self._shoot_absolute(model, self._query(model, wanted), context, weights, guess)
         if n == 0:
             return np.clip(guess, 0.0, 1.0)
         guess = np.clip(guess, 0.0, 1.0)
@@ -288,6 +298,21 @@ class Executor:
                 # half the sequences hold their first command, half draw fresh ones
                 action = np.where(np.arange(m)[:, None] % 2 == 0, first, self.rng.uniform(0.0, 1.0, (m, dim)))
         return np.clip(first[int(np.argmin(best))], 0.0, 1.0)
+
+    def _shoot_absolute(self, model, target, context, weights, guess) -> np.ndarray:
+        """One command scored by where the forward model says the outcome ends (any value is one command away)."""
+        dim, n = len(guess), self.config.shooting_samples
+        guess = np.clip(guess, 0.0, 1.0)
+        if n == 0:
+            return guess
+        candidates = np.concatenate([
+            guess[None],
+            np.clip(guess + self.rng.normal(0.0, 0.1, (n // 2, dim)), 0.0, 1.0),
+            self.rng.uniform(0.0, 1.0, (n - n // 2, dim)),
+        ])
+        predicted = model.inverse.forward(candidates, np.repeat(context[None], len(candidates), axis=0))
+        err = ((self.layout.wrap(predicted - target, model.outcome) * weights) ** 2).sum(axis=1)
+        return candidates[int(np.argmin(err))]
 
     def _own_context_columns(self, model: LearnedModel) -> list[int]:
         return [col for col, _ in self._own_context(model)]

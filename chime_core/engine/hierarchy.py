@@ -20,7 +20,7 @@ behind it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import networkx as nx
 import numpy as np
@@ -233,6 +233,17 @@ class HierarchyUpdater:
             return [None]
         return [None, *(tuple(d for d in range(space.dim) if d != skip) for skip in range(space.dim))]
 
+    def _creation_candidates(self, outcome: str, feature: str, dataset: Dataset) -> list[ModelStructure]:
+        """Every way ``feature`` may explain ``outcome`` at creation: through each of its policy
+        options, and — for a primitive, which may be position-controlled — with the outcome's value
+        after the iteration instead of its change, looking at its own value or at nothing."""
+        structures = [self.default_structure(outcome, feature, dataset, dims)
+                      for dims in self.policy_options(feature, dataset)]
+        if dataset.layout.is_primitive(feature):
+            default = self.default_structure(outcome, feature, dataset)
+            structures += [replace(default, absolute=True), replace(default, absolute=True, contexts=())]
+        return structures
+
     def default_structure(
         self, outcome: str, policy: str, dataset: Dataset, dims: tuple[int, ...] | None = None
     ) -> ModelStructure:
@@ -258,8 +269,7 @@ class HierarchyUpdater:
             self._decision_seed = int(self.rng.integers(2**63))
             scored = []
             for feature in features:
-                for dims in self.policy_options(feature, dataset):
-                    structure = self.default_structure(outcome, feature, dataset, dims)
+                for structure in self._creation_candidates(outcome, feature, dataset):
                     if not hierarchy.acyclic_with(structure):
                         break
                     gain, n_rows, n_events = self.evaluate(structure, dataset)

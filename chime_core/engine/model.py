@@ -59,6 +59,10 @@ class ModelStructure:
     #: change (dx, dy, dθ) pushes an object through (dx, dy) alone; the third
     #: dimension only blurs the neighbour search that judges and inverts it.
     policy_dims: tuple[int, ...] | None = None
+    #: Predict the outcome's value after the iteration instead of its change (DESIGN §4's
+    #: default). A position-controlled arm's hand depends on the command alone: its change
+    #: also depends on where the hand was, which the k-NN must then learn to cancel.
+    absolute: bool = False
 
     @property
     def policy_label(self) -> str:
@@ -67,7 +71,8 @@ class ModelStructure:
     @property
     def label(self) -> str:
         ctx = ", ".join(c.label for c in self.contexts)
-        return f"{self.outcome} <- {self.policy_label}" + (f" | {ctx}" if ctx else "")
+        mode = " (absolute)" if self.absolute else ""
+        return f"{self.outcome} <- {self.policy_label}{mode}" + (f" | {ctx}" if ctx else "")
 
     def policy_width(self, layout: SpaceLayout) -> int:
         return layout.by_name[self.policy].space.dim if self.policy_dims is None else len(self.policy_dims)
@@ -83,6 +88,7 @@ class ModelStructure:
             "outcome": self.outcome,
             "policy": self.policy,
             "policy_dims": None if self.policy_dims is None else list(self.policy_dims),
+            "absolute": self.absolute,
             "contexts": [c.label for c in self.contexts],
         }
 
@@ -106,7 +112,7 @@ def model_arrays(
     policies = dataset.feature(structure.policy, rows)
     if structure.policy_dims is not None:
         policies = policies[:, list(structure.policy_dims)]
-    outcomes = dataset.deltas(structure.outcome, rows)
+    outcomes = dataset.afters(structure.outcome, rows) if structure.absolute else dataset.deltas(structure.outcome, rows)
     if structure.contexts:
         contexts = np.concatenate([c.values(dataset, rows) for c in structure.contexts], axis=1)
     else:
@@ -138,6 +144,8 @@ class LearnedModel:
             return
         policies, outcomes, contexts = model_arrays(self.structure, dataset, rows)
         self.inverse.add(policies, outcomes, contexts)
+        if self.structure.absolute:
+            return  # any value is one command away: no step size to plan with
         step = np.abs(outcomes).max(axis=0)
         self.max_step = step if self.max_step is None else np.maximum(self.max_step, step)
 

@@ -27,6 +27,7 @@ from chime_core.interfaces.benchmark import GroundTruth
 
 __all__ = ["compare", "first_full_discovery", "history", "parse_label", "space_of", "structure_dict", "structures_at"]
 
+ABSOLUTE_MARK = " (absolute)"  # what a model label adds when its outcome is the value after, not the change
 _SELECTION = re.compile(r"^(?P<space>.+?)(?:\[(?P<dims>[\d,\s]*)\])?$")
 
 
@@ -50,10 +51,14 @@ def parse_label(label: str) -> dict[str, Any]:
     if not arrow or not outcome.strip() or not policy.strip():
         raise ValueError(f"not a model label (expected 'outcome <- policy | contexts'): {label!r}")
     contexts = [c.strip() for c in ctx.split(",") if c.strip()]
+    policy, absolute = policy.strip(), policy.strip().endswith(ABSOLUTE_MARK)
+    if absolute:
+        policy = policy[: -len(ABSOLUTE_MARK)]
     return {
         "outcome": outcome.strip(),
         "policy": space_of(policy),
         "policy_dims": _dims_of(policy),
+        "absolute": absolute,
         "contexts": contexts,
     }
 
