@@ -7,7 +7,8 @@ without evaluation, each configuration in a fresh temporary folder. The
 speed-up is the 1-worker pool's time over the 2-worker time; it is bounded by
 the number of free cores and by the longest runs (the gp variant's) that
 finish last. Runs are bit-identical across executors, which the script
-checks.
+checks. Because the machine may be shared, the script also measures how much
+two processes of plain Python gain over one at that moment.
 """
 
 from __future__ import annotations
@@ -30,6 +31,27 @@ def _metrics(csv_path: Path) -> list[tuple]:
     with open(csv_path, newline="") as handle:
         return sorted((r["variant"], r["seed"], r["metric"], r["value"]) for r in csv.DictReader(handle)
                       if r["metric"] != "wall_s")
+
+
+def _burn(n: int) -> float:
+    started, total = time.perf_counter(), 0
+    for i in range(n):
+        total += i
+    return time.perf_counter() - started
+
+
+def machine_parallelism() -> float:
+    """Speed-up of 2 processes over 1 on pure-Python work right now: what 2 workers can hope for
+    on a machine shared with other jobs (2.0 on two idle cores)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    walls = []
+    for workers in (1, 2):
+        started = time.perf_counter()
+        with ProcessPoolExecutor(workers) as pool:
+            list(pool.map(_burn, [5_000_000] * 4))
+        walls.append(time.perf_counter() - started)
+    return walls[0] / walls[1]
 
 
 def timed(executor: str, workers: int, iterations: int, seeds: int) -> tuple[float, list[tuple], list[float]]:
@@ -55,6 +77,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     args = parser.parse_args()
     figures, reference = {}, None
+    before = machine_parallelism()
     for name, executor, workers in [("local_1_worker", "local", 1), ("local_2_workers", "local", 2),
                                     ("dask_2_workers", "dask", 2)]:
         wall, metrics, runs = timed(executor, workers, args.iterations, args.seeds)
@@ -66,6 +89,8 @@ def main() -> None:
         figures[name] = wall
         print(f"{name}: {wall:.1f} s")
     print("results identical on every executor: yes")
+    print(f"machine_parallelism_2_procs: {before:.2f} before, {machine_parallelism():.2f} after "
+          "(pure-Python speed-up of 2 processes; 2.00 on two idle cores)")
     print(f"wall_local_1_worker: {figures['local_1_worker']:.1f} s")
     print(f"wall_local_2_workers: {figures['local_2_workers']:.1f} s")
     print(f"wall_dask_2_workers: {figures['dask_2_workers']:.1f} s")

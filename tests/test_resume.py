@@ -244,3 +244,15 @@ def test_checkpoint_every_zero_takes_no_checkpoint(tmp_path, registry, monkeypat
     assert main(["run", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "r"), "--no-progress"],
                 registry_factory=lambda: registry) == 0
     assert taken == [] and (tmp_path / "r" / "summary.json").exists()
+
+
+def test_a_real_learner_with_an_unpicklable_part_is_named(registry):
+    from chime_core.engine.learner import Learner
+    from chime_core.spec import validate_spec
+
+    spec = validate_spec({"iterations": 10, "environment": {"type": "room"}, "evaluation": {"every": 0}}, registry)
+    learner = Learner(spec, registry)
+    loads_learner(dumps_learner(learner), spec, registry)  # the spec's run-time models and the registry are fine
+    learner.executor.trajectory_hook = lambda *args: None
+    with pytest.raises(ChimeError, match=r"learner\.executor\.trajectory_hook does not pickle"):
+        dumps_learner(learner)

@@ -119,14 +119,17 @@ def _is_run_time_model(obj: Any) -> bool:
 
 
 class _LearnerPickler(pickle.Pickler):
-    def __init__(self, buffer: io.BytesIO, spec: Any, registry: Any):
+    def __init__(self, buffer: io.BytesIO, spec: Any, registry: Any, opaque: frozenset[int] = frozenset()):
         super().__init__(buffer, protocol=pickle.HIGHEST_PROTOCOL)
+        self._opaque = opaque  # objects not to descend into (the diagnosis's ancestors)
         self._parts = _spec_parts(spec)
         self._sections = {type(getattr(spec, kind)): kind for kind in KINDS if hasattr(spec, kind)}
         self._registry = id(registry) if registry is not None else None
 
     def persistent_id(self, obj: Any) -> Any:
         key = id(obj)
+        if key in self._opaque:
+            return ("opaque",)
         if key == self._registry:
             return (_REGISTRY,)
         if key in self._parts:
@@ -153,9 +156,14 @@ class _LearnerUnpickler(pickle.Unpickler):
         raise pickle.UnpicklingError(f"unknown persistent id {pid!r} in a checkpoint")
 
 
-def _unpicklable_path(obj: Any, path: str, depth: int = 0) -> str:
-    """The deepest attribute under ``obj`` that does not pickle, for the error message."""
-    if depth > 12:
+def _unpicklable_path(obj: Any, path: str, dump: Any, ancestors: frozenset[int] = frozenset()) -> str:
+    """The deepest attribute under ``obj`` that ``dump`` cannot pickle, for the error message.
+
+    Ancestors are opaque to the trial pickles, so that a bound method of the
+    learner (the executor's ``on_iteration``) is not blamed for the learner.
+    """
+    ancestors = ancestors | {id(obj)}
+    if len(ancestors) > 12:
         return path
     if isinstance(obj, dict):
         items = [(f"{path}[{k!r}]", v) for k, v in obj.items()]
@@ -167,22 +175,27 @@ def _unpicklable_path(obj: Any, path: str, depth: int = 0) -> str:
         return path
     for sub_path, value in items:
         try:
-            pickle.dumps(value)
+            dump(value, ancestors)
         except Exception:  # noqa: BLE001 - any failure: look deeper
-            return _unpicklable_path(value, sub_path, depth + 1)
+            return _unpicklable_path(value, sub_path, dump, ancestors)
     return path
 
 
 def dumps_learner(learner: Any) -> bytes:
     """``learner`` as bytes: callbacks detached, spec and registry as persistent ids."""
-    buffer = io.BytesIO()
+    registry = getattr(learner, "registry", None)
+
+    def dump(obj: Any, opaque: frozenset[int] = frozenset()) -> bytes:
+        buffer = io.BytesIO()
+        _LearnerPickler(buffer, learner.spec, registry, opaque).dump(obj)
+        return buffer.getvalue()
+
     with detached_callbacks(learner):
         try:
-            _LearnerPickler(buffer, learner.spec, getattr(learner, "registry", None)).dump(learner)
+            return dump(learner)
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
-            where = _unpicklable_path(learner, "learner")
+            where = _unpicklable_path(learner, "learner", dump)
             raise ChimeError(f"cannot checkpoint the run: {where} does not pickle ({exc})") from exc
-    return buffer.getvalue()
 
 
 def loads_learner(blob: bytes, spec: Any, registry: Registry) -> Any:
