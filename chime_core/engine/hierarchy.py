@@ -277,7 +277,7 @@ class HierarchyUpdater:
                         scored.append((structure, gain, n_rows))
             if scored:
                 scored += self._with_best_context(scored, dataset, hierarchy)
-            best = self._parsimonious(scored, hierarchy)
+            best = self._without_proxies(self._parsimonious(scored, hierarchy), scored, dataset, hierarchy)
             if best is not None:
                 # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
                 # reached 0.6; on 64 rows 0.5, one of ~850 distractor pairs): the gain must also beat
@@ -325,6 +325,54 @@ class HierarchyUpdater:
             if best is not None:
                 extra.append(best)
         return extra
+
+    def is_proxy(self, policy: ModelStructure, other: ModelStructure, dataset: Dataset) -> bool:
+        """Does ``policy``'s feature merely restate ``other``'s where the outcome moves?
+
+        ``object2_offset`` changes by exactly minus the robot's (x, y) motion
+        whenever object 2 rests, ``obstacle_offset`` likewise between the
+        jumps of the nearest pillar. On the rows where the outcome changed,
+        such a feature is an affine function of the other one (R² > 0.95 once
+        the worst tenth of the rows — the jumps — is set aside): it carries
+        nothing the shallower space lacks, so it must not stand in for it.
+        A true parent is not a restatement: an object's push is not an affine
+        function of the robot's motion.
+        """
+        layout = dataset.layout
+        if layout.is_primitive(policy.policy):
+            return False
+        rows = model_rows(other, dataset)  # primitive rows, or all rows
+        moved = np.linalg.norm(dataset.deltas(policy.outcome, rows), axis=1) > EVENT_THRESHOLD
+        rows = rows[moved][-2000:]
+        if len(rows) < 20:
+            return False
+        y = model_arrays(policy, dataset, rows)[0]
+        x = np.column_stack([model_arrays(other, dataset, rows)[0], np.ones(len(rows))])
+        keep = np.ones(len(rows), dtype=bool)
+        for _ in range(2):  # fit, set the worst tenth aside, fit again
+            coef, *_ = np.linalg.lstsq(x[keep], y[keep], rcond=None)
+            residual = np.linalg.norm(y - x @ coef, axis=1)
+            keep = residual <= np.quantile(residual, 0.9)
+        spread = ((y[keep] - y[keep].mean(axis=0)) ** 2).sum()
+        return bool(spread > 0 and 1.0 - (residual[keep] ** 2).sum() / spread > 0.95)
+
+    def _without_proxies(self, best, scored, dataset: Dataset, hierarchy: Hierarchy):
+        """``best``, or — if its policy restates a shallower candidate's — that candidate's policy
+        on ``best``'s contexts (or the shallower candidate itself when it scores higher)."""
+        if best is None:
+            return None
+        depth = hierarchy.depth(best[0].policy)
+        for cand in sorted(scored, key=lambda c: (hierarchy.depth(c[0].policy), -c[1])):
+            if hierarchy.depth(cand[0].policy) >= depth or not self.is_proxy(best[0], cand[0], dataset):
+                continue
+            moved = best[0].with_policy(cand[0].policy, cand[0].policy_dims)
+            if not hierarchy.acyclic_with(moved):
+                return cand
+            gain, n_rows, n_events = self.evaluate(moved, dataset)
+            if self.accepts(gain, n_rows, n_events) and gain >= cand[1]:
+                return (moved, gain, n_rows)
+            return cand
+        return best
 
     def _parsimonious(self, scored, hierarchy: Hierarchy):
         """Among candidates within ε of the best gain, the one whose policy is closest to the primitives.
@@ -486,7 +534,11 @@ class HierarchyUpdater:
                         ref = max(base, same_context[same])
                         simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
                         deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
+                        if deeper and self.is_proxy(cand, current, dataset):
+                            continue  # a restatement of the current policy never replaces it
                         needed = ref - eps / 2 if simpler else ref + (self._deeper_margin(ref) if deeper else eps)
+                        if simpler and self.is_proxy(current, cand, dataset):
+                            needed = -np.inf  # the current policy restates this one: go back to the source
                         if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
                             best = (cand, gain, "swap_policy")
         hierarchy.gains[outcome] = base
