@@ -37,6 +37,7 @@ from chime_core.spec import load_spec
 
 SPECS = {"chime": "specs/paper-chime.yaml", "sagg_riac": "specs/paper-sagg-riac.yaml"}
 REMOVED_AT, ADDED_AT = 3000, 3500  # adaptation: object 1 leaves the room, then comes back
+LEARNED = 0.2  # testbench competence from which a model counts as learned (CHIME's objects: 0.3-0.5)
 
 
 def _run(job: tuple[str, list[str], str]) -> str:
@@ -123,13 +124,17 @@ def main() -> None:
               f"| {comp}")
         if score["wrong"]:
             print(f"          wrong edges: {score['wrong']}")
-    print("\nSAGG-RIAC (flat: primitive policies only), models learned per seed:")
+    print(f"\nSAGG-RIAC (flat: primitive policies only); a model counts as learned at testbench "
+          f"competence >= {LEARNED}:")
     sagg_counts = []
     for s in range(args.seeds):
-        models = _read(str(out / f"sagg_riac-seed{s}"))["summary"]["models"]
-        learned = sorted(m["structure"]["outcome"] for m in models.values() if m["structure"]["outcome"] in outcomes)
+        run = _read(str(out / f"sagg_riac-seed{s}"))
+        final = _final_competence(run, outcomes)
+        models = run["summary"]["models"]
+        learned = sorted(o for o, c in final.items() if c >= LEARNED)
         sagg_counts.append(len(learned))
-        print(f"  seed {s}: ground-truth models {learned or 'none'}; all models {sorted(models)}")
+        tested = "  ".join(f"{o} {c:.2f}" for o, c in final.items())
+        print(f"  seed {s}: learned {learned or 'none'} | {tested} | models {sorted(models)}")
 
     print(f"\nAdaptation: object1 removed at {REMOVED_AT}, added back at {ADDED_AT} (testbench every 250):")
     for s in range(args.adaptation_seeds):
