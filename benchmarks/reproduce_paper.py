@@ -7,7 +7,8 @@ Runs every seed of ``specs/paper-chime.yaml`` and ``specs/paper-sagg-riac.yaml``
 through ``chime run``'s own runner (one run folder each, testbench scored every
 ``evaluation.every`` iterations), then an adaptation run per seed in which
 object 1 is taken out of the room and later put back (the room's world-change
-schedule). Prints, seed by seed, the hierarchy against the room's ground truth
+schedule), its testbench cases starting from the run's world as it is
+(``evaluation.start=current``) so that the absence shows. Prints, seed by seed, the hierarchy against the room's ground truth
 (DESIGN §6), the first iteration of full discovery, the final testbench
 competence of every ground-truth model and what SAGG-RIAC learned; then the
 adaptation figures; and ends with the headline lines::
@@ -68,6 +69,63 @@ def _final_competence(run: dict, outcomes) -> dict[str, float]:
     return {o: float(last.get(o, {}).get("competence", 0.0)) for o in outcomes}
 
 
+def _running(folder: str, outcome: str) -> list[tuple[int, float]]:
+    """The model's competence on its own recent goals, in the world as it is (metrics.jsonl)."""
+    out = []
+    for line in (Path(folder) / "metrics.jsonl").read_text().splitlines():
+        record = json.loads(line)
+        model = record["models"].get(outcome)
+        out.append((record["iteration"], model["competence"] if model else 0.0))
+    return out
+
+
+def _running_recovery(curve: list[tuple[int, float]]) -> tuple[float, float, int | None]:
+    """Running competence before removal, while removed, and iterations after the return to get
+    back to 90 % of the level before removal."""
+    before = [c for i, c in curve if REMOVED_AT - 500 <= i <= REMOVED_AT]
+    during = [c for i, c in curve if ADDED_AT - 250 <= i <= ADDED_AT]
+    level = sum(before) / len(before) if before else 0.0
+    for i, c in curve:
+        if i > ADDED_AT and c >= 0.9 * level:
+            return level, (sum(during) / len(during) if during else 0.0), i - ADDED_AT
+    return level, (sum(during) / len(during) if during else 0.0), None
+
+
+def _adaptation_figure(folders: list[str], path: Path) -> None:
+    """Running and testbench competence of object1 over the adaptation runs, the absence shaded."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from chime_core.experiment.atomic import write_bytes_atomic
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
+    for k, folder in enumerate(folders):
+        run = _read(folder)
+        curve = _running(folder, "object1")
+        tests = [(e["iteration"], e["models"].get("object1", {}).get("competence", 0.0)) for e in run["evaluations"]]
+        colour = f"C{k}"
+        axes[0].plot(*zip(*curve), color=colour, lw=1.2, label=f"seed {k}")
+        axes[1].plot(*zip(*tests), color=colour, lw=1.2, marker=".", label=f"seed {k}")
+    for ax, title in zip(axes, ("object1: competence on its own goals (the world as it is)",
+                                "object1: testbench competence (cases start from the run's world)")):
+        ax.axvspan(REMOVED_AT, ADDED_AT, color="0.85", zorder=0, label="object1 out of the room")
+        ax.set_title(title, fontsize=10)
+        ax.set_ylim(-0.02, 1.0)
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("competence")
+    axes[0].legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    write_bytes_atomic(path, buffer.getvalue())
+
+
 def _recovery(run: dict, outcome: str) -> tuple[float, float, int | None]:
     """Competence before removal, right after the return, and iterations after the return to get
     back to 90 % of the level before removal (None if it never does within the run)."""
@@ -89,6 +147,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/reproduce")
     ap.add_argument("--adaptation-seeds", type=int, default=3)
+    ap.add_argument("--figures", default=None, help="folder for adaptation.png (e.g. docs/img/results)")
     args = ap.parse_args()
 
     registry = load_registry()
@@ -100,7 +159,7 @@ def main() -> None:
                           {"at": ADDED_AT, "action": "add", "target": "object1"}])
     adaptation_iterations = max(args.iterations, ADDED_AT + 2000)
     jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", f"environment.changes={changes}",
-                               "evaluation.every=250"], str(out / f"adaptation-seed{s}"))
+                               "evaluation.every=250", "evaluation.start=current"], str(out / f"adaptation-seed{s}"))
              for s in range(args.adaptation_seeds)]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for done, folder in enumerate(pool.map(_run, jobs), 1):
@@ -137,14 +196,27 @@ def main() -> None:
         print(f"  seed {s}: learned {learned or 'none'} | {tested} | models {sorted(models)}")
 
     print(f"\nAdaptation: object1 removed at {REMOVED_AT}, added back at {ADDED_AT} (testbench every 250):")
+    recoveries = []
     for s in range(args.adaptation_seeds):
-        run = _read(str(out / f"adaptation-seed{s}"))
-        level, right_after, recover = _recovery(run, "object1")
+        folder = str(out / f"adaptation-seed{s}")
+        run = _read(folder)
+        level, during, recover = _running_recovery(_running(folder, "object1"))
+        recoveries.append(recover)
+        t_level, right_after, t_recover = _recovery(run, "object1")
         curve = " ".join(f"{e['iteration']}:{e['models'].get('object1', {}).get('competence', 0):.2f}"
                          for e in run["evaluations"] if REMOVED_AT - 500 <= e["iteration"])
-        print(f"  seed {s}: object1 competence before removal {level:.2f}, first test after return "
-              f"{right_after:.2f}, iterations to recover 90 %: {recover}")
-        print(f"          {curve}")
+        print(f"  seed {s}: own goals: competence {level:.2f} before removal, {during:.2f} while out, "
+              f"back to 90 % {recover} iterations after the return")
+        print(f"          testbench (from the run's world): {t_level:.2f} before, {right_after:.2f} first after the "
+              f"return, back to 90 % after {t_recover}: {curve}")
+        changes = [f"{e['iteration']} {e['action']} {e['model']}" for e in run["summary"]["events"]
+                   if e["outcome"] == "object1" and REMOVED_AT <= e["iteration"] <= ADDED_AT + 1000]
+        print(f"          object1 model changes meanwhile: {changes or 'none'}")
+    if args.figures:
+        Path(args.figures).mkdir(parents=True, exist_ok=True)
+        _adaptation_figure([str(out / f"adaptation-seed{s}") for s in range(args.adaptation_seeds)],
+                           Path(args.figures) / "adaptation.png")
+        print(f"  figure: {Path(args.figures) / 'adaptation.png'}")
 
     median = statistics.median(discovery) if discovery else float("nan")
     var = statistics.pvariance(discovery) if len(discovery) > 1 else float("nan")
@@ -153,6 +225,10 @@ def main() -> None:
     print(f"iterations_to_discovery_var: {var}")
     print(f"min_final_competence: {min(minima):.3f}")
     print(f"sagg_riac_models_learned: {max(sagg_counts) if sagg_counts else 0}")
+    recovered = [r for r in recoveries if r is not None]
+    print(f"adaptation_recovered: {len(recovered)}/{len(recoveries)}")
+    if recovered:
+        print(f"adaptation_iterations_to_recover_median: {statistics.median(recovered)}")
 
 
 if __name__ == "__main__":

@@ -83,6 +83,12 @@ class EvaluationConfig(BaseModel):
         0.2, gt=0.0, le=1.0,
         description="Size (normalised) of the requested changes when the environment proposes no test goals.",
     )
+    start: Literal["reset", "current"] = Field(
+        "reset",
+        description="Where test cases start: 'reset' (fixed states from evaluation.seed, the same at every "
+        "evaluation) or 'current' (a copy of the run's world as it is now, goals still seeded: shows a world "
+        "change, e.g. an object taken away, in the scores).",
+    )
 
 
 class RunSpec(BaseModel):

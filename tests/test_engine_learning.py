@@ -147,7 +147,8 @@ def test_same_spec_and_seed_give_identical_history_in_two_processes():
     assert first["metrics"]["iteration"] == 300
 
 
-def test_testbench_evaluation_never_changes_the_run():
+@pytest.mark.parametrize("start", ["reset", "current"])
+def test_testbench_evaluation_never_changes_the_run(start):
     """Evaluating really executes goals — on copies: the run is the same with it on or off."""
     reg = load_registry()
     if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
@@ -160,7 +161,7 @@ def test_testbench_evaluation_never_changes_the_run():
     }
     runs = {}
     for every in (0, 200):
-        learner = Learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4}}, reg), reg)
+        learner = Learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start}}, reg), reg)
         learner.run()
         runs[every] = learner
     off, on = runs[0], runs[200]

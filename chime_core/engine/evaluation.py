@@ -1,7 +1,10 @@
 """The testbench: competence on goals the learner did not choose (paper Fig. 4, bottom).
 
 A test case is a start state and a goal for one outcome space, both fixed by
-``evaluation.seed`` so every run of a study is scored on the same cases. A
+``evaluation.seed`` so every run of a study is scored on the same cases
+(``start='current'`` instead starts every case from a copy of the run's world
+as it is at the evaluation — goals still seeded — so that a world change, an
+object taken out of the room, shows in the scores). A
 case is *really executed* through the hierarchy — planning, decomposition,
 context planning, closed loop — but on a separate environment instance and on
 deep copies of the models and the planner, so an evaluation never moves the
@@ -83,12 +86,14 @@ class Testbench:
         outcomes: list[str] | None,
         goal_radius: float,
         step_budget: int | None,
+        start: str = "reset",
     ):
         self.env = env  # its own instance, never the run's
         self.layout, self.competence = layout, competence
         self.execution = execution if step_budget is None else execution.model_copy(update={"step_budget": step_budget})
         self.goals, self.seed, self.goal_radius = goals, seed, goal_radius
         self.outcomes = outcomes
+        self.start = start
         self._cases: dict[str, list[TestCase]] = {}
         for name in outcomes or []:
             if name not in layout.by_name or layout.is_primitive(name):
@@ -111,14 +116,19 @@ class Testbench:
             self._cases[outcome] = self._make_cases(outcome)
         return self._cases[outcome]
 
-    def _make_cases(self, outcome: str) -> list[TestCase]:
+    def _make_cases(self, outcome: str, current: Any = None, iteration: int = 0) -> list[TestCase]:
+        """Seeded cases: from reset states, or (``current`` given) all from that state of the world."""
         index = self.layout.by_name[outcome].index
-        rng = np.random.default_rng(np.random.SeedSequence([self.seed, index]))
+        key = [self.seed, index] if current is None else [self.seed, index, iteration]
+        rng = np.random.default_rng(np.random.SeedSequence(key))
         env, space = self.env, self.layout.by_name[outcome].space
         proposer = getattr(env, "test_goal", None)
         cases = []
         for _ in range(self.goals):
-            env.reset(int(rng.integers(2**31)))
+            if current is None:
+                env.reset(int(rng.integers(2**31)))
+            else:
+                env.set_state(current)
             obs_unit = self.layout.normalise_observation(env.observe())
             start = obs_unit[self.layout.by_name[outcome].columns]
             goal_value = proposer(outcome, rng) if callable(proposer) else None
@@ -137,8 +147,13 @@ class Testbench:
         return np.where(periodic, np.mod(goal, 1.0), np.clip(goal, 0.0, 1.0))
 
     # -- execution ------------------------------------------------------------------------
-    def evaluate(self, iteration: int, hierarchy: Hierarchy, planner: Planner) -> tuple[dict, list[Episode]]:
-        """Score every tested outcome; returns the record and one recorded episode per model."""
+    def evaluate(
+        self, iteration: int, hierarchy: Hierarchy, planner: Planner, current: Any = None
+    ) -> tuple[dict, list[Episode]]:
+        """Score every tested outcome; returns the record and one recorded episode per model.
+
+        ``current`` is a snapshot of the run's world, used when cases start from it (``start='current'``).
+        """
         models = copy.deepcopy(hierarchy)  # predictions may draw from a model's generator
         planner = copy.deepcopy(planner)
         record: dict = {"iteration": iteration, "models": {}}
@@ -151,7 +166,8 @@ class Testbench:
                 scores.append(0.0)
                 continue
             values, reached = [], 0
-            for i, case in enumerate(self.cases(outcome)):
+            cases = self.cases(outcome) if self.start == "reset" else self._make_cases(outcome, current, iteration)
+            for i, case in enumerate(cases):
                 episode = self._run_case(case, models, planner, iteration, i)
                 values.append(episode.competence)
                 reached += episode.reached

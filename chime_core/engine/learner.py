@@ -73,7 +73,7 @@ class Learner:
             self.testbench = Testbench(
                 registry.build("environment", spec.environment.type, spec.environment), self.layout,
                 self.competence, self.config.execution, goals=ev.goals, seed=ev.seed, outcomes=ev.models,
-                goal_radius=ev.goal_radius, step_budget=ev.step_budget,
+                goal_radius=ev.goal_radius, step_budget=ev.step_budget, start=ev.start,
             )
 
     # -- models -----------------------------------------------------------------------
@@ -132,7 +132,8 @@ class Learner:
         """Score the testbench now (on copies: the run is not changed); notify ``on_evaluation``."""
         if self.testbench is None:
             raise ValueError("evaluation is off (evaluation.every = 0)")
-        record, episodes = self.testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner)
+        current = self.env.get_state() if self.testbench.start == "current" else None
+        record, episodes = self.testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner, current)
         self.evaluations.append(record)
         if self.on_evaluation is not None:
             self.on_evaluation(record, episodes)
