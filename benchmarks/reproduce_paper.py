@@ -69,28 +69,6 @@ def _final_competence(run: dict, outcomes) -> dict[str, float]:
     return {o: float(last.get(o, {}).get("competence", 0.0)) for o in outcomes}
 
 
-def _running(folder: str, outcome: str) -> list[tuple[int, float]]:
-    """The model's competence on its own recent goals, in the world as it is (metrics.jsonl)."""
-    out = []
-    for line in (Path(folder) / "metrics.jsonl").read_text().splitlines():
-        record = json.loads(line)
-        model = record["models"].get(outcome)
-        out.append((record["iteration"], model["competence"] if model else 0.0))
-    return out
-
-
-def _running_recovery(curve: list[tuple[int, float]]) -> tuple[float, float, int | None]:
-    """Running competence before removal, while removed, and iterations after the return to get
-    back to 90 % of the level before removal."""
-    before = [c for i, c in curve if REMOVED_AT - 500 <= i <= REMOVED_AT]
-    during = [c for i, c in curve if ADDED_AT - 250 <= i <= ADDED_AT]
-    level = sum(before) / len(before) if before else 0.0
-    for i, c in curve:
-        if i > ADDED_AT and c >= 0.9 * level:
-            return level, (sum(during) / len(during) if during else 0.0), i - ADDED_AT
-    return level, (sum(during) / len(during) if during else 0.0), None
-
-
 def _adaptation_figure(folders: list[str], path: Path) -> None:
     """Running and testbench competence of object1 over the adaptation runs, the absence shaded."""
     import io
@@ -102,23 +80,18 @@ def _adaptation_figure(folders: list[str], path: Path) -> None:
 
     from chime_core.experiment.atomic import write_bytes_atomic
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharey=True)
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    ax.axvspan(REMOVED_AT, ADDED_AT, color="0.85", zorder=0, label="object1 out of the room")
     for k, folder in enumerate(folders):
-        run = _read(folder)
-        curve = _running(folder, "object1")
-        tests = [(e["iteration"], e["models"].get("object1", {}).get("competence", 0.0)) for e in run["evaluations"]]
-        colour = f"C{k}"
-        axes[0].plot(*zip(*curve), color=colour, lw=1.2, label=f"seed {k}")
-        axes[1].plot(*zip(*tests), color=colour, lw=1.2, marker=".", label=f"seed {k}")
-    for ax, title in zip(axes, ("object1: competence on its own goals (the world as it is)",
-                                "object1: testbench competence (cases start from the run's world)")):
-        ax.axvspan(REMOVED_AT, ADDED_AT, color="0.85", zorder=0, label="object1 out of the room")
-        ax.set_title(title, fontsize=10)
-        ax.set_ylim(-0.02, 1.0)
-        ax.set_xlabel("iteration")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("competence")
-    axes[0].legend(fontsize=8, loc="upper left")
+        tests = [(e["iteration"], e["models"].get("object1", {}).get("competence", 0.0))
+                 for e in _read(folder)["evaluations"]]
+        ax.plot(*zip(*tests), color=f"C{k}", lw=1.4, marker=".", label=f"seed {k}")
+    ax.set_title("Adaptation: object1 testbench competence, cases starting from the run's world", fontsize=10)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("competence (fraction of the asked push achieved)")
+    ax.set_ylim(-0.02, 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
@@ -127,17 +100,17 @@ def _adaptation_figure(folders: list[str], path: Path) -> None:
 
 
 def _recovery(run: dict, outcome: str) -> tuple[float, float, int | None]:
-    """Competence before removal, right after the return, and iterations after the return to get
-    back to 90 % of the level before removal (None if it never does within the run)."""
+    """Testbench competence before the removal, while the object is out, and iterations after its
+    return until the score is back to 90 % of the level before (None if never within the run)."""
     ev = [(e["iteration"], e["models"].get(outcome, {}).get("competence", 0.0)) for e in run["evaluations"]]
-    before = [c for i, c in ev if REMOVED_AT - 1000 <= i <= REMOVED_AT]
+    before = [c for i, c in ev if REMOVED_AT - 1000 <= i < REMOVED_AT]
+    during = [c for i, c in ev if REMOVED_AT <= i < ADDED_AT]
     level = max(before) if before else 0.0
-    after = [(i, c) for i, c in ev if i > ADDED_AT]
-    first_after = after[0][1] if after else 0.0
-    for i, c in after:
-        if c >= 0.9 * level:
-            return level, first_after, i - ADDED_AT
-    return level, first_after, None
+    out = sum(during) / len(during) if during else 0.0
+    for i, c in ev:
+        if i >= ADDED_AT and c >= 0.9 * level:
+            return level, out, i - ADDED_AT
+    return level, out, None
 
 
 def main() -> None:
@@ -200,15 +173,13 @@ def main() -> None:
     for s in range(args.adaptation_seeds):
         folder = str(out / f"adaptation-seed{s}")
         run = _read(folder)
-        level, during, recover = _running_recovery(_running(folder, "object1"))
+        level, during, recover = _recovery(run, "object1")
         recoveries.append(recover)
-        t_level, right_after, t_recover = _recovery(run, "object1")
         curve = " ".join(f"{e['iteration']}:{e['models'].get('object1', {}).get('competence', 0):.2f}"
                          for e in run["evaluations"] if REMOVED_AT - 500 <= e["iteration"])
-        print(f"  seed {s}: own goals: competence {level:.2f} before removal, {during:.2f} while out, "
-              f"back to 90 % {recover} iterations after the return")
-        print(f"          testbench (from the run's world): {t_level:.2f} before, {right_after:.2f} first after the "
-              f"return, back to 90 % after {t_recover}: {curve}")
+        print(f"  seed {s}: object1 testbench {level:.2f} before the removal, {during:.2f} while out, back to "
+              f"90 % of it {recover} iterations after the return")
+        print(f"          {curve}")
         changes = [f"{e['iteration']} {e['action']} {e['model']}" for e in run["summary"]["events"]
                    if e["outcome"] == "object1" and REMOVED_AT <= e["iteration"] <= ADDED_AT + 1000]
         print(f"          object1 model changes meanwhile: {changes or 'none'}")
