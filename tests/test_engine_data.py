@@ -84,3 +84,37 @@ def test_enriched_subsample_keeps_rare_events():
     sub = enriched_subsample(rows, [mask], 300, rng)
     assert len(sub) == 300 and len(np.unique(sub)) == 300
     assert mask[sub].sum() == 60  # every rare event kept (budget 150 > 60)
+
+
+def test_a_feature_that_restates_another_is_a_proxy_a_push_is_not():
+    """While object 1 is pushed, object 2 rests: its offset moves exactly as minus the robot
+    (between rare jumps) — a proxy of the robot. A pushed object does not move as an affine
+    function of the robot: for the reward it pushes, it is no proxy."""
+    from chime_core.engine.config import HierarchyConfig
+    from chime_core.engine.hierarchy import HierarchyUpdater
+
+    floor = ((0, 0), (100, 100))
+    lay = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("robot", "observable", *floor), Space("object", "observable", *floor),
+         Space("other_offset", "observable", (-100, -100), (100, 100)), Space("reward", "observable", (0,), (1,))],
+    )
+    data, rng = Dataset(lay), np.random.default_rng(0)
+    robot, obj, other, jump = np.array([50.0, 50.0]), np.array([60.0, 50.0]), np.array([20.0, 80.0]), np.zeros(2)
+
+    def observe():
+        return np.concatenate([robot, obj, other - robot + jump, [float(obj[0] > 70)]])
+
+    for _ in range(800):
+        before = observe()
+        move = rng.normal(0, 3, 2)
+        robot = np.clip(robot + move, 0, 100)
+        if rng.random() < 0.5:  # a push, its result not an affine function of the robot's motion
+            obj = np.clip(obj + rng.uniform(0, 1, 2) * np.abs(move).max() * rng.choice([-1, 1], 2), 0, 100)
+        if rng.random() < 0.03:  # the nearest pillar switches: the offset jumps
+            jump = rng.normal(0, 30, 2)
+        data.append("wheels", rng.uniform(-1, 1, 2), before, observe())
+    updater = HierarchyUpdater(HierarchyConfig(), competence=None, rng=rng)
+    assert updater.is_proxy(ModelStructure("object", "other_offset"), ModelStructure("object", "robot"), data)
+    assert not updater.is_proxy(ModelStructure("reward", "object"), ModelStructure("reward", "robot"), data)
+    assert not updater.is_proxy(ModelStructure("object", "wheels"), ModelStructure("object", "robot"), data)

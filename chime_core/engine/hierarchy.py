@@ -278,6 +278,11 @@ class HierarchyUpdater:
             if scored:
                 scored += self._with_best_context(scored, dataset, hierarchy)
             best = self._without_proxies(self._parsimonious(scored, hierarchy), scored, dataset, hierarchy)
+            source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
+            if source is not None and hierarchy.acyclic_with(source):
+                gain, n_rows, n_events = self.evaluate(source, dataset)
+                if self.accepts(gain, n_rows, n_events):
+                    best = (source, gain, n_rows)  # the space it restates, even if a little worse
             if best is not None:
                 # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
                 # reached 0.6; on 64 rows 0.5, one of ~850 distractor pairs): the gain must also beat
@@ -332,9 +337,10 @@ class HierarchyUpdater:
         ``object2_offset`` changes by exactly minus the robot's (x, y) motion
         whenever object 2 rests, ``obstacle_offset`` likewise between the
         jumps of the nearest pillar. On the rows where the outcome changed,
-        such a feature is an affine function of the other one (R² > 0.95 once
-        the worst tenth of the rows — the jumps — is set aside): it carries
-        nothing the shallower space lacks, so it must not stand in for it.
+        such a feature is an affine function of the other one on most rows
+        (residual within 5 % of its typical change on ≥ 60 % of them, the
+        jumps being the rest): it restates the shallower space and must not
+        stand in for it.
         A true parent is not a restatement: an object's push is not an affine
         function of the robot's motion.
         """
@@ -349,12 +355,29 @@ class HierarchyUpdater:
         y = model_arrays(policy, dataset, rows)[0]
         x = np.column_stack([model_arrays(other, dataset, rows)[0], np.ones(len(rows))])
         keep = np.ones(len(rows), dtype=bool)
-        for _ in range(2):  # fit, set the worst tenth aside, fit again
+        for _ in range(3):  # fit, keep the better half, fit again: jumps do not bend the fit
             coef, *_ = np.linalg.lstsq(x[keep], y[keep], rcond=None)
             residual = np.linalg.norm(y - x @ coef, axis=1)
-            keep = residual <= np.quantile(residual, 0.9)
-        spread = ((y[keep] - y[keep].mean(axis=0)) ** 2).sum()
-        return bool(spread > 0 and 1.0 - (residual[keep] ** 2).sum() / spread > 0.95)
+            keep = residual <= np.quantile(residual, 0.5)
+        scale = float(np.median(np.linalg.norm(y - y.mean(axis=0), axis=1)))
+        # a restatement fits (almost) exactly on most rows; a push or a turn fits exactly on few
+        return bool(scale > 0 and (residual <= 0.05 * scale).mean() >= 0.6)
+
+    def proxy_source(self, structure: ModelStructure, dataset: Dataset, hierarchy: Hierarchy) -> ModelStructure | None:
+        """``structure`` acting through the space its policy restates, if it restates one.
+
+        Walks down the models below the policy (``object2_offset ← robot[0,1] ← …``) and returns
+        the structure with the first ancestor its feature is a proxy of, contexts unchanged.
+        """
+        seen, space = {structure.outcome}, structure.policy
+        while space in hierarchy.models and space not in seen:
+            seen.add(space)
+            below = hierarchy.models[space].structure
+            candidate = structure.with_policy(below.policy, below.policy_dims)
+            if below.policy != structure.outcome and self.is_proxy(structure, candidate, dataset):
+                return candidate
+            space = below.policy
+        return None
 
     def _without_proxies(self, best, scored, dataset: Dataset, hierarchy: Hierarchy):
         """``best``, or — if its policy restates a shallower candidate's — that candidate's policy
@@ -471,6 +494,14 @@ class HierarchyUpdater:
     def _refine_model(self, iteration, dataset, hierarchy, build, outcome, model) -> list[HierarchyEvent]:
         current = model.structure
         base, n_rows, _ = self.evaluate(current, dataset)
+        source = self.proxy_source(current, dataset, hierarchy) if self.config.policies == "controllable" else None
+        if source is not None and hierarchy.acyclic_with(source):
+            gain, rows_s, events_s = self.evaluate(source, dataset)
+            if self.accepts(gain, rows_s, events_s):  # a proxy goes back to the space it restates first
+                hierarchy.models[outcome] = build(source, model.created_at, previous=model)
+                hierarchy.gains[outcome] = gain
+                self._unsettled.add(outcome)
+                return [HierarchyEvent(iteration, "swap_policy", outcome, source.label, current.label, gain, base, n_rows)]
         eps = self.config.epsilon
         best: tuple[ModelStructure, float, str] | None = None
 
@@ -534,8 +565,10 @@ class HierarchyUpdater:
                         ref = max(base, same_context[same])
                         simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
                         deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
-                        if deeper and self.is_proxy(cand, current, dataset):
-                            continue  # a restatement of the current policy never replaces it
+                        if (deeper and self.is_proxy(cand, current, dataset)) or (
+                            not simpler and self.proxy_source(cand, dataset, hierarchy) is not None
+                        ):
+                            continue  # a restatement (of the current policy, or of any space below) never wins
                         needed = ref - eps / 2 if simpler else ref + (self._deeper_margin(ref) if deeper else eps)
                         if simpler and self.is_proxy(current, cand, dataset):
                             needed = -np.inf  # the current policy restates this one: go back to the source
