@@ -2,8 +2,8 @@
 # planner against straight lines, and Gaussian-process inverse models against
 # k-NN. `chime ablate specs/ablations/ablation-paper.yaml --workers 2`; see docs/ablation.md.
 #
-# 20 runs; about 10 min with 2 workers on 2 busy cores (rrt and gp runs take
-# 3-4x a k-NN straight-line run). Results: docs/ablation/summary.md.
+# 20 runs; about 5 min with 2 workers on 2 idle cores, 10 on busy ones (rrt and gp runs take
+# 2-3x a k-NN straight-line run). Results: docs/ablation/summary.md.
 name: ablation-paper
 base: ../paper-chime.yaml
 overrides: [iterations=2000]
