@@ -2,7 +2,7 @@
 # model is hand <- joints. Compared with explauto in benchmarks/arm_peer.py.
 # The hierarchy update picks an absolute outcome here (hand <- joints (absolute):
 # the arm is position-controlled). local_linear beat nearest on the bench
-# (0.036 vs 0.048 mean error); random shooting is off: with an absolute model
+# (0.034 vs 0.048 mean error); random shooting is off: with an absolute model
 # the inverse answer is as good (0.032 vs 0.039 with 128 samples) at a fifth
 # of the cost.
 name: arm-sagg-riac
@@ -27,7 +27,7 @@ learner:
   p_random: 0.2
   random_spaces: primitive
   hierarchy:
-    every: 50
+    every: 500  # the one model appears at the first update; later ones only cost time
     policies: primitive
   execution:
     step_budget: 10
