@@ -192,3 +192,23 @@ def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_
     learner.executor.budget = 5
     result = learner.executor.pursue(servo, np.array([0.9]))  # normalised: 0.8 in [-1, 1]
     assert abs(result.end[0] - 0.9) < 0.05 and result.steps <= 2
+
+
+def test_change_goals_stay_within_goal_change_of_where_the_outcome_is(registry):
+    spec = validate_spec({"seed": 2, "iterations": 800, "environment": {"type": "chain"},
+                          "learner": {"goals": "change", "goal_change": 0.1, "p_random": 0.1,
+                                      "hierarchy": {"every": 25}}, "evaluation": {"every": 0}}, registry)
+    learner = Learner(spec, registry)
+    asked = []
+    practise = learner._practise
+
+    def recording(model, target, drawn=None):  # goal episodes pass the drawn goal, random ones do not
+        if drawn is not None:
+            asked.append(np.abs(target - learner.executor.value_of(model.outcome)))
+        return practise(model, target, drawn)
+
+    learner._practise = recording
+    learner.run()
+    assert len(asked) > 50
+    assert max(float(a.max()) for a in asked) <= 0.1 + 1e-12
+    assert learner.hierarchy.models["cart"].recent_competence > 0.3

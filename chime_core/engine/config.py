@@ -71,5 +71,14 @@ class LearnerConfig(_Frozen):
     uniform_model_choice: float = Field(
         0.3, ge=0.0, le=1.0, description="Probability of choosing the model to practise uniformly, not by interest."
     )
+    goals: Literal["absolute", "change"] = Field(
+        "absolute",
+        description="What a model's interest model draws: 'absolute' values of its outcome space (the paper), or "
+        "'change': a change of at most goal_change from where the outcome is (DESIGN §4's 'reach +10 cm "
+        "anywhere'); goals an object can reach within a reset period.",
+    )
+    goal_change: float = Field(
+        0.25, gt=0.0, le=1.0, description="Largest change per dimension (normalised) a 'change' goal asks for."
+    )
     hierarchy: HierarchyConfig = HierarchyConfig()
     execution: ExecutionConfig = ExecutionConfig()

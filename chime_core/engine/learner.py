@@ -175,12 +175,20 @@ class Learner:
 
     def _goal_episode(self) -> PursuitResult:
         model = self.choose_model()
-        return self._practise(model, np.clip(model.interest.sample(self.rng), 0.0, 1.0))
+        drawn = np.clip(model.interest.sample(self.rng), 0.0, 1.0)
+        if self.config.goals == "absolute":
+            return self._practise(model, drawn)
+        # 'change' goals: the interest model's unit box maps to changes in [-goal_change, goal_change]
+        target = self.executor.value_of(model.outcome) + (drawn - 0.5) * 2.0 * self.config.goal_change
+        periodic = np.asarray(self.layout.by_name[model.outcome].space.periodic, dtype=bool)
+        target = np.where(periodic, np.mod(target, 1.0), np.clip(target, 0.0, 1.0))
+        return self._practise(model, target, drawn)
 
-    def _practise(self, model: LearnedModel, target: np.ndarray) -> PursuitResult:
+    def _practise(self, model: LearnedModel, target: np.ndarray, drawn: np.ndarray | None = None) -> PursuitResult:
+        """Pursue ``target``; the interest model learns the competence at the goal it drew."""
         result = self.executor.pursue(model, target)
         competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
-        model.interest.update(target, competence)
+        model.interest.update(target if drawn is None else drawn, competence)
         model.competences.append(competence)
         return result
 
