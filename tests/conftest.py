@@ -65,6 +65,15 @@ def fake_registry() -> Registry:
     return load_registry(plugins={"fakeworlds": FakeWorlds(), "fakemodels": FakeModels()}, autoload=False)
 
 
+@pytest.fixture(scope="session")
+def room_registry() -> Registry:
+    """The installed plugins, for tests that run the room (skipped when it is not installed)."""
+    registry = load_registry()
+    if "room" not in registry.names("environment"):
+        pytest.skip(f"the room is not installed: {registry.errors}")
+    return registry
+
+
 @pytest.fixture
 def write_spec(tmp_path):
     """``write_spec(text, name="spec.yaml") -> Path`` in a fresh folder."""

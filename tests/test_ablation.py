@@ -15,7 +15,6 @@ from chime_core.errors import SpecError
 from chime_core.experiment.ablation import Job, SeedCount, expand, load_ablation, run_seeds
 from chime_core.experiment.atomic import append_jsonl, write_json_atomic
 from chime_core.experiment.summary import bootstrap_ci, write_summary
-from chime_core.registry import load_registry
 
 BASE = """\
 name: tiny
@@ -45,11 +44,8 @@ variants:
 
 
 @pytest.fixture(scope="module")
-def registry():
-    registry = load_registry()
-    if "room" not in registry.names("environment"):
-        pytest.skip(f"the room is not installed: {registry.errors}")
-    return registry
+def registry(room_registry):
+    return room_registry
 
 
 def _write(folder: Path, ablation: str = ABLATION, base: str = BASE) -> Path:

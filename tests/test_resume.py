@@ -24,7 +24,6 @@ from chime_core.experiment.checkpoint import (
     load_checkpoint,
     loads_learner,
 )
-from chime_core.registry import load_registry
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -44,11 +43,8 @@ evaluation: {every: 150, goals: 3}
 
 
 @pytest.fixture(scope="module")
-def registry():
-    registry = load_registry()
-    if "room" not in registry.names("environment"):
-        pytest.skip(f"the room is not installed: {registry.errors}")
-    return registry
+def registry(room_registry):
+    return room_registry
 
 
 @pytest.fixture(scope="module")

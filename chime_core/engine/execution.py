@@ -259,28 +259,22 @@ class Executor:
         """
         dim = self.layout.by_name[model.structure.policy].space.dim
         n, horizon = self.config.shooting_samples, self.config.shooting_horizon
+        query = self._query(model, wanted)
         try:
-            guess = model.inverse.predict(self._query(model, wanted), context).policy
+            guess = model.inverse.predict(query, context).policy
         except ValueError:
             return self.rng.uniform(0.0, 1.0, dim)
         if model.structure.absolute:
-            return self._shoot_absolute(model, self._query(model, wanted), context, weights, guess)
+            return self._shoot_absolute(model, query, context, weights, guess)
         if n == 0:
             return np.clip(guess, 0.0, 1.0)
         guess = np.clip(guess, 0.0, 1.0)
         predicted = model.inverse.forward(guess[None], context[None])[0]
         if np.sqrt((((predicted - wanted) * weights) ** 2).sum()) <= 0.25 * self.config.tolerance:
             return guess  # the inverse guess already gets there: no need to search
-        first = np.concatenate(
-            [
-                guess[None],
-                np.clip(guess + self.rng.normal(0.0, 0.1, (n // 2, dim)), 0.0, 1.0),
-                self.rng.uniform(0.0, 1.0, (n - n // 2, dim)),
-            ]
-        )
+        first = self._candidates(guess, n)
         m = len(first)
-        rolled = self._own_context_columns(model)
-        periodic = self._own_context_periodic(model)
+        cols, dims, periodic = self._own_context(model)
         total = np.zeros((m, len(wanted)))
         ctx = np.repeat(context[None], m, axis=0)
         best = np.full(m, np.inf)
@@ -290,47 +284,44 @@ class Executor:
             err = (((total - wanted) * weights) ** 2).sum(axis=1) + 1e-4 * h
             best = np.minimum(best, err)
             if h + 1 < horizon:
-                if rolled:
+                if len(cols):
+                    moved = context[cols] + total[:, dims]
                     ctx = ctx.copy()
-                    for col, out_dim, wraps in zip(rolled, self._own_context_dims(model), periodic):
-                        moved = context[col] + total[:, out_dim]
-                        ctx[:, col] = np.mod(moved, 1.0) if wraps else np.clip(moved, 0.0, 1.0)
+                    ctx[:, cols] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
                 # half the sequences hold their first command, half draw fresh ones
                 action = np.where(np.arange(m)[:, None] % 2 == 0, first, self.rng.uniform(0.0, 1.0, (m, dim)))
         return np.clip(first[int(np.argmin(best))], 0.0, 1.0)
 
-    def _shoot_absolute(self, model, target, context, weights, guess) -> np.ndarray:
-        """One command scored by where the forward model says the outcome ends (any value is one command away)."""
-        dim, n = len(guess), self.config.shooting_samples
-        guess = np.clip(guess, 0.0, 1.0)
-        if n == 0:
-            return guess
-        candidates = np.concatenate([
+    def _candidates(self, guess: np.ndarray, n: int) -> np.ndarray:
+        """First commands to score: the inverse guess, ``n // 2`` around it, the rest uniform."""
+        dim = len(guess)
+        return np.concatenate([
             guess[None],
             np.clip(guess + self.rng.normal(0.0, 0.1, (n // 2, dim)), 0.0, 1.0),
             self.rng.uniform(0.0, 1.0, (n - n // 2, dim)),
         ])
+
+    def _shoot_absolute(self, model, target, context, weights, guess) -> np.ndarray:
+        """One command scored by where the forward model says the outcome ends (any value is one command away)."""
+        guess = np.clip(guess, 0.0, 1.0)
+        if self.config.shooting_samples == 0:
+            return guess
+        candidates = self._candidates(guess, self.config.shooting_samples)
         predicted = model.inverse.forward(candidates, np.repeat(context[None], len(candidates), axis=0))
         err = ((self.layout.wrap(predicted - target, model.outcome) * weights) ** 2).sum(axis=1)
         return candidates[int(np.argmin(err))]
 
-    def _own_context_columns(self, model: LearnedModel) -> list[int]:
-        return [col for col, _ in self._own_context(model)]
-
-    def _own_context_dims(self, model: LearnedModel) -> list[int]:
-        return [d for _, d in self._own_context(model)]
-
-    def _own_context_periodic(self, model: LearnedModel) -> list[bool]:
-        periodic = self.layout.by_name[model.outcome].space.periodic
-        return [bool(periodic[d]) for d in self._own_context_dims(model)]
-
-    def _own_context(self, model: LearnedModel) -> list[tuple[int, int]]:
-        """(context column, outcome dimension) pairs: the context features that are the outcome's own value."""
-        pairs, col = [], 0
+    def _own_context(self, model: LearnedModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The context columns that are the outcome's own value, the outcome dimension each holds,
+        and whether that dimension wraps: what a rollout moves along with the predicted change."""
+        cols, dims, col = [], [], 0
         for ref in model.structure.contexts:
             width = ref.width(self.layout)
             if ref.space == model.outcome:
-                dims = range(width) if ref.dims is None else ref.dims
-                pairs.extend((col + j, d) for j, d in enumerate(dims))
+                own = range(width) if ref.dims is None else ref.dims
+                cols.extend(col + j for j in range(width))
+                dims.extend(own)
             col += width
-        return pairs
+        periodic = np.asarray(self.layout.by_name[model.outcome].space.periodic, dtype=bool)
+        dims_arr = np.asarray(dims, dtype=int)
+        return np.asarray(cols, dtype=int), dims_arr, periodic[dims_arr]

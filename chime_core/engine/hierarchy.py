@@ -20,6 +20,7 @@ behind it.
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 
 import networkx as nx
@@ -169,6 +170,24 @@ class HierarchyUpdater:
         gain = self.competence.data_competence(outcomes, policies, contexts, rng)
         return float(gain), len(rows), n_events
 
+    @contextmanager
+    def _decision(self):
+        """Candidates compared inside share one seed (common random numbers, see :meth:`evaluate`)."""
+        self._decision_seed = int(self.rng.integers(2**63))
+        try:
+            yield
+        finally:
+            self._decision_seed = None
+
+    def _adopt(self, iteration, hierarchy, build, outcome, structure, gain, action, previous, base, n_rows):
+        """Put ``structure`` in H for ``outcome`` (a new model, or one rebuilt from ``previous``); log it."""
+        old = hierarchy.models.get(outcome) if previous else None
+        created = iteration if old is None else old.created_at
+        hierarchy.models[outcome] = build(structure, created) if old is None else build(structure, created, previous=old)
+        hierarchy.gains[outcome] = gain
+        self._unsettled.add(outcome)
+        return HierarchyEvent(iteration, action, outcome, structure.label, previous, gain, base, n_rows)
+
     def floor(self, n_rows: int) -> float:
         """The gain a candidate on ``n_rows`` examples must reach: β, or what chance reaches."""
         return max(self.config.beta, self.config.chance_scale / np.sqrt(max(n_rows, 1)))
@@ -266,39 +285,42 @@ class HierarchyUpdater:
         for outcome, features in sorted(passing.items()):
             if len(dataset) < 1.1 * self._tried_at.get(outcome, 0) + 50:
                 continue  # it failed on almost the same data: wait for 10 % more
-            self._decision_seed = int(self.rng.integers(2**63))
-            scored = []
-            for feature in features:
-                for structure in self._creation_candidates(outcome, feature, dataset):
-                    if not hierarchy.acyclic_with(structure):
-                        break
-                    gain, n_rows, n_events = self.evaluate(structure, dataset)
-                    if self.accepts(gain, n_rows, n_events):
-                        scored.append((structure, gain, n_rows))
-            if scored:
-                scored += self._with_best_context(scored, dataset, hierarchy)
-            best = self._without_proxies(self._parsimonious(scored, hierarchy), scored, dataset, hierarchy)
-            source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
-            if source is not None and hierarchy.acyclic_with(source):
-                gain, n_rows, n_events = self.evaluate(source, dataset)
-                if self.accepts(gain, n_rows, n_events):
-                    best = (source, gain, n_rows)  # the space it restates, even if a little worse
-            if best is not None:
-                # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
-                # reached 0.6; on 64 rows 0.5, one of ~850 distractor pairs): the gain must also beat
-                # the same structure with the policy shuffled, the best of several shuffles.
-                null = max(self.evaluate(best[0], dataset, permute_policy=True, trial=t)[0] for t in range(NULL_TRIALS))
-                if best[1] - max(null, 0.0) < self.floor(best[2]):
-                    best = None
-            self._decision_seed = None
+            with self._decision():
+                best = self._best_creation(outcome, features, dataset, hierarchy)
             if best is None:
                 self._tried_at[outcome] = len(dataset)
-            if best is not None:
-                hierarchy.models[outcome] = build(best[0], iteration)
-                hierarchy.gains[outcome] = best[1]
-                self._unsettled.add(outcome)
-                events.append(HierarchyEvent(iteration, "create", outcome, best[0].label, None, best[1], None, best[2]))
+            else:
+                structure, gain, n_rows = best
+                events.append(self._adopt(iteration, hierarchy, build, outcome, structure, gain, "create",
+                                          None, None, n_rows))
         return events
+
+    def _best_creation(self, outcome, features, dataset, hierarchy):
+        """(structure, gain, rows) of the model to create for ``outcome``, or None."""
+        scored = []
+        for feature in features:
+            for structure in self._creation_candidates(outcome, feature, dataset):
+                if not hierarchy.acyclic_with(structure):
+                    break
+                gain, n_rows, n_events = self.evaluate(structure, dataset)
+                if self.accepts(gain, n_rows, n_events):
+                    scored.append((structure, gain, n_rows))
+        if scored:
+            scored += self._with_best_context(scored, dataset, hierarchy)
+        best = self._without_proxies(self._parsimonious(scored, hierarchy), scored, dataset, hierarchy)
+        source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
+        if source is not None and hierarchy.acyclic_with(source):
+            gain, n_rows, n_events = self.evaluate(source, dataset)
+            if self.accepts(gain, n_rows, n_events):
+                best = (source, gain, n_rows)  # the space it restates, even if a little worse
+        if best is not None:
+            # On few rows a k-NN gain can be luck (noise ← a useless primitive on 20 rows
+            # reached 0.6; on 64 rows 0.5, one of ~850 distractor pairs): the gain must also beat
+            # the same structure with the policy shuffled, the best of several shuffles.
+            null = max(self.evaluate(best[0], dataset, permute_policy=True, trial=t)[0] for t in range(NULL_TRIALS))
+            if best[1] - max(null, 0.0) < self.floor(best[2]):
+                best = None
+        return best
 
     def _with_best_context(self, scored, dataset: Dataset, hierarchy: Hierarchy, top: int = 5):
         """The best candidate of each of the few best policy spaces, with the one extra context
@@ -477,13 +499,8 @@ class HierarchyUpdater:
                 return []
             outcome = due[self._refine_turn % len(due)]
             self._refine_turn += 1
-        model = hierarchy.models[outcome]
-        current = model.structure
-        self._decision_seed = int(self.rng.integers(2**63))
-        try:
-            return self._refine_model(iteration, dataset, hierarchy, build, outcome, model)
-        finally:
-            self._decision_seed = None
+        with self._decision():
+            return self._refine_model(iteration, dataset, hierarchy, build, outcome, hierarchy.models[outcome])
 
     def _deeper_margin(self, base: float) -> float:
         """What a policy further from the primitives must add: ε, or 10 % of the gain when larger.
@@ -498,10 +515,8 @@ class HierarchyUpdater:
         if source is not None and hierarchy.acyclic_with(source):
             gain, rows_s, events_s = self.evaluate(source, dataset)
             if self.accepts(gain, rows_s, events_s):  # a proxy goes back to the space it restates first
-                hierarchy.models[outcome] = build(source, model.created_at, previous=model)
-                hierarchy.gains[outcome] = gain
-                self._unsettled.add(outcome)
-                return [HierarchyEvent(iteration, "swap_policy", outcome, source.label, current.label, gain, base, n_rows)]
+                return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
+                                    current.label, base, n_rows)]
         eps = self.config.epsilon
         best: tuple[ModelStructure, float, str] | None = None
 
@@ -509,27 +524,26 @@ class HierarchyUpdater:
             # Whole spaces first; single dimensions only of the two whole spaces that helped most
             # (a dimension rarely helps when its whole space does not): ~16 evaluations, not ~30.
             candidates = self._context_candidates(current, dataset)
-            whole = [r for r in candidates if r.dims is None]
             scored_whole = []
-            for ref in whole:
+
+            def try_adding(ref: ContextRef) -> float | None:
+                nonlocal best
                 cand = current.with_contexts((*current.contexts, ref))
                 if not hierarchy.acyclic_with(cand):
-                    continue
+                    return None
                 gain, _, _ = self.evaluate(cand, dataset)
-                scored_whole.append((gain, ref.space))
                 if gain > base + eps and (best is None or gain > best[1]):
                     best = (cand, gain, "add_context")
+                return gain
+
+            for ref in candidates:
+                if ref.dims is None and (gain := try_adding(ref)) is not None:
+                    scored_whole.append((gain, ref.space))
             promising = {space for _, space in sorted(scored_whole, reverse=True)[:2]}
             promising |= {c.space for c in current.contexts if c.dims is not None}
             for ref in candidates:
-                if ref.dims is None or ref.space not in promising:
-                    continue
-                cand = current.with_contexts((*current.contexts, ref))
-                if not hierarchy.acyclic_with(cand):
-                    continue
-                gain, _, _ = self.evaluate(cand, dataset)
-                if gain > base + eps and (best is None or gain > best[1]):
-                    best = (cand, gain, "add_context")
+                if ref.dims is not None and ref.space in promising:
+                    try_adding(ref)
             if best is not None:
                 cand = best[0]
                 null, _, _ = self.evaluate(cand, dataset, permute=cand.contexts.index(next(
@@ -550,9 +564,19 @@ class HierarchyUpdater:
                 score = self._screen.get((outcome, feature))
                 if score is not None and score[1] <= self.config.screen_threshold:
                     continue
+                simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
+                deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
                 for dims in self.policy_options(feature, dataset):
                     if (feature, dims) == (current.policy, current.policy_dims):
                         continue
+                    # Whether a policy restates another depends on the policies alone, not on the
+                    # contexts: judged once per policy option, for all its swap candidates.
+                    option = current.with_policy(feature, dims)
+                    if (deeper and self.is_proxy(option, current, dataset)) or (
+                        not simpler and self.proxy_source(option, dataset, hierarchy) is not None
+                    ):
+                        continue  # a restatement (of the current policy, or of any space below) never wins
+                    back_to_source = simpler and self.is_proxy(current, option, dataset)
                     for cand in self._swap_candidates(current, feature, dims, dataset):
                         if not hierarchy.acyclic_with(cand):
                             break
@@ -563,14 +587,8 @@ class HierarchyUpdater:
                         if same not in same_context:
                             same_context[same] = base if same == current else self.evaluate(same, dataset)[0]
                         ref = max(base, same_context[same])
-                        simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
-                        deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
-                        if (deeper and self.is_proxy(cand, current, dataset)) or (
-                            not simpler and self.proxy_source(cand, dataset, hierarchy) is not None
-                        ):
-                            continue  # a restatement (of the current policy, or of any space below) never wins
                         needed = ref - eps / 2 if simpler else ref + (self._deeper_margin(ref) if deeper else eps)
-                        if simpler and self.is_proxy(current, cand, dataset):
+                        if back_to_source:
                             needed = -np.inf  # the current policy restates this one: go back to the source
                         if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
                             best = (cand, gain, "swap_policy")
@@ -579,8 +597,5 @@ class HierarchyUpdater:
             self._unsettled.discard(outcome)
             self._settled_at[outcome] = len(dataset)
             return []
-        self._unsettled.add(outcome)
         cand, gain, action = best
-        hierarchy.models[outcome] = build(cand, model.created_at, previous=model)
-        hierarchy.gains[outcome] = gain
-        return [HierarchyEvent(iteration, action, outcome, cand.label, current.label, gain, base, n_rows)]
+        return [self._adopt(iteration, hierarchy, build, outcome, cand, gain, action, current.label, base, n_rows)]

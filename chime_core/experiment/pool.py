@@ -194,18 +194,8 @@ def open_executor(kind: str, workers: int, scheduler: str | None = None) -> Iter
 class _RunProgress(ProgressLine):
     """:class:`ProgressLine` counting runs: ``[####....] 3/20 runs  1.2 runs/min  finished: 3 ...``."""
 
-    def update(self, done: int, note: str = "", force: bool = False) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if not force and now - self._last < (0.2 if self._tty else 5.0):
-            return
-        self._last = now
-        filled = int((done / self.total if self.total else 1.0) * self.width)
-        rate = 60.0 * done / max(now - self.start, 1e-9)
-        line = f"[{'#' * filled}{'.' * (self.width - filled)}] {done}/{self.total} runs  {rate:.1f} runs/min  {note}"
-        self.stream.write(("\r" + line[:160].ljust(100)) if self._tty else line + "\n")
-        self.stream.flush()
+    def counts(self, done: int, seconds: float) -> str:
+        return f"runs  {60.0 * done / max(seconds, 1e-9):.1f} runs/min"
 
 
 def _lost(job: Job, why: str) -> dict[str, Any]:

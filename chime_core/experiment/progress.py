@@ -28,13 +28,16 @@ class ProgressLine:
         self._last = now
         frac = done / self.total if self.total else 1.0
         bar = "#" * int(frac * self.width) + "." * (self.width - int(frac * self.width))
-        rate = done / max(now - self.start, 1e-9)
-        line = f"[{bar}] {done}/{self.total} it  {rate:,.0f} it/s  {note}"
+        line = f"[{bar}] {done}/{self.total} {self.counts(done, now - self.start)}  {note}"
         if self._tty:
             self.stream.write("\r" + line[:160].ljust(100))
         else:
             self.stream.write(line + "\n")
         self.stream.flush()
+
+    def counts(self, done: int, seconds: float) -> str:
+        """What is counted and how fast: ``2300 it``-style unit and rate (subclasses count other things)."""
+        return f"it  {done / max(seconds, 1e-9):,.0f} it/s"
 
     def close(self, done: int, note: str = "") -> None:
         self.update(done, note, force=True)
