@@ -55,6 +55,13 @@ class ExecutionConfig(_Frozen):
     shooting_horizon: int = Field(
         4, ge=1, description="Commands per shooting sequence (>1 lets a robot turn before it drives)."
     )
+    shooting_refinements: int = Field(
+        3,
+        ge=0,
+        description="Cross-entropy rounds after the random draw: each samples shooting_samples new sequences "
+        "around the best shooting_elites so far, until one is within tolerance / 4 (0: plain random shooting).",
+    )
+    shooting_elites: int = Field(8, ge=1, description="Best sequences a cross-entropy round is fitted to.")
     context_tolerance: float = Field(0.02, gt=0.0, description="Context gap (normalised) worth reaching first.")
     context_budget: int = Field(8, ge=1, description="Primitives allowed to reach one context.")
 

@@ -502,6 +502,22 @@ class HierarchyUpdater:
         with self._decision():
             return self._refine_model(iteration, dataset, hierarchy, build, outcome, hierarchy.models[outcome])
 
+    def _widened(self, current: ModelStructure, base: float, dataset: Dataset):
+        """Some dimensions of a context space give way to the whole space when it does about as well.
+
+        Once one coordinate of the object's offset is in, the whole offset
+        (where to stand to push) overlaps it and could never be added; a push
+        model that sees one coordinate pushes badly (test pushes 0.1 instead of 0.4).
+        """
+        best = None
+        for space in sorted({c.space for c in current.contexts if c.dims is not None}):
+            kept = tuple(c for c in current.contexts if c.space != space)
+            cand = current.with_contexts((*kept, ContextRef(space)))
+            gain, _, _ = self.evaluate(cand, dataset)
+            if gain >= base - self.config.epsilon / 2 and (best is None or gain > best[1]):
+                best = (cand, gain, "add_context")
+        return best
+
     def _deeper_margin(self, base: float) -> float:
         """What a policy further from the primitives must add: ε, or 10 % of the gain when larger.
         A proxy (another object's offset, which moves exactly as the robot) explains an outcome
@@ -518,13 +534,15 @@ class HierarchyUpdater:
                 return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
                                     current.label, base, n_rows)]
         eps = self.config.epsilon
-        best: tuple[ModelStructure, float, str] | None = None
+        best = self._widened(current, base, dataset)
 
-        if len(current.contexts) < self.config.max_context_spaces + 1:
+        if best is None and len(current.contexts) < self.config.max_context_spaces + 1:
             # Whole spaces first; single dimensions only of the two whole spaces that helped most
             # (a dimension rarely helps when its whole space does not): ~16 evaluations, not ~30.
             candidates = self._context_candidates(current, dataset)
             scored_whole = []
+
+            whole_gain: dict[str, float] = {}
 
             def try_adding(ref: ContextRef) -> float | None:
                 nonlocal best
@@ -532,13 +550,18 @@ class HierarchyUpdater:
                 if not hierarchy.acyclic_with(cand):
                     return None
                 gain, _, _ = self.evaluate(cand, dataset)
-                if gain > base + eps and (best is None or gain > best[1]):
+                # One dimension must beat its whole space by epsilon too: on a few hundred events
+                # the k-NN gain favours fewer dimensions by chance, and a push model that sees one
+                # coordinate of the object's offset does not know where to stand (test pushes 0.1).
+                needed = max(base, whole_gain.get(ref.space, -np.inf) if ref.dims is not None else -np.inf) + eps
+                if gain > needed and (best is None or gain > best[1]):
                     best = (cand, gain, "add_context")
                 return gain
 
             for ref in candidates:
                 if ref.dims is None and (gain := try_adding(ref)) is not None:
                     scored_whole.append((gain, ref.space))
+                    whole_gain[ref.space] = gain
             promising = {space for _, space in sorted(scored_whole, reverse=True)[:2]}
             promising |= {c.space for c in current.contexts if c.dims is not None}
             for ref in candidates:

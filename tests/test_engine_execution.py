@@ -1,0 +1,89 @@
+"""Execution and refinement details: cross-entropy shooting, widening a context to its whole space."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from chime_core.engine.config import ExecutionConfig, HierarchyConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.execution import Executor
+from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import ContextRef, ModelStructure
+from chime_core.registry import load_registry
+from chime_core.spaces import Space
+
+
+class Unicycle:
+    """An exact forward model of a differential drive in normalised units: it can only move along its heading."""
+
+    def forward(self, policies, contexts):
+        left, right = policies[:, 0] * 2 - 1, policies[:, 1] * 2 - 1
+        heading = contexts[:, 0] * 2 * np.pi - np.pi
+        speed, turn = 0.05 * (left + right), 0.2 * (right - left)
+        return np.stack([speed * np.cos(heading), speed * np.sin(heading), turn], axis=1)
+
+
+def _executor(refinements: int, seed: int) -> tuple[Executor, SimpleNamespace]:
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("pose", "observable", (0, 0, -np.pi), (1, 1, np.pi), periodic=(False, False, True))],
+    )
+    env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.0]))
+    config = ExecutionConfig(shooting_refinements=refinements)
+    executor = Executor(env, layout, Dataset(layout), Hierarchy(), None, config, np.random.default_rng(seed),
+                        on_iteration=lambda row: None)
+    model = SimpleNamespace(inverse=Unicycle(), outcome="pose",
+                            structure=ModelStructure("pose", "wheels", (ContextRef("pose", (2,)),)))
+    return executor, model
+
+
+def test_cross_entropy_rounds_find_turn_then_drive_sequences_random_shooting_misses():
+    """Facing +x and asked to move sideways, the robot must turn, then drive: a narrow set of
+    sequences. The rounds resample around the best ones; they keep every first-round sequence,
+    so they can only do better on the same draw, and here they halve the error."""
+    weights = np.array([1.0, 1.0, 0.0])  # position matters, heading is free
+    plain, refined = [], []
+    for seed in range(12):
+        wanted = np.array([0.0, np.random.default_rng(seed).uniform(0.04, 0.09), 0.0])
+        context = np.array([0.5])  # heading 0
+        guess = np.array([0.6, 0.6])
+        for refinements, scores in ((0, plain), (3, refined)):
+            executor, model = _executor(refinements, seed)
+            _, score = executor.best_sequence(model, wanted, context, weights, guess)
+            scores.append(score)
+    plain, refined = np.array(plain), np.array(refined)
+    assert (refined <= plain + 1e-12).all()
+    # squared errors, each with its 1e-4 per extra step: the rounds halve the plain draw's
+    assert np.median(refined) < 0.6 * np.median(plain), (plain, refined)
+
+
+def test_one_coordinate_of_a_context_gives_way_to_the_whole_space():
+    """A push happens only when the robot stands within 15 of the object in both coordinates:
+    a model that sees one coordinate of the offset is widened to the whole offset."""
+    floor = ((0, 0), (100, 100))
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("robot", "observable", *floor), Space("object", "observable", *floor),
+         Space("offset", "observable", (-100, -100), (100, 100))],
+    )
+    data, rng = Dataset(layout), np.random.default_rng(1)
+    for _ in range(1500):
+        robot = rng.uniform(20, 80, 2)
+        obj = robot + rng.uniform(-30, 30, 2)
+        move = rng.uniform(-5, 5, 2)
+        before = np.concatenate([robot, obj, obj - robot])
+        pushed = np.abs(obj - robot).max() < 15
+        after_obj = obj + move if pushed else obj
+        after = np.concatenate([robot + move, after_obj, after_obj - robot - move])
+        data.append("wheels", rng.uniform(-1, 1, 2), before, after)
+    competence = load_registry().build("competence", "knn_gain", None)
+    updater = HierarchyUpdater(HierarchyConfig(), competence, np.random.default_rng(0))
+    hierarchy = Hierarchy()
+    narrow = ModelStructure("object", "robot", (ContextRef("offset", (1,)),))
+    hierarchy.models["object"] = SimpleNamespace(structure=narrow, created_at=0)
+    build = lambda structure, created, previous=None: SimpleNamespace(structure=structure, created_at=created)  # noqa: E731
+    with updater._decision():
+        events = updater._refine_model(100, data, hierarchy, build, "object", hierarchy.models["object"])
+    assert [e.action for e in events] == ["add_context"]
+    assert hierarchy.models["object"].structure.contexts == (ContextRef("offset"),)
