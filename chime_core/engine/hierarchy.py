@@ -540,9 +540,7 @@ class HierarchyUpdater:
             # Whole spaces first; single dimensions only of the two whole spaces that helped most
             # (a dimension rarely helps when its whole space does not): ~16 evaluations, not ~30.
             candidates = self._context_candidates(current, dataset)
-            scored_whole = []
-
-            whole_gain: dict[str, float] = {}
+            whole_gain: dict[str, float] = {}  # gain with each whole space added
 
             def try_adding(ref: ContextRef) -> float | None:
                 nonlocal best
@@ -560,9 +558,8 @@ class HierarchyUpdater:
 
             for ref in candidates:
                 if ref.dims is None and (gain := try_adding(ref)) is not None:
-                    scored_whole.append((gain, ref.space))
                     whole_gain[ref.space] = gain
-            promising = {space for _, space in sorted(scored_whole, reverse=True)[:2]}
+            promising = set(sorted(whole_gain, key=lambda space: (whole_gain[space], space), reverse=True)[:2])
             promising |= {c.space for c in current.contexts if c.dims is not None}
             for ref in candidates:
                 if ref.dims is not None and ref.space in promising:
