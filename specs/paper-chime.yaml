@@ -19,6 +19,7 @@ interest:
   type: sagg_riac
 learner:
   p_random: 0.2
+  curiosity: 0.5  # half the goal episodes re-enact what went with unexplained changes (the reward)
   hierarchy:
     every: 50
   execution:

@@ -87,3 +87,35 @@ def test_one_coordinate_of_a_context_gives_way_to_the_whole_space():
         events = updater._refine_model(100, data, hierarchy, build, "object", hierarchy.models["object"])
     assert [e.action for e in events] == ["add_context"]
     assert hierarchy.models["object"].structure.contexts == (ContextRef("offset"),)
+
+
+def test_frontier_lift_points_at_the_space_whose_rare_changes_go_with_an_unexplained_one():
+    """The robot moves in most rows, the object in one row in ten, and the reward changes only
+    on some object rows: the object's lift is high, the robot's about 1, a noise's none."""
+    from chime_core.engine.curiosity import FrontierAssociation
+
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("robot", "observable", (0, 0), (1, 1)), Space("object", "observable", (0, 0), (1, 1)),
+         Space("reward", "observable", (0,), (1,)), Space("noise", "observable", (0,), (1,))],
+    )
+    frontier = FrontierAssociation(layout)
+    frontier.update_unexplained(["robot", "object", "reward"], modelled={"robot", "object"})
+    rng = np.random.default_rng(0)
+    for row in range(2000):
+        robot = rng.random() < 0.8
+        obj = robot and rng.random() < 0.1
+        reward = obj and rng.random() < 0.2
+        delta = np.array([0.01 * robot, 0.0, 0.02 * obj, 0.0, 0.5 * reward, rng.uniform(-1, 1)])
+        frontier.add(row, delta)
+    assert frontier.unexplained == ["reward"]
+    assert frontier.lift("object") > 5.0
+    assert 0.9 < frontier.lift("robot") < 1.5
+    assert frontier.lift("noise") < 1.5
+    events = frontier.event_rows("object")
+    assert events and len(events) == frontier.joint[2, 2]
+    # a space stays to be explained while it has no model, even if it looks flat in a recent window
+    frontier.update_unexplained([], modelled={"robot", "object"})
+    assert frontier.unexplained == ["reward"]
+    frontier.update_unexplained([], modelled={"robot", "object", "reward"})
+    assert frontier.unexplained == [] and frontier.lift("object") == 0.0

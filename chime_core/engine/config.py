@@ -78,6 +78,14 @@ class LearnerConfig(_Frozen):
     uniform_model_choice: float = Field(
         0.3, ge=0.0, le=1.0, description="Probability of choosing the model to practise uniformly, not by interest."
     )
+    curiosity: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="Probability that a goal episode practises a model whose outcome's changes go with changes "
+        "no model explains yet (chosen by lift - 1, see chime_core/engine/curiosity.py), toward the value its "
+        "outcome had at one of those events: the object pushed to where the reward changed. 0: off (the paper).",
+    )
     goals: Literal["absolute", "change"] = Field(
         "absolute",
         description="What a model's interest model draws: 'absolute' values of its outcome space (the paper), or "

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from chime_core.engine.curiosity import FrontierAssociation
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.evaluation import Episode, Testbench
 from chime_core.engine.execution import Executor, PursuitResult
@@ -59,6 +60,7 @@ class Learner:
             self.config.execution, np.random.default_rng(exec_seq), self._after_iteration,
         )
         self.iteration = 0
+        self.frontier = FrontierAssociation(self.layout)
         self.events: list[HierarchyEvent] = []
         self.episodes = 0
         self._next_update = self.config.hierarchy.every
@@ -105,6 +107,7 @@ class Learner:
 
     def _after_iteration(self, row: int) -> None:
         self.iteration += 1
+        self.frontier.add(row, self.dataset.column("delta_unit")[row])
         for model in self.hierarchy.models.values():
             model.sync(self.dataset)
 
@@ -117,6 +120,8 @@ class Learner:
             self.events.append(event)
             if self.on_event is not None:
                 self.on_event(event)
+        if self.config.curiosity > 0.0:
+            self.frontier.update_unexplained(self.updater.stateful_observables(self.dataset), set(self.hierarchy.models))
 
     # -- episodes ---------------------------------------------------------------------------
     def run(self, until: int | None = None) -> None:
@@ -166,6 +171,20 @@ class Learner:
         model = self.hierarchy.models[name]
         return self._practise(model, self.rng.uniform(0.0, 1.0, space.dim))
 
+    def curious_choice(self) -> tuple[LearnedModel, np.ndarray] | None:
+        """A model whose outcome goes with unexplained changes (by lift - 1), and the outcome value
+        of one such event to reach again; None when nothing is associated yet."""
+        models = [self.hierarchy.models[k] for k in sorted(self.hierarchy.models)]
+        lift = np.array([max(self.frontier.lift(m.outcome) - 1.0, 0.0) for m in models])
+        if lift.sum() <= 0.0:
+            return None
+        model = models[int(self.rng.choice(len(models), p=lift / lift.sum()))]
+        rows = self.frontier.event_rows(model.outcome)
+        if not rows:
+            return None
+        row = rows[int(self.rng.integers(len(rows)))]
+        return model, self.dataset.afters(model.outcome, np.array([row]))[0].copy()
+
     def choose_model(self) -> LearnedModel:
         models = [self.hierarchy.models[k] for k in sorted(self.hierarchy.models)]
         if self.rng.random() < self.config.uniform_model_choice:
@@ -174,6 +193,14 @@ class Learner:
         return models[int(self.rng.choice(len(models), p=interest / interest.sum()))]
 
     def _goal_episode(self) -> PursuitResult:
+        if self.config.curiosity > 0.0 and self.rng.random() < self.config.curiosity:
+            curious = self.curious_choice()
+            if curious is not None:
+                model, target = curious
+                result = self.executor.pursue(model, target)
+                competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
+                model.competences.append(competence)
+                return result
         model = self.choose_model()
         drawn = np.clip(model.interest.sample(self.rng), 0.0, 1.0)
         if self.config.goals == "absolute":

@@ -11,7 +11,7 @@ seeds: {count: 5, root: 0}
 variants:
   chime: []
   # What turns paper-chime.yaml into paper-sagg-riac.yaml: models only from
-  # primitive spaces, and no context planning.
-  sagg_riac: [learner.hierarchy.policies=primitive, learner.execution.context_planning=false]
+  # primitive spaces, no context planning, no curiosity about unexplained changes.
+  sagg_riac: [learner.hierarchy.policies=primitive, learner.execution.context_planning=false, learner.curiosity=0]
   rrt: [planner.type=rrt]
   gp: [inverse_model.type=gp]

@@ -1,0 +1,87 @@
+"""Which models seem to cause what no model explains yet (the frontier of the hierarchy).
+
+A level of the hierarchy is found only once its events are frequent enough
+(the reward: ≥ ``min_events`` rows where it changed), and they become frequent
+only when the models below are practised in the right way (DESIGN §9: the
+lower models must drive the exploration that reveals the higher ones). This
+keeps, for every observable space, how often it changed, and how often it
+changed on the rows where an *unexplained* space changed: a stateful
+observable that no model has as its outcome yet (white noise carries no
+state and is never counted). The **lift** of a space,
+
+    P(space changed | an unexplained space changed) / P(space changed),
+
+is above 1 for the spaces whose changes go with the unexplained ones: an
+object, whose rare pushes go with every reward change (lift ≈ 10), and not
+the robot, which moves in most rows anyway (lift ≈ 1). The rows of those
+unexplained changes are kept too: practising an object toward where it was
+when the reward changed reproduces the event, and the events are what the
+next level needs. Counting costs O(observables) per row (O(changed²) for the
+pairs), flat in the size of D.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chime_core.engine.layout import SpaceLayout
+
+__all__ = ["FrontierAssociation"]
+
+CHANGED = 1e-6  # normalised change above which a space "changed" (as EVENT_THRESHOLD)
+
+
+class FrontierAssociation:
+    """Counts of changes per observable space, overall and alongside each other space's changes."""
+
+    def __init__(self, layout: SpaceLayout):
+        self.names = [slot.space.name for slot in layout.observables]
+        self._starts = np.array([slot.start for slot in layout.observables])
+        self._index = {name: i for i, name in enumerate(self.names)}
+        self.rows = 0
+        self.changed = np.zeros(len(self.names), dtype=np.int64)
+        #: joint[u, s]: rows where both u and s changed (u's own count on the diagonal)
+        self.joint = np.zeros((len(self.names), len(self.names)), dtype=np.int64)
+        self._unexplained = np.zeros(len(self.names), dtype=bool)
+        self._event_rows: list[int] = []  # rows where a space unexplained at the time changed
+        self._event_changes: list[np.ndarray] = []  # which spaces changed on each of them
+
+    @property
+    def unexplained(self) -> list[str]:
+        return [n for n, u in zip(self.names, self._unexplained) if u]
+
+    def update_unexplained(self, stateful: list[str], modelled: set[str]) -> None:
+        """Spaces to explain: stateful now or before (a rare reward looks flat in a recent window), no model."""
+        for name in stateful:
+            self._unexplained[self._index[name]] = True
+        for name in modelled:
+            self._unexplained[self._index[name]] = False
+
+    def add(self, row: int, delta_unit: np.ndarray) -> None:
+        """Count row ``row`` of D, from its normalised change of every observable column."""
+        changed = np.maximum.reduceat(np.abs(delta_unit), self._starts) > CHANGED
+        self.rows += 1
+        self.changed += changed
+        if changed.any():
+            idx = np.flatnonzero(changed)
+            self.joint[np.ix_(idx, idx)] += 1
+        if (changed & self._unexplained).any():
+            self._event_rows.append(row)
+            self._event_changes.append(changed)
+
+    def event_rows(self, name: str) -> list[int]:
+        """Rows where a space unexplained now changed together with ``name``: situations worth reproducing."""
+        i = self._index[name]
+        return [r for r, c in zip(self._event_rows, self._event_changes) if c[i] and (c & self._unexplained).any()]
+
+    def lift(self, name: str) -> float:
+        """How much more often ``name`` changed on rows where an unexplained space changed than overall.
+
+        0 when nothing is unexplained, nothing unexplained ever changed, or ``name`` never changed.
+        """
+        i = self._index[name]
+        unexplained = np.flatnonzero(self._unexplained)
+        events = self.joint[unexplained, unexplained].sum()
+        if events == 0 or self.changed[i] == 0 or self._unexplained[i]:
+            return 0.0
+        return float((self.joint[unexplained, i].sum() / events) / (self.changed[i] / self.rows))
