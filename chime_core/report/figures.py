@@ -135,8 +135,10 @@ def _draw_discovery(ax: Any, run: RunFolder, history: list[dict], discovery: int
         ax.step(it, values, where="post", color=colour, lw=lw, ls=style, label=label)
     if discovery is not None:
         ax.axvline(discovery, color="k", lw=1.0, ls="--")
-        ax.annotate(f"hierarchy found at {discovery}", (discovery, 0.5), xytext=(4, 0), textcoords="offset points",
-                    fontsize=8, va="center")
+        late = discovery > 0.7 * end  # label on the left of the line, so it stays inside the axes
+        ax.annotate(f"hierarchy found at {discovery}", (discovery, 0.5), xytext=(-4 if late else 4, 0),
+                    textcoords="offset points", fontsize=8, va="center", ha="right" if late else "left",
+                    backgroundcolor="white")
     ax.set_ylim(-0.05, 1.08)
     ax.set_ylabel("vs truth", fontsize=9)
     ax.grid(True, color="0.92", lw=0.6)
