@@ -22,6 +22,8 @@ pairs), flat in the size of D.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from chime_core.engine.layout import SpaceLayout
@@ -29,6 +31,7 @@ from chime_core.engine.layout import SpaceLayout
 __all__ = ["FrontierAssociation"]
 
 CHANGED = 1e-6  # normalised change above which a space "changed" (as EVENT_THRESHOLD)
+MAX_EVENTS = 1000  # recent events kept to re-enact (a room run keeps 300-400): memory and look-ups stay bounded
 
 
 class FrontierAssociation:
@@ -43,8 +46,8 @@ class FrontierAssociation:
         #: joint[u, s]: rows where both u and s changed (u's own count on the diagonal)
         self.joint = np.zeros((len(self.names), len(self.names)), dtype=np.int64)
         self._unexplained = np.zeros(len(self.names), dtype=bool)
-        self._event_rows: list[int] = []  # rows where a space unexplained at the time changed
-        self._event_changes: list[np.ndarray] = []  # which spaces changed on each of them
+        #: (row, which spaces changed) for recent rows where a space unexplained at the time changed
+        self._events: deque[tuple[int, np.ndarray]] = deque(maxlen=MAX_EVENTS)
 
     @property
     def unexplained(self) -> list[str]:
@@ -66,13 +69,12 @@ class FrontierAssociation:
             idx = np.flatnonzero(changed)
             self.joint[np.ix_(idx, idx)] += 1
         if (changed & self._unexplained).any():
-            self._event_rows.append(row)
-            self._event_changes.append(changed)
+            self._events.append((row, changed))
 
     def event_rows(self, name: str) -> list[int]:
         """Rows where a space unexplained now changed together with ``name``: situations worth reproducing."""
         i = self._index[name]
-        return [r for r, c in zip(self._event_rows, self._event_changes) if c[i] and (c & self._unexplained).any()]
+        return [r for r, c in self._events if c[i] and (c & self._unexplained).any()]
 
     def lift(self, name: str) -> float:
         """How much more often ``name`` changed on rows where an unexplained space changed than overall.
