@@ -30,9 +30,18 @@ OBJECTS = ("object1", "object2")
 
 
 class ObjectFocus(Learner):
-    """The oracle of ``--object-share``: an object model in that share of goal episodes."""
+    """Counts the competence of every goal episode per model; with ``share`` > 0 it is the oracle
+    of ``--object-share``: an object model in that share of goal episodes."""
 
-    share = 0.0
+    def __init__(self, spec, registry, share: float):
+        super().__init__(spec, registry)
+        self.share = share
+        self.spent: dict[str, list[float]] = {}
+
+    def _practise(self, model, target, drawn=None, **kwargs):
+        result = super()._practise(model, target, drawn, **kwargs)
+        self.spent.setdefault(model.outcome, []).append(model.competences[-1])
+        return result
 
     def choose_model(self):
         objects = [self.hierarchy.models[n] for n in OBJECTS if n in self.hierarchy.models]
@@ -45,16 +54,7 @@ def run(job: tuple[str, int, int, float, list[str]]) -> dict:
     spec_path, seed, iterations, share, overrides = job
     registry = load_registry()
     spec = load_spec(spec_path, registry, [f"seed={seed}", f"iterations={iterations}", *overrides])
-    learner = type("Focused", (ObjectFocus,), {"share": share})(spec, registry)
-    episodes: dict[str, list[float]] = {}
-    practise = learner._practise
-
-    def counting(model, target, drawn=None):
-        result = practise(model, target, drawn)
-        episodes.setdefault(model.outcome, []).append(model.competences[-1])
-        return result
-
-    learner._practise = counting
+    learner = ObjectFocus(spec, registry, share)
     learner.run()
     data = learner.dataset.state_dict()
     before, after = data["before"], data["after"]
@@ -66,7 +66,7 @@ def run(job: tuple[str, int, int, float, list[str]]) -> dict:
         "seed": seed,
         "reward_changes": int((np.abs(after[:, reward] - before[:, reward]) > 1e-9).any(axis=1).sum()),
         "moved": moved,
-        "episodes": {k: (len(v), float(np.mean(v))) for k, v in sorted(episodes.items())},
+        "episodes": {k: (len(v), float(np.mean(v))) for k, v in sorted(learner.spent.items())},
         "test": {k: v["competence"] for k, v in scores.items()},
         "models": {n: m.structure.label for n, m in sorted(learner.hierarchy.models.items())},
     }

@@ -77,9 +77,7 @@ class Dataset:
 
     def afters(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Normalised value of observable ``name`` after each iteration (periodic dimensions wrapped)."""
-        after = self.befores(name, rows) + self.deltas(name, rows)
-        periodic = np.asarray(self.layout.by_name[name].space.periodic)
-        return np.where(periodic, np.mod(after, 1.0), after) if periodic.any() else after
+        return self.layout.wrap_value(self.befores(name, rows) + self.deltas(name, rows), name)
 
     def feature(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """A policy feature: the command of a primitive space, the change of an observable."""

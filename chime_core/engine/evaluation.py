@@ -143,8 +143,7 @@ class Testbench:
         direction = rng.normal(size=len(start))
         direction /= max(np.linalg.norm(direction), 1e-12)
         goal = start + direction * self.goal_radius * rng.uniform(0.5, 1.0)
-        periodic = np.asarray(self.layout.by_name[outcome].space.periodic, dtype=bool)
-        return np.where(periodic, np.mod(goal, 1.0), np.clip(goal, 0.0, 1.0))
+        return self.layout.wrap_value(goal, outcome, clip=True)
 
     # -- execution ------------------------------------------------------------------------
     def evaluate(

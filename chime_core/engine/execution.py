@@ -195,9 +195,7 @@ class Executor:
         """What the inverse model is asked: the wanted change, or for an absolute model the value it leads to."""
         if not model.structure.absolute:
             return wanted
-        value = self.value_of(model.outcome) + wanted
-        periodic = np.asarray(self.layout.by_name[model.outcome].space.periodic)
-        return np.where(periodic, np.mod(value, 1.0), value) if periodic.any() else value
+        return self.layout.wrap_value(self.value_of(model.outcome) + wanted, model.outcome)
 
     def _policy_change(self, model: LearnedModel, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The change asked of the policy space, and which of its dimensions matter.

@@ -83,6 +83,13 @@ class SpaceLayout:
             return delta
         return np.where(periodic, (delta + 0.5) % 1.0 - 0.5, delta)
 
+    def wrap_value(self, value: np.ndarray, name: str, clip: bool = False) -> np.ndarray:
+        """A normalised value of space ``name`` back in ``[0, 1)`` on its periodic dimensions
+        (and, with ``clip``, in ``[0, 1]`` on the others)."""
+        periodic = np.asarray(self.by_name[name].space.periodic)
+        other = np.clip(value, 0.0, 1.0) if clip else value
+        return np.where(periodic, np.mod(value, 1.0), other) if periodic.any() else other
+
     def normalise_primitive(self, name: str, value: np.ndarray) -> np.ndarray:
         slot = self.by_name[name]
         return (np.asarray(value, float) - slot.space.lows) / np.where(slot.space.range == 0, 1.0, slot.space.range)

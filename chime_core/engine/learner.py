@@ -60,7 +60,8 @@ class Learner:
             self.config.execution, np.random.default_rng(exec_seq), self._after_iteration,
         )
         self.iteration = 0
-        self.frontier = FrontierAssociation(self.layout)
+        #: what goes with unexplained changes; counted only when curiosity uses it
+        self.frontier = FrontierAssociation(self.layout) if self.config.curiosity > 0.0 else None
         self.events: list[HierarchyEvent] = []
         self.episodes = 0
         self._next_update = self.config.hierarchy.every
@@ -107,7 +108,8 @@ class Learner:
 
     def _after_iteration(self, row: int) -> None:
         self.iteration += 1
-        self.frontier.add(row, self.dataset.column("delta_unit")[row])
+        if self.frontier is not None:
+            self.frontier.add(row, self.dataset.column("delta_unit")[row])
         for model in self.hierarchy.models.values():
             model.sync(self.dataset)
 
@@ -120,7 +122,7 @@ class Learner:
             self.events.append(event)
             if self.on_event is not None:
                 self.on_event(event)
-        if self.config.curiosity > 0.0:
+        if self.frontier is not None:
             self.frontier.update_unexplained(self.updater.stateful_observables(self.dataset), set(self.hierarchy.models))
 
     # -- episodes ---------------------------------------------------------------------------
@@ -173,7 +175,9 @@ class Learner:
 
     def curious_choice(self) -> tuple[LearnedModel, np.ndarray] | None:
         """A model whose outcome goes with unexplained changes (by lift - 1), and the outcome value
-        of one such event to reach again; None when nothing is associated yet."""
+        of one such event to reach again; None when curiosity is off or nothing is associated yet."""
+        if self.frontier is None:
+            return None
         models = [self.hierarchy.models[k] for k in sorted(self.hierarchy.models)]
         lift = np.array([max(self.frontier.lift(m.outcome) - 1.0, 0.0) for m in models])
         if lift.sum() <= 0.0:
@@ -193,29 +197,26 @@ class Learner:
         return models[int(self.rng.choice(len(models), p=interest / interest.sum()))]
 
     def _goal_episode(self) -> PursuitResult:
-        if self.config.curiosity > 0.0 and self.rng.random() < self.config.curiosity:
+        if self.frontier is not None and self.rng.random() < self.config.curiosity:
             curious = self.curious_choice()
-            if curious is not None:
-                model, target = curious
-                result = self.executor.pursue(model, target)
-                competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
-                model.competences.append(competence)
-                return result
+            if curious is not None:  # a re-enacted event: not a goal the interest model drew
+                return self._practise(*curious, learn_interest=False)
         model = self.choose_model()
         drawn = np.clip(model.interest.sample(self.rng), 0.0, 1.0)
         if self.config.goals == "absolute":
             return self._practise(model, drawn)
         # 'change' goals: the interest model's unit box maps to changes in [-goal_change, goal_change]
-        target = self.executor.value_of(model.outcome) + (drawn - 0.5) * 2.0 * self.config.goal_change
-        periodic = np.asarray(self.layout.by_name[model.outcome].space.periodic, dtype=bool)
-        target = np.where(periodic, np.mod(target, 1.0), np.clip(target, 0.0, 1.0))
+        change = (drawn - 0.5) * 2.0 * self.config.goal_change
+        target = self.layout.wrap_value(self.executor.value_of(model.outcome) + change, model.outcome, clip=True)
         return self._practise(model, target, drawn)
 
-    def _practise(self, model: LearnedModel, target: np.ndarray, drawn: np.ndarray | None = None) -> PursuitResult:
+    def _practise(self, model: LearnedModel, target: np.ndarray, drawn: np.ndarray | None = None,
+                  learn_interest: bool = True) -> PursuitResult:
         """Pursue ``target``; the interest model learns the competence at the goal it drew."""
         result = self.executor.pursue(model, target)
         competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
-        model.interest.update(target if drawn is None else drawn, competence)
+        if learn_interest:
+            model.interest.update(target if drawn is None else drawn, competence)
         model.competences.append(competence)
         return result
 
