@@ -45,7 +45,7 @@ class ObjectFocus(Learner):
 
     def choose_model(self):
         objects = [self.hierarchy.models[n] for n in OBJECTS if n in self.hierarchy.models]
-        if objects and self.rng.random() < self.share:
+        if objects and self.share > 0.0 and self.rng.random() < self.share:
             return objects[int(self.rng.integers(len(objects)))]
         return super().choose_model()
 

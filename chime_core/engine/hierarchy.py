@@ -28,6 +28,7 @@ import numpy as np
 
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
+from chime_core.engine.mediation import screens_off
 from chime_core.engine.model import ContextRef, LearnedModel, ModelStructure, model_arrays, model_rows
 from chime_core.engine.screening import distance_correlations, enriched_subsample
 from chime_core.interfaces import CompetenceMeasure
@@ -94,6 +95,16 @@ class Hierarchy:
             space = self.models[space].structure.policy
             d += 1
         return d
+
+    def below(self, space: str) -> set[str]:
+        """The spaces down the chain of policies under ``space``: object 2 → {robot, wheels}."""
+        found: set[str] = set()
+        while space in self.models:
+            space = self.models[space].structure.policy
+            if space in found:
+                break
+            found.add(space)
+        return found
 
     def acyclic_with(self, structure: ModelStructure) -> bool:
         others = [s for s in self.structures() if s.outcome != structure.outcome]
@@ -307,7 +318,7 @@ class HierarchyUpdater:
                     scored.append((structure, gain, n_rows))
         if scored:
             scored += self._with_best_context(scored, dataset, hierarchy)
-        best = self._without_proxies(self._parsimonious(scored, hierarchy), scored, dataset, hierarchy)
+        best = self._without_proxies(self._parsimonious(scored, dataset, hierarchy), scored, dataset, hierarchy)
         source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
         if source is not None and hierarchy.acyclic_with(source):
             gain, n_rows, n_events = self.evaluate(source, dataset)
@@ -419,7 +430,7 @@ class HierarchyUpdater:
             return cand
         return best
 
-    def _parsimonious(self, scored, hierarchy: Hierarchy):
+    def _parsimonious(self, scored, dataset: Dataset, hierarchy: Hierarchy):
         """Among candidates within ε of the best gain, the one whose policy is closest to the primitives.
 
         Spaces derived from the same motion (an offset changes exactly as the
@@ -430,7 +441,21 @@ class HierarchyUpdater:
             return None
         top = max(g for _, g, _ in scored)
         near = [c for c in scored if c[1] >= top - self._deeper_margin(top)]
-        return min(near, key=lambda c: (*hierarchy.parsimony_key(c[0].policy), -c[1]))
+        best = min(near, key=lambda c: (*hierarchy.parsimony_key(c[0].policy), -c[1]))
+        direct = [c for c in near if self.is_direct_over(c[0], best[0], dataset, hierarchy)]
+        return max(direct, key=lambda c: c[1]) if direct else best
+
+    def is_direct_over(self, deep: ModelStructure, shallow: ModelStructure, dataset: Dataset,
+                       hierarchy: Hierarchy) -> bool:
+        """Is ``deep``'s policy the direct parent where ``shallow``'s, below it, is an indirect one?
+
+        The object, not the robot that pushes it, for the reward: the deeper
+        policy screens off the shallower (see :mod:`chime_core.engine.mediation`).
+        """
+        if deep.policy == shallow.policy or shallow.policy not in hierarchy.below(deep.policy):
+            return False
+        return screens_off(dataset, deep.outcome, (shallow.policy, shallow.policy_dims),
+                           (deep.policy, deep.policy_dims), max(1, self.config.min_events // 2))
 
     # -- refinement -----------------------------------------------------------------------
     def stateful_observables(self, dataset: Dataset) -> list[str]:
@@ -592,6 +617,9 @@ class HierarchyUpdater:
                     # Whether a policy restates another depends on the policies alone, not on the
                     # contexts: judged once per policy option, for all its swap candidates.
                     option = current.with_policy(feature, dims)
+                    if simpler and self.is_direct_over(current, option, dataset, hierarchy):
+                        continue  # the current policy is the direct parent: never back to the indirect one
+                    direct = deeper and self.is_direct_over(option, current, dataset, hierarchy)
                     if (deeper and self.is_proxy(option, current, dataset)) or (
                         not simpler and self.proxy_source(option, dataset, hierarchy) is not None
                     ):
@@ -607,7 +635,7 @@ class HierarchyUpdater:
                         if same not in same_context:
                             same_context[same] = base if same == current else self.evaluate(same, dataset)[0]
                         ref = max(base, same_context[same])
-                        needed = ref - eps / 2 if simpler else ref + (self._deeper_margin(ref) if deeper else eps)
+                        needed = ref - eps / 2 if simpler or direct else ref + (self._deeper_margin(ref) if deeper else eps)
                         if back_to_source:
                             needed = -np.inf  # the current policy restates this one: go back to the source
                         if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):

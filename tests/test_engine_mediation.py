@@ -1,0 +1,77 @@
+"""Direct or indirect parent: the screening-off test that keeps the reward on the object."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from chime_core.engine.config import HierarchyConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.mediation import screens_off
+from chime_core.engine.model import ContextRef, ModelStructure
+from chime_core.registry import load_registry
+from chime_core.spaces import Space
+
+
+def _room_rows(n: int = 3000, seed: int = 0) -> Dataset:
+    """Wheels move the robot; the robot pushes object 1 or object 2 now and then; the reward
+    changes on a quarter of the rows where either object moved, never otherwise."""
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1)), Space("distractor", "primitive", (-1,), (1,))],
+        [Space("robot", "observable", (0, 0), (1, 1)), Space("object1", "observable", (0, 0), (1, 1)),
+         Space("object2", "observable", (0, 0), (1, 1)), Space("reward", "observable", (0,), (1,))],
+    )
+    data = Dataset(layout)
+    rng = np.random.default_rng(seed)
+    state = np.append(np.full(6, 0.5), 0.0)
+    for _ in range(n):
+        wheels = rng.random() < 0.9
+        after = state.copy()
+        if wheels:
+            after[0:2] += rng.normal(0, 0.01, 2)
+            pushed = rng.random()
+            if pushed < 0.1:
+                after[2:4] += rng.normal(0, 0.01, 2)
+            elif pushed < 0.2:
+                after[4:6] += rng.normal(0, 0.01, 2)
+            if pushed < 0.2 and rng.random() < 0.25:
+                after[6] = 1.0 - after[6]
+        after[:6] = np.clip(after[:6], 0.0, 1.0)
+        name, value = ("wheels", rng.uniform(-1, 1, 2)) if wheels else ("distractor", rng.uniform(-1, 1, 1))
+        data.append(name, value, state, after)
+        state = after
+    return data
+
+
+def test_each_object_screens_off_the_robot_from_the_reward_but_not_from_the_other_object():
+    data = _room_rows()
+    robot = ("robot", None)
+    assert screens_off(data, "reward", robot, ("object2", None), min_events=10)
+    assert screens_off(data, "reward", robot, ("object1", None), min_events=10)
+    assert screens_off(data, "reward", ("wheels", None), ("object2", None), min_events=10)
+    # the robot pushes object 1 on rows where object 2 stays put: no screening off
+    assert not screens_off(data, "object1", robot, ("object2", None), min_events=10)
+    # the robot itself is not screened off from its wheels by an object
+    assert not screens_off(data, "robot", ("wheels", None), ("object1", None), min_events=10)
+    # too few events on the deep rows: no verdict
+    assert not screens_off(data, "reward", robot, ("object2", None), min_events=10_000)
+
+
+def test_parsimony_keeps_the_reward_on_the_object_not_on_the_robot_that_pushes_it():
+    """Within the margin of each other, the shallower robot would win on depth alone; the object
+    screens it off, so it is the one chosen — in creation and in a swap."""
+    data = _room_rows()
+    hierarchy = Hierarchy()
+    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
+        structure = ModelStructure(outcome, policy, (ContextRef(outcome),))
+        hierarchy.models[outcome] = SimpleNamespace(structure=structure)
+    assert hierarchy.below("object2") == {"robot", "wheels"}
+    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
+                               np.random.default_rng(0))
+    by_robot = ModelStructure("reward", "robot", (ContextRef("reward"),), (0, 1))
+    by_object = ModelStructure("reward", "object2", (ContextRef("reward"),))
+    scored = [(by_robot, 0.30, 3000), (by_object, 0.28, 3000)]
+    assert updater._parsimonious(scored, data, hierarchy)[0] == by_object
+    assert updater.is_direct_over(by_object, by_robot, data, hierarchy)
+    assert not updater.is_direct_over(by_robot, by_object, data, hierarchy)
