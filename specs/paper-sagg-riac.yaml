@@ -17,6 +17,7 @@ planner:
   type: straight_line
 interest:
   type: sagg_riac
+  progress_noise: 2  # progress must stand out of the competence noise (flat noisy models drew the episodes)
 learner:
   p_random: 0.2
   hierarchy:

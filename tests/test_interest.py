@@ -39,6 +39,21 @@ def test_window_progress_is_the_sagg_riac_derivative():
     assert np.allclose(masked_window_progress(comps, masks, 4), expected)
 
 
+def test_progress_noise_ignores_flat_noisy_competence_but_keeps_real_progress():
+    rng = np.random.default_rng(0)
+    flat = rng.choice([0.0, 0.6], size=(200, 24))  # jumps between two values, no trend
+    plain = np.array([window_progress(c, 24) for c in flat])
+    corrected = np.array([window_progress(c, 24, noise=2.0) for c in flat])
+    assert plain.mean() > 0.04  # what the plain derivative reads into noise
+    assert corrected.mean() < 0.25 * plain.mean()
+    rising = np.concatenate([np.full(12, 0.1), np.full(12, 0.7)]) + rng.normal(0, 0.05, 24)
+    assert window_progress(rising, 24, noise=2.0) > 0.2
+    masks = rng.random((5, 40)) < 0.6
+    comps = rng.random(40)
+    expected = [window_progress(comps[m], 10, noise=1.5) for m in masks]
+    assert np.allclose(masked_window_progress(comps, masks, 10, noise=1.5), expected)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_sagg_riac_splits_at_the_boundary_and_favours_the_improving_half(seed):
     model = SaggRiac(low=LOW, high=HIGH)

@@ -169,7 +169,8 @@ class HierarchyUpdater:
         moved = np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD
         rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, rng)
         policies, outcomes, contexts = model_arrays(structure, dataset, rows)
-        n_events = int((np.linalg.norm(outcomes, axis=1) > EVENT_THRESHOLD).sum())
+        # changes, also for an absolute model (whose outcomes are values: a reward held for ten rows is one event)
+        n_events = int((np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD).sum())
         if permute is not None:
             ref = structure.contexts[permute]
             start = sum(c.width(dataset.layout) for c in structure.contexts[:permute])

@@ -23,6 +23,9 @@ class RandomGoalsParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     window: int = Field(25, ge=2, description="Recent goals over which competence progress (the interest) is measured.")
+    progress_noise: float = Field(
+        0.0, ge=0.0, description="Standard errors of the change of mean competence that do not count as progress."
+    )
 
 
 class RandomGoals(InterestModel):
@@ -46,4 +49,4 @@ class RandomGoals(InterestModel):
     def interest(self) -> float:
         n = min(self._count, self._ring.size)
         ordered = np.roll(self._ring, -(self._count % self._ring.size))[self._ring.size - n :]
-        return window_progress(ordered, self.params.window)
+        return window_progress(ordered, self.params.window, self.params.progress_noise)

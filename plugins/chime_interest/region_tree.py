@@ -55,6 +55,7 @@ class RegionTree:
         n_cuts: int,
         max_depth: int,
         floor: float,
+        noise: float = 0.0,
     ):
         self.box = box
         self._goals = goals
@@ -64,6 +65,7 @@ class RegionTree:
         self.n_cuts = n_cuts
         self.max_depth = max_depth
         self.floor = floor
+        self.noise = noise
         # Non-degenerate dimensions carry the volume (a zero-width dimension cannot be split).
         self._wide = box.range > 0
         self._volume_total = float(np.prod(box.range[self._wide])) if self._wide.any() else 1.0
@@ -125,7 +127,7 @@ class RegionTree:
     def _refresh(self, leaf: int) -> None:
         members = self._members[leaf]
         recent = members[-self.window :]
-        interest = window_progress(self._comps[recent], self.window) if len(recent) >= 2 else 0.0
+        interest = window_progress(self._comps[recent], self.window, self.noise) if len(recent) >= 2 else 0.0
         self._interest[leaf] = interest
         self._weight[leaf] = interest + self.floor * self._volume[leaf]
 
@@ -168,8 +170,8 @@ class RegionTree:
         dims_a, values_a = np.asarray(dims), np.asarray(values)
         left = x[:, dims_a].T < values_a[:, None]  # (candidates, n), time order kept
         n_left = left.sum(axis=1)
-        gain_l = masked_window_progress(comps, left, self.window)
-        gain_r = masked_window_progress(comps, ~left, self.window)
+        gain_l = masked_window_progress(comps, left, self.window, self.noise)
+        gain_r = masked_window_progress(comps, ~left, self.window, self.noise)
         score = n_left * (n - n_left) * (gain_l - gain_r) ** 2
         best = int(np.argmax(score))
         if score[best] > 0:

@@ -48,6 +48,12 @@ class SaggRiacParams(BaseModel):
         0.05, gt=0.0, description="Std of the Gaussian around a low-competence goal, as a fraction of the box width."
     )
     recent: int = Field(50, ge=1, description="How many recent goals the low-competence mode chooses from.")
+    progress_noise: float = Field(
+        0.0,
+        ge=0.0,
+        description="Standard errors of the change of mean competence that do not count as progress "
+        "(0: the plain SAGG-RIAC derivative). Flat but noisy competence then draws no interest.",
+    )
     interest_floor: float = Field(
         1e-4, gt=0.0, description="Sampling weight added to every region, times its volume fraction."
     )
@@ -83,6 +89,7 @@ class SaggRiac(InterestModel):
             n_cuts=p.n_cuts,
             max_depth=p.max_depth,
             floor=p.interest_floor,
+            noise=p.progress_noise,
         )
         self._cumulative = np.cumsum([p.p_region, p.p_uniform, p.p_low_competence])
 
