@@ -71,7 +71,8 @@ def test_parsimony_keeps_the_reward_on_the_object_not_on_the_robot_that_pushes_i
                                np.random.default_rng(0))
     by_robot = ModelStructure("reward", "robot", (ContextRef("reward"),), (0, 1))
     by_object = ModelStructure("reward", "object2", (ContextRef("reward"),))
-    scored = [(by_robot, 0.30, 3000), (by_object, 0.28, 3000)]
-    assert updater._parsimonious(scored, data, hierarchy)[0] == by_object
+    for object_gain in (0.28, 0.15):  # within the parsimony margin, and well below it
+        scored = [(by_robot, 0.30, 3000), (by_object, object_gain, 3000)]
+        assert updater._parsimonious(scored, data, hierarchy)[0] == by_object
     assert updater.is_direct_over(by_object, by_robot, data, hierarchy)
     assert not updater.is_direct_over(by_robot, by_object, data, hierarchy)

@@ -436,14 +436,18 @@ class HierarchyUpdater:
 
         Spaces derived from the same motion (an offset changes exactly as the
         robot moves) explain an outcome about equally well; the shallowest
-        explanation is the one that reflects how the world is built.
+        explanation is the one that reflects how the world is built. Unless a
+        deeper candidate screens it off (:meth:`is_direct_over`): the object
+        that the robot pushes onto the spot, not the robot, explains the reward.
         """
         if not scored:
             return None
         top = max(g for _, g, _ in scored)
         near = [c for c in scored if c[1] >= top - self._deeper_margin(top)]
         best = min(near, key=lambda c: (*hierarchy.parsimony_key(c[0].policy), -c[1]))
-        direct = [c for c in near if self.is_direct_over(c[0], best[0], dataset, hierarchy)]
+        # Any accepted candidate that screens the choice off, even a little below it: the indirect
+        # parent's gain is often lifted by a context (seed 8: the robot with object 1's position).
+        direct = [c for c in scored if self.is_direct_over(c[0], best[0], dataset, hierarchy)]
         return max(direct, key=lambda c: c[1]) if direct else best
 
     def is_direct_over(self, deep: ModelStructure, shallow: ModelStructure, dataset: Dataset,
