@@ -20,7 +20,7 @@ interest:
   progress_noise: 2  # progress must stand out of the competence noise (flat noisy models drew the episodes)
 learner:
   p_random: 0.2
-  curiosity: 0.5  # half the goal episodes re-enact what went with unexplained changes (the reward)
+  curiosity: 0.8  # most goal episodes re-enact what went with unexplained changes (the reward), once there are some
   hierarchy:
     every: 50
   execution:

@@ -89,6 +89,41 @@ def test_one_coordinate_of_a_context_gives_way_to_the_whole_space():
     assert hierarchy.models["object"].structure.contexts == (ContextRef("offset"),)
 
 
+def test_a_context_that_stands_in_for_the_right_one_is_replaced_by_it():
+    """The push depends on the offset; a model created with a drifting landmark instead is given
+    the offset in the landmark's place, and a second landmark replaces nothing."""
+    floor = ((0, 0), (100, 100))
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("robot", "observable", *floor), Space("object", "observable", *floor),
+         Space("offset", "observable", (-100, -100), (100, 100)), Space("landmark", "observable", (0,), (100,)),
+         Space("other", "observable", (0,), (100,))],
+    )
+    data, rng = Dataset(layout), np.random.default_rng(2)
+    marks = np.array([50.0, 50.0])
+    for _ in range(1500):
+        robot = rng.uniform(20, 80, 2)
+        obj = robot + rng.uniform(-30, 30, 2)
+        move = rng.uniform(-5, 5, 2)
+        pushed = np.abs(obj - robot).max() < 15
+        after_obj = obj + move if pushed else obj
+        drift = np.clip(marks + rng.normal(0, 1, 2), 0, 100)
+        before = np.concatenate([robot, obj, obj - robot, marks])
+        after = np.concatenate([robot + move, after_obj, after_obj - robot - move, drift])
+        data.append("wheels", rng.uniform(-1, 1, 2), before, after)
+        marks = drift
+    competence = load_registry().build("competence", "knn_gain", None)
+    updater = HierarchyUpdater(HierarchyConfig(), competence, np.random.default_rng(0))
+    hierarchy = Hierarchy()
+    wrong = ModelStructure("object", "robot", (ContextRef("landmark"),))
+    with updater._decision():
+        base = updater.evaluate(wrong, data)[0]
+        best = updater._replaced(wrong, base, data, hierarchy, ["offset"])
+        assert best is not None and best[2] == "replace_context"
+        assert best[0].contexts == (ContextRef("offset"),) and best[1] > base + 0.1
+        assert updater._replaced(wrong, base, data, hierarchy, ["other"]) is None
+
+
 def test_frontier_lift_points_at_the_space_whose_rare_changes_go_with_an_unexplained_one():
     """The robot moves in most rows, the object in one row in ten, and the reward changes only
     on some object rows: the object's lift is high, the robot's about 1, a noise's none."""

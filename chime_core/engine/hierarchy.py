@@ -7,7 +7,8 @@ Every ``every`` iterations the updater
    distance-correlation screen, DESIGN §9);
 2. *refines* one existing model (round robin): adds the context feature
    that improves its competence by more than ε (and beats a permutation null,
-   so that picking the best of many options does not pick noise), removes a
+   so that picking the best of many options does not pick noise), or else
+   replaces a context by a better one by more than ε, removes a
    context whose loss costs less than ε/2 (the hysteresis band that stops
    flapping), or swaps its policy for a controllable one better by ε.
 
@@ -44,7 +45,7 @@ class HierarchyEvent:
     """One change of H, with the evidence that justified it."""
 
     iteration: int
-    action: str  # create | add_context | remove_context | swap_policy
+    action: str  # create | add_context | replace_context | remove_context | swap_policy
     outcome: str
     model: str
     previous: str | None
@@ -548,6 +549,30 @@ class HierarchyUpdater:
                 best = (cand, gain, "add_context")
         return best
 
+    def _replaced(self, current: ModelStructure, base: float, dataset: Dataset, hierarchy: Hierarchy,
+                  spaces: list[str]):
+        """One context gives way to one of the whole ``spaces`` that helped most when added.
+
+        A model created early on little data can hold a context that merely
+        stands in for the right one (object 1 pushed with ``object2_offset[1]``
+        and the nearest pillar, test pushes 0.07): adding the right one as a
+        third context does not pay, as the neighbour search grows a dimension,
+        and removing the wrong one alone loses. Replacing it must win by ε.
+        """
+        best = None
+        for space in spaces:
+            for old in current.contexts:
+                if old.space == space:
+                    continue
+                kept = tuple(c for c in current.contexts if c != old and c.space != space)
+                cand = current.with_contexts((*kept, ContextRef(space)))
+                if not hierarchy.acyclic_with(cand):
+                    continue
+                gain, _, _ = self.evaluate(cand, dataset)
+                if gain > base + self.config.epsilon and (best is None or gain > best[1]):
+                    best = (cand, gain, "replace_context")
+        return best
+
     def _deeper_margin(self, base: float) -> float:
         """What a policy further from the primitives must add: ε, or 10 % of the gain when larger.
         A proxy (another object's offset, which moves exactly as the robot) explains an outcome
@@ -594,6 +619,9 @@ class HierarchyUpdater:
             for ref in candidates:
                 if ref.dims is not None and ref.space in promising:
                     try_adding(ref)
+            if best is None:
+                best = self._replaced(current, base, dataset, hierarchy, sorted(
+                    whole_gain, key=lambda space: (whole_gain[space], space), reverse=True)[:2])
             if best is not None:
                 cand = best[0]
                 null, _, _ = self.evaluate(cand, dataset, permute=cand.contexts.index(next(
