@@ -20,11 +20,12 @@ def _room_rows(n: int = 3000, seed: int = 0) -> Dataset:
     layout = SpaceLayout(
         [Space("wheels", "primitive", (-1, -1), (1, 1)), Space("distractor", "primitive", (-1,), (1,))],
         [Space("robot", "observable", (0, 0), (1, 1)), Space("object1", "observable", (0, 0), (1, 1)),
-         Space("object2", "observable", (0, 0), (1, 1)), Space("reward", "observable", (0,), (1,))],
+         Space("object2", "observable", (0, 0), (1, 1)), Space("reward", "observable", (0,), (1,)),
+         Space("offset", "observable", (-1, -1), (1, 1))],
     )
     data = Dataset(layout)
     rng = np.random.default_rng(seed)
-    state = np.append(np.full(6, 0.5), 0.0)
+    state = np.concatenate([np.full(6, 0.5), [0.0], np.zeros(2)])
     for _ in range(n):
         wheels = rng.random() < 0.9
         after = state.copy()
@@ -38,6 +39,7 @@ def _room_rows(n: int = 3000, seed: int = 0) -> Dataset:
             if pushed < 0.2 and rng.random() < 0.25:
                 after[6] = 1.0 - after[6]
         after[:6] = np.clip(after[:6], 0.0, 1.0)
+        after[7:9] = after[2:4] - after[0:2]  # object 1's offset from the robot: moves with either
         name, value = ("wheels", rng.uniform(-1, 1, 2)) if wheels else ("distractor", rng.uniform(-1, 1, 1))
         data.append(name, value, state, after)
         state = after
@@ -76,3 +78,8 @@ def test_parsimony_keeps_the_reward_on_the_object_not_on_the_robot_that_pushes_i
         assert updater._parsimonious(scored, data, hierarchy)[0] == by_object
     assert updater.is_direct_over(by_object, by_robot, data, hierarchy)
     assert not updater.is_direct_over(by_robot, by_object, data, hierarchy)
+    # what a swap away from object 2 must also pass: object 1 screens the robot off, object 1's
+    # offset (which moves with the robot, so covers both objects' pushes) does not
+    hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "robot", ()))
+    assert updater.is_direct_over(by_object.with_policy("object1"), by_robot, data, hierarchy)
+    assert not updater.is_direct_over(by_object.with_policy("offset"), by_robot, data, hierarchy)

@@ -409,7 +409,9 @@ class HierarchyUpdater:
             seen.add(space)
             below = hierarchy.models[space].structure
             candidate = structure.with_policy(below.policy, below.policy_dims)
-            if below.policy != structure.outcome and self.is_proxy(structure, candidate, dataset):
+            # a straight push moves the object as the robot moves: affine, yet the object is the direct parent
+            if (below.policy != structure.outcome and self.is_proxy(structure, candidate, dataset)
+                    and not self.is_direct_over(structure, candidate, dataset, hierarchy)):
                 return candidate
             space = below.policy
         return None
@@ -421,7 +423,8 @@ class HierarchyUpdater:
             return None
         depth = hierarchy.depth(best[0].policy)
         for cand in sorted(scored, key=lambda c: (hierarchy.depth(c[0].policy), -c[1])):
-            if hierarchy.depth(cand[0].policy) >= depth or not self.is_proxy(best[0], cand[0], dataset):
+            if (hierarchy.depth(cand[0].policy) >= depth or not self.is_proxy(best[0], cand[0], dataset)
+                    or self.is_direct_over(best[0], cand[0], dataset, hierarchy)):
                 continue
             moved = best[0].with_policy(cand[0].policy, cand[0].policy_dims)
             if not hierarchy.acyclic_with(moved):
@@ -460,8 +463,12 @@ class HierarchyUpdater:
         """
         if deep.policy == shallow.policy or shallow.policy not in hierarchy.below(deep.policy):
             return False
-        return screens_off(dataset, deep.outcome, (shallow.policy, shallow.policy_dims),
-                           (deep.policy, deep.policy_dims), max(1, self.config.min_events // 2))
+        if not screens_off(dataset, deep.outcome, (shallow.policy, shallow.policy_dims),
+                           (deep.policy, deep.policy_dims), max(1, self.config.min_events // 2)):
+            return False
+        # A mirror of the outcome (a lamp at half the cart's position) screens everything off too,
+        # since it changes exactly when the outcome does; a parent is not an affine copy of its child.
+        return not self.is_proxy(deep, deep.with_policy(deep.outcome), dataset)
 
     # -- refinement -----------------------------------------------------------------------
     def stateful_observables(self, dataset: Dataset) -> list[str]:
@@ -636,6 +643,12 @@ class HierarchyUpdater:
                     best = (cand, gain, "remove_context")
         if best is None and self.config.policies == "controllable":
             same_context: dict[ModelStructure, float] = {}
+            # The spaces below the current policy that it screens off (the robot, for the object
+            # that moves the reward): a swap must screen them off too. Object 1 may replace object 2,
+            # but object 1's offset, which moves with the robot and so covers both objects' pushes
+            # with a higher gain, may not.
+            screened = [current.with_policy(space) for space in sorted(hierarchy.below(current.policy))
+                        if self.is_direct_over(current, current.with_policy(space), dataset, hierarchy)]
             for feature in self.controllable(dataset, hierarchy):
                 if feature == current.outcome:
                     continue
@@ -653,9 +666,11 @@ class HierarchyUpdater:
                     if simpler and self.is_direct_over(current, option, dataset, hierarchy):
                         continue  # the current policy is the direct parent: never back to the indirect one
                     direct = deeper and self.is_direct_over(option, current, dataset, hierarchy)
-                    if (deeper and self.is_proxy(option, current, dataset)) or (
+                    if screened and not all(self.is_direct_over(option, s, dataset, hierarchy) for s in screened):
+                        continue  # the current policy is a direct parent: only another direct one may replace it
+                    if not direct and ((deeper and self.is_proxy(option, current, dataset)) or (
                         not simpler and self.proxy_source(option, dataset, hierarchy) is not None
-                    ):
+                    )):
                         continue  # a restatement (of the current policy, or of any space below) never wins
                     back_to_source = simpler and self.is_proxy(current, option, dataset)
                     for cand in self._swap_candidates(current, feature, dims, dataset):
