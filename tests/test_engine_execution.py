@@ -135,9 +135,16 @@ def test_frontier_lift_points_at_the_space_whose_rare_changes_go_with_an_unexpla
          Space("reward", "observable", (0,), (1,)), Space("noise", "observable", (0,), (1,))],
     )
     frontier = FrontierAssociation(layout)
+    # the reward's very first change comes before it looks stateful: the row is kept all the same
+    frontier.update_unexplained(["robot", "object"], modelled={"robot", "object"})
+    for row in range(5):
+        frontier.add(row, np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.3]))
+    frontier.add(5, np.array([0.01, 0.0, 0.02, 0.0, 0.5, 0.3]))
+    assert frontier.event_rows("object") == []
     frontier.update_unexplained(["robot", "object", "reward"], modelled={"robot", "object"})
+    assert frontier.event_rows("object") == [5]
     rng = np.random.default_rng(0)
-    for row in range(2000):
+    for row in range(6, 2000):
         robot = rng.random() < 0.8
         obj = robot and rng.random() < 0.1
         reward = obj and rng.random() < 0.2

@@ -46,7 +46,10 @@ class FrontierAssociation:
         #: joint[u, s]: rows where both u and s changed (u's own count on the diagonal)
         self.joint = np.zeros((len(self.names), len(self.names)), dtype=np.int64)
         self._unexplained = np.zeros(len(self.names), dtype=bool)
-        #: (row, which spaces changed) for recent rows where a space unexplained at the time changed
+        self._modelled = np.zeros(len(self.names), dtype=bool)
+        #: (row, which spaces changed) for recent rows where a space without a model changed, and
+        #: changes on fewer than half the rows (so never white noise): the very first reward change
+        #: is kept, though the reward becomes unexplained (stateful) only at the next update
         self._events: deque[tuple[int, np.ndarray]] = deque(maxlen=MAX_EVENTS)
 
     @property
@@ -57,8 +60,10 @@ class FrontierAssociation:
         """Spaces to explain: stateful now or before (a rare reward looks flat in a recent window), no model."""
         for name in stateful:
             self._unexplained[self._index[name]] = True
+        self._modelled[:] = False
         for name in modelled:
             self._unexplained[self._index[name]] = False
+            self._modelled[self._index[name]] = True
 
     def add(self, row: int, delta_unit: np.ndarray) -> None:
         """Count row ``row`` of D, from its normalised change of every observable column."""
@@ -68,7 +73,8 @@ class FrontierAssociation:
         if changed.any():
             idx = np.flatnonzero(changed)
             self.joint[np.ix_(idx, idx)] += 1
-        if (changed & self._unexplained).any():
+        rare = self.changed < 0.5 * self.rows
+        if (changed & (self._unexplained | (rare & ~self._modelled))).any():
             self._events.append((row, changed))
 
     def event_rows(self, name: str) -> list[int]:
