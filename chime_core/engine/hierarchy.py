@@ -321,6 +321,8 @@ class HierarchyUpdater:
         if scored:
             scored += self._with_best_context(scored, dataset, hierarchy)
         best = self._without_proxies(self._parsimonious(scored, dataset, hierarchy), scored, dataset, hierarchy)
+        if best is not None:
+            best = self._direct_instead(best, features, dataset, hierarchy) or best
         source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
         if source is not None and hierarchy.acyclic_with(source):
             gain, n_rows, n_events = self.evaluate(source, dataset)
@@ -453,6 +455,29 @@ class HierarchyUpdater:
         # parent's gain is often lifted by a context (seed 8: the robot with object 1's position).
         direct = [c for c in scored if self.is_direct_over(c[0], best[0], dataset, hierarchy)]
         return max(direct, key=lambda c: c[1]) if direct else best
+
+    def _direct_instead(self, best, features, dataset: Dataset, hierarchy: Hierarchy):
+        """The best accepted candidate on a controllable space above ``best``'s policy that screens it
+        off, among those the distance-correlation screen left out; or None.
+
+        The screen runs on a 300-row subsample and may miss the object behind
+        the reward while passing the robot that pushes it (seed 3 created
+        ``r_spots ← robot[0,1]`` with object 1 screening the robot off 35 to 5).
+        """
+        structure = best[0]
+        found = None
+        for feature in self.controllable(dataset, hierarchy):
+            if feature in features or feature == structure.outcome or structure.policy not in hierarchy.below(feature):
+                continue
+            if not self.is_direct_over(structure.with_policy(feature), structure, dataset, hierarchy):
+                continue
+            for cand in self._creation_candidates(structure.outcome, feature, dataset):
+                if not hierarchy.acyclic_with(cand):
+                    break
+                gain, n_rows, n_events = self.evaluate(cand, dataset)
+                if self.accepts(gain, n_rows, n_events) and (found is None or gain > found[1]):
+                    found = (cand, gain, n_rows)
+        return found
 
     def is_direct_over(self, deep: ModelStructure, shallow: ModelStructure, dataset: Dataset,
                        hierarchy: Hierarchy) -> bool:
@@ -652,11 +677,13 @@ class HierarchyUpdater:
             for feature in self.controllable(dataset, hierarchy):
                 if feature == current.outcome:
                     continue
-                score = self._screen.get((outcome, feature))
-                if score is not None and score[1] <= self.config.screen_threshold:
-                    continue
                 simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
                 deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
+                score = self._screen.get((outcome, feature))
+                if score is not None and score[1] <= self.config.screen_threshold and not (
+                    deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
+                ):
+                    continue  # the screen's verdict, unless the data say this space screens the current one off
                 for dims in self.policy_options(feature, dataset):
                     if (feature, dims) == (current.policy, current.policy_dims):
                         continue
