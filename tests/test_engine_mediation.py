@@ -14,9 +14,10 @@ from chime_core.registry import load_registry
 from chime_core.spaces import Space
 
 
-def _room_rows(n: int = 3000, seed: int = 0) -> Dataset:
+def _room_rows(n: int = 3000, seed: int = 0, pushed_right: bool = False) -> Dataset:
     """Wheels move the robot; the robot pushes object 1 or object 2 now and then; the reward
-    changes on a quarter of the rows where either object moved, never otherwise."""
+    changes on a quarter of the rows where either object moved, never otherwise (with
+    ``pushed_right``: exactly when object 2 is pushed to the right)."""
     layout = SpaceLayout(
         [Space("wheels", "primitive", (-1, -1), (1, 1)), Space("distractor", "primitive", (-1,), (1,))],
         [Space("robot", "observable", (0, 0), (1, 1)), Space("object1", "observable", (0, 0), (1, 1)),
@@ -36,7 +37,10 @@ def _room_rows(n: int = 3000, seed: int = 0) -> Dataset:
                 after[2:4] += rng.normal(0, 0.01, 2)
             elif pushed < 0.2:
                 after[4:6] += rng.normal(0, 0.01, 2)
-            if pushed < 0.2 and rng.random() < 0.25:
+            if pushed_right:
+                if 0.1 <= pushed < 0.2 and after[4] > state[4]:
+                    after[6] = 1.0 - after[6]
+            elif pushed < 0.2 and rng.random() < 0.25:
                 after[6] = 1.0 - after[6]
         after[:6] = np.clip(after[:6], 0.0, 1.0)
         after[7:9] = after[2:4] - after[0:2]  # object 1's offset from the robot: moves with either
@@ -83,3 +87,18 @@ def test_parsimony_keeps_the_reward_on_the_object_not_on_the_robot_that_pushes_i
     hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "robot", ()))
     assert updater.is_direct_over(by_object.with_policy("object1"), by_robot, data, hierarchy)
     assert not updater.is_direct_over(by_object.with_policy("offset"), by_robot, data, hierarchy)
+
+
+def test_a_direct_parent_the_screen_left_out_is_created_instead_of_the_robot():
+    """The cheap screen passed only the robot for the reward; object 2, above it in H, screens it
+    off and explains the reward, so creation takes object 2."""
+    data = _room_rows(pushed_right=True)
+    hierarchy = Hierarchy()
+    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
+        hierarchy.models[outcome] = SimpleNamespace(structure=ModelStructure(outcome, policy, (ContextRef(outcome),)))
+    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
+                               np.random.default_rng(0))
+    by_robot = updater.default_structure("reward", "robot", data, (0, 1))
+    with updater._decision():
+        found = updater._direct_instead((by_robot, 0.2, 3000), ["robot"], data, hierarchy)
+    assert found is not None and found[0].policy == "object2", found
