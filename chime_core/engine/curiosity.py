@@ -26,11 +26,11 @@ from collections import deque
 
 import numpy as np
 
+from chime_core.engine.dataset import CHANGE_THRESHOLD
 from chime_core.engine.layout import SpaceLayout
 
 __all__ = ["FrontierAssociation"]
 
-CHANGED = 1e-6  # normalised change above which a space "changed" (as EVENT_THRESHOLD)
 MAX_EVENTS = 1000  # recent events kept to re-enact (a room run keeps 300-400): memory and look-ups stay bounded
 
 
@@ -67,7 +67,7 @@ class FrontierAssociation:
 
     def add(self, row: int, delta_unit: np.ndarray) -> None:
         """Count row ``row`` of D, from its normalised change of every observable column."""
-        changed = np.maximum.reduceat(np.abs(delta_unit), self._starts) > CHANGED
+        changed = np.maximum.reduceat(np.abs(delta_unit), self._starts) > CHANGE_THRESHOLD
         self.rows += 1
         self.changed += changed
         if changed.any():

@@ -13,7 +13,9 @@ import numpy as np
 
 from chime_core.engine.layout import SpaceLayout
 
-__all__ = ["Dataset"]
+__all__ = ["CHANGE_THRESHOLD", "Dataset"]
+
+CHANGE_THRESHOLD = 1e-6  # normalised change above which a space "changed" over an iteration
 
 
 class Dataset:
@@ -70,6 +72,16 @@ class Dataset:
     def deltas(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Normalised change of observable ``name`` over each iteration."""
         return self.column("delta_unit")[rows, self.layout.by_name[name].columns]
+
+    def changed(self, name: str, rows: np.ndarray | slice = slice(None), dims: tuple[int, ...] | None = None) -> np.ndarray:
+        """Per row: did space ``name`` (its ``dims``) change, or, for a primitive space, was it executed?"""
+        slot = self.layout.by_name[name]
+        if slot.space.kind == "primitive":
+            return self.column("primitive")[rows] == slot.index
+        delta = self.deltas(name, rows)
+        if dims is not None:
+            delta = delta[:, list(dims)]
+        return np.linalg.norm(delta, axis=1) > CHANGE_THRESHOLD
 
     def befores(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Normalised value of observable ``name`` before each iteration."""

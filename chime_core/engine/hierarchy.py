@@ -28,7 +28,7 @@ import networkx as nx
 import numpy as np
 
 from chime_core.engine.config import HierarchyConfig
-from chime_core.engine.dataset import Dataset
+from chime_core.engine.dataset import CHANGE_THRESHOLD, Dataset
 from chime_core.engine.mediation import screens_off
 from chime_core.engine.model import ContextRef, LearnedModel, ModelStructure, model_arrays, model_rows
 from chime_core.engine.screening import distance_correlations, enriched_subsample
@@ -36,7 +36,7 @@ from chime_core.interfaces import CompetenceMeasure
 
 __all__ = ["Hierarchy", "HierarchyEvent", "HierarchyUpdater"]
 
-EVENT_THRESHOLD = 1e-6  # normalised change below which an outcome "did not move"
+EVENT_THRESHOLD = CHANGE_THRESHOLD  # normalised change below which an outcome "did not move"
 NULL_TRIALS = 5  # shuffles of the policy a new model's gain must beat, every one
 
 
@@ -129,6 +129,10 @@ class HierarchyUpdater:
         self._settled_at: dict[str, int] = {}  # rows of D when a model's refinement last changed nothing
         self._tried_at: dict[str, int] = {}  # rows of D when creating a model for an outcome last failed
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
+        # Verdicts that depend on D alone, asked many times per update: kept while D keeps its length.
+        self._memo_key: tuple[int, int] | None = None  # (which D, its length) the verdicts are about
+        self._stateful: list[str] | None = None
+        self._screened_off: dict[tuple, bool] = {}
         self._moved_upto = 0
 
     # -- public -------------------------------------------------------------------
@@ -167,11 +171,11 @@ class HierarchyUpdater:
         # subsample, so their difference is not drowned in subsampling noise.
         rng = self.rng if self._decision_seed is None else np.random.default_rng(self._decision_seed)
         shuffle_rng = rng if trial == 0 else np.random.default_rng([self._decision_seed or 0, trial])
-        moved = np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD
+        moved = dataset.changed(structure.outcome, rows)
         rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, rng)
         policies, outcomes, contexts = model_arrays(structure, dataset, rows)
         # changes, also for an absolute model (whose outcomes are values: a reward held for ten rows is one event)
-        n_events = int((np.linalg.norm(dataset.deltas(structure.outcome, rows), axis=1) > EVENT_THRESHOLD).sum())
+        n_events = int(dataset.changed(structure.outcome, rows).sum())
         if permute is not None:
             ref = structure.contexts[permute]
             start = sum(c.width(dataset.layout) for c in structure.contexts[:permute])
@@ -385,7 +389,7 @@ class HierarchyUpdater:
         if layout.is_primitive(policy.policy):
             return False
         rows = model_rows(other, dataset)  # primitive rows, or all rows
-        moved = np.linalg.norm(dataset.deltas(policy.outcome, rows), axis=1) > EVENT_THRESHOLD
+        moved = dataset.changed(policy.outcome, rows)
         rows = rows[moved][-2000:]
         if len(rows) < 20:
             return False
@@ -488,20 +492,39 @@ class HierarchyUpdater:
         """
         if deep.policy == shallow.policy or shallow.policy not in hierarchy.below(deep.policy):
             return False
-        if not screens_off(dataset, deep.outcome, (shallow.policy, shallow.policy_dims),
-                           (deep.policy, deep.policy_dims), max(1, self.config.min_events // 2)):
-            return False
-        # A mirror of the outcome (a lamp at half the cart's position) screens everything off too,
-        # since it changes exactly when the outcome does; a parent is not an affine copy of its child.
-        return not self.is_proxy(deep, deep.with_policy(deep.outcome), dataset)
+        self._fresh_memo(dataset)
+        key = (deep.outcome, deep.policy, deep.policy_dims, shallow.policy, shallow.policy_dims)
+        if key not in self._screened_off:
+            # A mirror of the outcome (a lamp at half the cart's position) screens everything off too,
+            # since it changes exactly when the outcome does; a parent is not an affine copy of its child.
+            self._screened_off[key] = screens_off(
+                dataset, deep.outcome, (shallow.policy, shallow.policy_dims), (deep.policy, deep.policy_dims),
+                max(1, self.config.min_events // 2),
+            ) and not self.is_proxy(deep, deep.with_policy(deep.outcome), dataset)
+        return self._screened_off[key]
+
+    def _fresh_memo(self, dataset: Dataset) -> None:
+        """Forget the verdicts on D once D has grown (they are asked again within one update only)."""
+        if self._memo_key != (id(dataset), len(dataset)):
+            self._memo_key = (id(dataset), len(dataset))
+            self._stateful = None
+            self._screened_off.clear()
 
     # -- refinement -----------------------------------------------------------------------
     def stateful_observables(self, dataset: Dataset) -> list[str]:
         """Observables that carry state (lag-1 autocorrelation > 0.5): candidate contexts.
 
         White noise carries none and constants have no range, so neither is
-        ever offered as a context.
+        ever offered as a context. Computed once per length of D: an update
+        asks for it once per refined model and creation, and curiosity after it.
         """
+        self._fresh_memo(dataset)
+        if self._stateful is None:
+            self._stateful = self._stateful_now(dataset)
+        return list(self._stateful)
+
+    @staticmethod
+    def _stateful_now(dataset: Dataset) -> list[str]:
         before = dataset.column("before_unit")[-2000:]
         if len(before) < 20:
             return []
@@ -646,14 +669,13 @@ class HierarchyUpdater:
             for ref in candidates:
                 if ref.dims is None and (gain := try_adding(ref)) is not None:
                     whole_gain[ref.space] = gain
-            promising = set(sorted(whole_gain, key=lambda space: (whole_gain[space], space), reverse=True)[:2])
-            promising |= {c.space for c in current.contexts if c.dims is not None}
+            top_whole = sorted(whole_gain, key=lambda space: (whole_gain[space], space), reverse=True)[:2]
+            promising = set(top_whole) | {c.space for c in current.contexts if c.dims is not None}
             for ref in candidates:
                 if ref.dims is not None and ref.space in promising:
                     try_adding(ref)
             if best is None:
-                best = self._replaced(current, base, dataset, hierarchy, sorted(
-                    whole_gain, key=lambda space: (whole_gain[space], space), reverse=True)[:2])
+                best = self._replaced(current, base, dataset, hierarchy, top_whole)
             if best is not None:
                 cand = best[0]
                 null, _, _ = self.evaluate(cand, dataset, permute=cand.contexts.index(next(

@@ -26,22 +26,10 @@ import numpy as np
 
 from chime_core.engine.dataset import Dataset
 
-__all__ = ["SCREEN_RATIO", "CHANGED", "changed", "screens_off"]
+__all__ = ["SCREEN_RATIO", "screens_off"]
 
-CHANGED = 1e-6  # normalised change above which a space "changed" over an iteration
 SCREEN_RATIO = 0.25  # outcome-change rate without the deep space / with it, at most
 MIN_SHALLOW_ONLY = 50  # rows where only the shallow space changed, for a rate worth comparing
-
-
-def changed(dataset: Dataset, space: str, dims: tuple[int, ...] | None, rows: np.ndarray) -> np.ndarray:
-    """Per row: did ``space`` (its ``dims``) change, or, for a primitive space, was it executed?"""
-    slot = dataset.layout.by_name[space]
-    if slot.space.kind == "primitive":
-        return dataset.column("primitive")[rows] == slot.index
-    delta = dataset.deltas(space, rows)
-    if dims is not None:
-        delta = delta[:, list(dims)]
-    return np.linalg.norm(delta, axis=1) > CHANGED
 
 
 def screens_off(
@@ -60,9 +48,9 @@ def screens_off(
     did not.
     """
     rows = np.arange(max(0, len(dataset) - window), len(dataset))
-    y = changed(dataset, outcome, None, rows)
-    a = changed(dataset, *shallow, rows)
-    b = changed(dataset, *deep, rows)
+    y = dataset.changed(outcome, rows)
+    a = dataset.changed(shallow[0], rows, shallow[1])
+    b = dataset.changed(deep[0], rows, deep[1])
     only_a = a & ~b
     events_b = int((y & b).sum())
     if events_b < min_events or only_a.sum() < MIN_SHALLOW_ONLY:
