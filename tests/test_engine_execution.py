@@ -1,4 +1,4 @@
-"""Execution and refinement details: cross-entropy shooting, widening a context to its whole space."""
+"""Execution and refinement details: cross-entropy shooting, widening a context, asking for where the evidence ended."""
 
 from types import SimpleNamespace
 
@@ -161,3 +161,89 @@ def test_frontier_lift_points_at_the_space_whose_rare_changes_go_with_an_unexpla
     assert frontier.unexplained == ["reward"]
     frontier.update_unexplained([], modelled={"robot", "object", "reward"})
     assert frontier.unexplained == [] and frontier.lift("object") == 0.0
+
+
+def test_a_reward_that_changed_once_is_to_be_explained_though_it_never_looked_stateful():
+    """Its one change came on the last step before a reset: no row's *before* shows the new value,
+    so the autocorrelation test never calls it stateful. Changed on some rows, fewer than half, and
+    without a model, it is unexplained all the same, and the push that went with it an event."""
+    from chime_core.engine.curiosity import FrontierAssociation
+
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("object", "observable", (0, 0), (1, 1)), Space("reward", "observable", (0,), (1,)),
+         Space("noise", "observable", (0,), (1,))],
+    )
+    frontier = FrontierAssociation(layout)
+    for row in range(100):
+        frontier.add(row, np.array([0.02 * (row % 10 == 9), 0.0, 0.5 * (row == 49), 0.3]))
+    frontier.update_unexplained(["object"], modelled={"object"})
+    assert frontier.unexplained == ["reward"]  # noise changed on every row: never to be explained
+    assert frontier.event_rows("object") == [49]
+
+
+class _Evidence:
+    """An inverse model whose every answer rests on one example: pushed by ``policy`` from ``source``."""
+
+    def __init__(self, policy, source):
+        self.policy, self.source = np.asarray(policy, float), np.asarray(source, float)
+        self.asked = []
+
+    def predict(self, wanted, context):
+        from chime_core.interfaces import Prediction
+
+        self.asked.append(np.asarray(wanted, float))
+        return Prediction(policy=self.policy, source_context=self.source, distance=0.0)
+
+
+def _reward_executor():
+    """A reward that jumps by 0.5 when a thing is pushed onto a spot; the reward model sees the thing's value."""
+    layout = SpaceLayout(
+        [Space("push", "primitive", (-1, -1), (1, 1))],
+        [Space("thing", "observable", (0, 0), (1, 1)), Space("reward", "observable", (0,), (1,))],
+    )
+    env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.0]))
+    hierarchy = Hierarchy()
+    thing = SimpleNamespace(outcome="thing", structure=ModelStructure("thing", "push"))
+    hierarchy.models["thing"] = thing
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(), np.random.default_rng(0),
+                        on_iteration=lambda row: None)
+    inverse = _Evidence(policy=[-0.05, 0.1], source=[0.3, 0.6])  # it entered the spot from (0.3, 0.6)
+    reward = SimpleNamespace(inverse=inverse, outcome="reward", max_step=np.array([0.5]),
+                             structure=ModelStructure("reward", "thing", (ContextRef("thing"),)))
+    reward.context_now = lambda layout, obs: obs[:2]
+    return executor, reward, thing
+
+
+def test_a_model_that_sees_its_policy_space_asks_it_for_where_the_evidence_ended():
+    """``reward <- thing | thing``: the example pushed the thing by (-0.05, 0.1) from (0.3, 0.6). The
+    thing is asked to end at (0.25, 0.7) in one pursuit, not first brought to (0.3, 0.6) and then pushed."""
+    executor, reward, thing = _reward_executor()
+    asked, reached = [], []
+    plain_act = Executor.act
+
+    def act(self, model, wanted, weights, depth):
+        if model is thing:
+            asked.append(np.asarray(wanted))
+            return 1
+        return plain_act(self, model, wanted, weights, depth)
+
+    executor._reach_context = lambda model, source, depth, skip=None: reached.append(skip) or 0
+    executor.act = act.__get__(executor)
+    executor.budget = 10
+    assert executor.act(reward, np.array([0.5]), np.ones(1), 0) == 1
+    assert reached == ["thing"]  # the thing's own context is not reached as a separate step
+    np.testing.assert_allclose(asked[0], np.array([0.25, 0.7]) - np.array([0.5, 0.5]))
+
+
+def test_a_change_one_step_was_seen_to_make_is_asked_for_whole():
+    """The reward only ever jumped by 0.5: a planner's waypoint at 0.25 would ask for a change no
+    example shows. A remaining change within the model's largest step is asked for as it is."""
+    from chime_planners.straight_line import StraightLinePlanner
+
+    executor, reward, _ = _reward_executor()
+    executor.planner = StraightLinePlanner()
+    wanted = executor._first_step(reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))
+    np.testing.assert_allclose(wanted, [0.5])
+    reward.max_step = np.array([0.2])  # a change larger than any seen is still split by the planner
+    assert executor._first_step(reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))[0] < 0.5

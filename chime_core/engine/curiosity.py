@@ -57,9 +57,12 @@ class FrontierAssociation:
         return [n for n, u in zip(self.names, self._unexplained) if u]
 
     def update_unexplained(self, stateful: list[str], modelled: set[str]) -> None:
-        """Spaces to explain: stateful now or before (a rare reward looks flat in a recent window), no model."""
+        """Spaces to explain: stateful now or before (a rare reward looks flat in a recent window), or
+        changed on some rows but fewer than half (a reward that changed once, on the last step before a
+        reset, never shows its new value in a row's *before*, so it never looks stateful), and no model."""
         for name in stateful:
             self._unexplained[self._index[name]] = True
+        self._unexplained |= (self.changed > 0) & (self.changed < 0.5 * self.rows)
         self._modelled[:] = False
         for name in modelled:
             self._unexplained[self._index[name]] = False

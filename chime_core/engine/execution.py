@@ -156,8 +156,13 @@ class Executor:
         return PursuitResult(start, end, goal, reached, steps, ok)
 
     def _first_step(self, model: LearnedModel, current, target, remaining) -> np.ndarray:
-        """The change wanted now: toward the planner's first waypoint."""
-        if model.max_step is None:
+        """The change wanted now: toward the planner's first waypoint.
+
+        A change one step has been seen to make is asked for whole: a planner's
+        waypoint halfway would ask a reward that jumps by 0.5 for a change of
+        0.25, which no example shows (the nearest ones: no change at all).
+        """
+        if model.max_step is None or np.all(np.abs(remaining) <= model.max_step):
             return remaining
         try:
             stepper = ModelStepper(model, model.context_now(self.layout, self.obs_unit))
@@ -181,15 +186,38 @@ class Executor:
         except ValueError:
             return 0
         spent = 0
-        if self.config.context_planning and depth < MAX_DEPTH and prediction.source_context is not None:
-            spent = self._reach_context(model, prediction.source_context, depth)
+        planning = self.config.context_planning and prediction.source_context is not None
+        end = self._evidence_end(model, prediction) if planning else None
+        if planning and depth < MAX_DEPTH:
+            spent = self._reach_context(model, prediction.source_context, depth, skip=policy_space if end is not None else None)
             if spent:
                 return spent  # the world moved: re-plan from the new state
         sub = self.hierarchy.models.get(policy_space)
         if sub is None or depth >= MAX_DEPTH:
             return 0
         wanted_sub, weights_sub = self._policy_change(model, prediction.policy)
+        if end is not None:
+            wanted_sub = self.layout.wrap(end - self.value_of(policy_space), policy_space)
         return self.act(sub, wanted_sub, weights_sub, depth + 1)
+
+    def _evidence_end(self, model: LearnedModel, prediction) -> np.ndarray | None:
+        """Where the evidence left the policy space, when the model sees that space's value as context.
+
+        ``r_spots <- object1 | object1``: the example pushed object 1 by ``p``
+        from ``c``, at a spot's edge. Reaching ``c`` first and then pushing by
+        ``p`` spends two pursuits on one object; asking object 1 to end at
+        ``c + p`` is one, and it is the same change of the reward.
+        """
+        if model.structure.policy_dims is not None:
+            return None
+        offset = 0
+        for ref in model.structure.contexts:
+            width = ref.width(self.layout)
+            if ref.space == model.structure.policy and ref.dims is None:
+                start = prediction.source_context[offset : offset + width]
+                return self.layout.wrap_value(start + prediction.policy, ref.space)
+            offset += width
+        return None
 
     def _query(self, model: LearnedModel, wanted: np.ndarray) -> np.ndarray:
         """What the inverse model is asked: the wanted change, or for an absolute model the value it leads to."""
@@ -213,14 +241,14 @@ class Executor:
         return wanted, weights
 
     # -- context planning ---------------------------------------------------------------
-    def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int) -> int:
-        """Bring controllable context features to where the evidence was gathered."""
+    def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int, skip: str | None = None) -> int:
+        """Bring controllable context features to where the evidence was gathered (all but ``skip``)."""
         spent, offset = 0, 0
         for ref in model.structure.contexts:
             width = ref.width(self.layout)
             wanted = source[offset : offset + width]
             offset += width
-            if ref.space == model.outcome or ref.space not in self.hierarchy.models:
+            if ref.space in (model.outcome, skip) or ref.space not in self.hierarchy.models:
                 continue
             controller = self.hierarchy.models[ref.space]
             current = ref.current(self.layout, self.obs_unit)
