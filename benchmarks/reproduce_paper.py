@@ -1,7 +1,7 @@
 """Reproduce the paper's claims (§IV, Fig. 4) on the benchmark room: CHIME vs SAGG-RIAC, and adaptation.
 
-    python benchmarks/reproduce_paper.py [--seeds 10] [--iterations 5000] [--workers 2] [--out runs/reproduce]
-                                         [--adaptation-seeds 3] [--figures docs/img/results]
+    python benchmarks/reproduce_paper.py [--seeds 10] [--first-seed 0] [--iterations 5000] [--workers 2]
+                                         [--out runs/reproduce] [--adaptation-seeds 3] [--figures docs/img/results]
 
 Runs every seed of ``specs/paper-chime.yaml`` and ``specs/paper-sagg-riac.yaml``
 through ``chime run``'s own runner (one run folder each, testbench scored every
@@ -116,6 +116,8 @@ def _recovery(run: dict, outcome: str) -> tuple[float, float, int | None]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="first seed of the CHIME and SAGG-RIAC runs (held-out seeds: e.g. 10)")
     ap.add_argument("--iterations", type=int, default=5000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/reproduce")
@@ -126,8 +128,9 @@ def main() -> None:
     registry = load_registry()
     truth = ground_truth_of(registry.build("environment", "room", load_spec(SPECS["chime"], registry).environment))
     out = Path(args.out)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     common = [f"iterations={args.iterations}"]
-    jobs = [(SPECS[v], [*common, f"seed={s}"], str(out / f"{v}-seed{s}")) for v in SPECS for s in range(args.seeds)]
+    jobs = [(SPECS[v], [*common, f"seed={s}"], str(out / f"{v}-seed{s}")) for v in SPECS for s in seeds]
     changes = json.dumps([{"at": REMOVED_AT, "action": "remove", "target": "object1"},
                           {"at": ADDED_AT, "action": "add", "target": "object1"}])
     adaptation_iterations = max(args.iterations, ADDED_AT + 2000)
@@ -141,7 +144,7 @@ def main() -> None:
     print("\nCHIME on the paper room, seed by seed (testbench competence at the end):")
     exact, discovery, minima = 0, [], []
     outcomes = truth.outcomes
-    for s in range(args.seeds):
+    for s in seeds:
         run = _read(str(out / f"chime-seed{s}"))
         score = compare(run["summary"]["models"], truth)
         first = first_full_discovery(run["summary"]["events"], truth)
@@ -159,7 +162,7 @@ def main() -> None:
     print(f"\nSAGG-RIAC (flat: primitive policies only); a model counts as learned at testbench "
           f"competence >= {LEARNED}:")
     sagg_counts = []
-    for s in range(args.seeds):
+    for s in seeds:
         run = _read(str(out / f"sagg_riac-seed{s}"))
         final = _final_competence(run, outcomes)
         models = run["summary"]["models"]
