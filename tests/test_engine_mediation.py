@@ -102,3 +102,27 @@ def test_a_direct_parent_the_screen_left_out_is_created_instead_of_the_robot():
     with updater._decision():
         found = updater._direct_instead((by_robot, 0.2, 3000), ["robot"], data, hierarchy)
     assert found is not None and found[0].policy == "object2", found
+
+
+def test_a_model_keeps_the_value_of_its_whole_policy_space_as_context():
+    """``reward <- object2 | object2``: through that context the executor asks object 2 to end
+    where the evidence left it. However well another context scores, it does not replace it, and a
+    swap keeps the new policy's own value."""
+    data = _room_rows(pushed_right=True)
+    hierarchy = Hierarchy()
+    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
+        hierarchy.models[outcome] = SimpleNamespace(structure=ModelStructure(outcome, policy, (ContextRef(outcome),)))
+    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
+                               np.random.default_rng(0))
+    own = ModelStructure("reward", "object2", (ContextRef("object2"),))
+    assert updater.sees_own_policy(own, ContextRef("object2"))
+    assert not updater.sees_own_policy(own, ContextRef("object2", (0,)))
+    assert not updater.sees_own_policy(ModelStructure("reward", "robot", (ContextRef("robot"),), (0, 1)),
+                                       ContextRef("robot"))
+    with updater._decision():
+        assert updater._replaced(own, -np.inf, data, hierarchy, ["robot"]) is None
+        other = own.with_contexts((ContextRef("offset"),))
+        replaced = updater._replaced(other, -np.inf, data, hierarchy, ["robot"])
+        assert replaced is not None and replaced[0].contexts == (ContextRef("robot"),)
+        swaps = updater._swap_candidates(own, "object1", None, data)
+    assert [s.contexts for s in swaps] == [(ContextRef("object1"),)]

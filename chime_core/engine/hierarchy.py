@@ -570,7 +570,9 @@ class HierarchyUpdater:
         (a model that already looks at the object's offset needs no absolute robot position)."""
         full = self._swapped(current, feature, dataset, dims)
         lean = full.with_contexts(tuple(c for c in full.contexts if c.space != feature or c in current.contexts))
-        return [full] if lean == full or not lean.contexts else [full, lean]
+        if lean == full or not lean.contexts or any(self.sees_own_policy(full, c) for c in full.contexts):
+            return [full]  # a whole policy's own value is kept (sees_own_policy)
+        return [full, lean]
 
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
         self._unsettled &= set(hierarchy.models)
@@ -617,7 +619,7 @@ class HierarchyUpdater:
         best = None
         for space in spaces:
             for old in current.contexts:
-                if old.space == space:
+                if old.space == space or self.sees_own_policy(current, old):
                     continue
                 kept = tuple(c for c in current.contexts if c != old and c.space != space)
                 cand = current.with_contexts((*kept, ContextRef(space)))
@@ -627,6 +629,16 @@ class HierarchyUpdater:
                 if gain > base + self.config.epsilon and (best is None or gain > best[1]):
                     best = (cand, gain, "replace_context")
         return best
+
+    @staticmethod
+    def sees_own_policy(structure: ModelStructure, ref: ContextRef) -> bool:
+        """Whether context ``ref`` is the whole value of the model's whole policy space
+        (``r_spots <- object1 | object1``). Such a context is kept: through it the executor asks
+        the policy space to end where the evidence left it, one pursuit instead of two (test
+        reward competence 0.60-0.75 with it, 0 without), which the k-NN gain does not see: the
+        reward model of seed 16 was created with it and ended as ``r_spots <- object2 | r_spots,
+        robot``, scoring 0."""
+        return structure.policy_dims is None and ref.dims is None and ref.space == structure.policy
 
     def _deeper_margin(self, base: float) -> float:
         """What a policy further from the primitives must add: ε, or 10 % of the gain when larger.
@@ -684,6 +696,8 @@ class HierarchyUpdater:
                     best = None
         if best is None:
             for ref in current.contexts:
+                if self.sees_own_policy(current, ref):
+                    continue
                 cand = current.with_contexts(tuple(c for c in current.contexts if c != ref))
                 gain, _, _ = self.evaluate(cand, dataset)
                 if gain >= base - eps / 2 and (best is None or gain > best[1]):
