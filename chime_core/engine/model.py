@@ -137,9 +137,21 @@ class LearnedModel:
         return self.structure.outcome
 
     def sync(self, dataset: Dataset) -> None:
-        """Feed the inverse model the rows stored since the last sync (one batch)."""
+        """Feed the inverse model the rows stored since the last sync (one batch).
+
+        Of an observable policy, the rows where the outcome changed but the
+        policy did not are left out: changes this policy did not make. The
+        reward model ``r_spots <- object1`` otherwise learns, from the rows
+        where object 2 reached a spot while object 1 lay at its start, that
+        doing nothing with object 1 from there changes the reward, and that
+        example, nearest to every test start, is the one it acts on.
+        """
         rows = model_rows(self.structure, dataset, self.synced_rows)
         self.synced_rows = len(dataset)
+        s = self.structure
+        if len(rows) and not dataset.layout.is_primitive(s.policy):
+            unmade = dataset.changed(s.outcome, rows) & ~dataset.changed(s.policy, rows, s.policy_dims)
+            rows = rows[~unmade]
         if len(rows) == 0:
             return
         policies, outcomes, contexts = model_arrays(self.structure, dataset, rows)
