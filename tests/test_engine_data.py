@@ -1,5 +1,7 @@
 """The engine's data plumbing: layout units, the dataset, the dependence screen."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -118,3 +120,30 @@ def test_a_feature_that_restates_another_is_a_proxy_a_push_is_not():
     assert updater.is_proxy(ModelStructure("object", "other_offset"), ModelStructure("object", "robot"), data)
     assert not updater.is_proxy(ModelStructure("reward", "object"), ModelStructure("reward", "robot"), data)
     assert not updater.is_proxy(ModelStructure("object", "wheels"), ModelStructure("object", "robot"), data)
+
+
+def test_a_model_of_an_observable_policy_learns_only_the_changes_its_policy_made():
+    """The reward changed twice: once as the thing moved, once while it lay still (another body
+    reached a spot). ``reward <- thing`` learns the first and the rows where nothing changed, not
+    the second: from it, doing nothing with the thing would seem to change the reward."""
+    from chime_core.engine.model import LearnedModel
+
+    layout = SpaceLayout(
+        [Space("push", "primitive", (-1,), (1,))],
+        [Space("thing", "observable", (0,), (1,)), Space("reward", "observable", (0,), (1,))],
+    )
+    data = Dataset(layout)
+    rows = [((0.2, 0.0), (0.3, 0.5)), ((0.3, 0.5), (0.3, 0.5)), ((0.3, 0.5), (0.3, 1.0)), ((0.3, 1.0), (0.4, 1.0))]
+    for before, after in rows:
+        data.append("push", np.array([0.5]), np.array(before), np.array(after))
+    added = []
+    inverse = SimpleNamespace(add=lambda p, o, c: added.append((p, o)))
+    model = LearnedModel(ModelStructure("reward", "thing"), inverse, interest=None, created_at=0)
+    model.sync(data)
+    policies, outcomes = added[0]
+    np.testing.assert_allclose(outcomes[:, 0], [0.5, 0.0, 0.0])  # rows 0, 1 and 3; row 2 left out
+    np.testing.assert_allclose(policies[:, 0], [0.1, 0.0, 0.1])
+    # a primitive policy's rows are all its executions
+    pushed = LearnedModel(ModelStructure("reward", "push"), inverse, interest=None, created_at=0)
+    pushed.sync(data)
+    assert len(added[1][1]) == 4
