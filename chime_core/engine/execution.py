@@ -189,7 +189,8 @@ class Executor:
         planning = self.config.context_planning and prediction.source_context is not None
         end = self._evidence_end(model, prediction) if planning else None
         if planning and depth < MAX_DEPTH:
-            spent = self._reach_context(model, prediction.source_context, depth, skip=policy_space if end is not None else None)
+            skip = policy_space if end is not None else None  # asked for where the evidence ended instead
+            spent = self._reach_context(model, prediction.source_context, depth, skip=skip)
             if spent:
                 return spent  # the world moved: re-plan from the new state
         sub = self.hierarchy.models.get(policy_space)
