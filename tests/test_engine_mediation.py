@@ -50,6 +50,16 @@ def _room_rows(n: int = 3000, seed: int = 0, pushed_right: bool = False) -> Data
     return data
 
 
+def _room_hierarchy() -> tuple[Hierarchy, HierarchyUpdater]:
+    """H of the room below the reward (wheels → robot → object 1, object 2) and an updater for it."""
+    hierarchy = Hierarchy()
+    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
+        hierarchy.models[outcome] = SimpleNamespace(structure=ModelStructure(outcome, policy, (ContextRef(outcome),)))
+    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
+                               np.random.default_rng(0))
+    return hierarchy, updater
+
+
 def test_each_object_screens_off_the_robot_from_the_reward_but_not_from_the_other_object():
     data = _room_rows()
     robot = ("robot", None)
@@ -68,13 +78,8 @@ def test_parsimony_keeps_the_reward_on_the_object_not_on_the_robot_that_pushes_i
     """Within the margin of each other, the shallower robot would win on depth alone; the object
     screens it off, so it is the one chosen — in creation and in a swap."""
     data = _room_rows()
-    hierarchy = Hierarchy()
-    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
-        structure = ModelStructure(outcome, policy, (ContextRef(outcome),))
-        hierarchy.models[outcome] = SimpleNamespace(structure=structure)
+    hierarchy, updater = _room_hierarchy()
     assert hierarchy.below("object2") == {"robot", "wheels"}
-    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
-                               np.random.default_rng(0))
     by_robot = ModelStructure("reward", "robot", (ContextRef("reward"),), (0, 1))
     by_object = ModelStructure("reward", "object2", (ContextRef("reward"),))
     for object_gain in (0.28, 0.15):  # within the parsimony margin, and well below it
@@ -93,11 +98,7 @@ def test_a_direct_parent_the_screen_left_out_is_created_instead_of_the_robot():
     """The cheap screen passed only the robot for the reward; object 2, above it in H, screens it
     off and explains the reward, so creation takes object 2."""
     data = _room_rows(pushed_right=True)
-    hierarchy = Hierarchy()
-    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
-        hierarchy.models[outcome] = SimpleNamespace(structure=ModelStructure(outcome, policy, (ContextRef(outcome),)))
-    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
-                               np.random.default_rng(0))
+    hierarchy, updater = _room_hierarchy()
     by_robot = updater.default_structure("reward", "robot", data, (0, 1))
     with updater._decision():
         found = updater._direct_instead((by_robot, 0.2, 3000), ["robot"], data, hierarchy)
@@ -109,16 +110,11 @@ def test_a_model_keeps_the_value_of_its_whole_policy_space_as_context():
     where the evidence left it. However well another context scores, it does not replace it, and a
     swap keeps the new policy's own value."""
     data = _room_rows(pushed_right=True)
-    hierarchy = Hierarchy()
-    for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
-        hierarchy.models[outcome] = SimpleNamespace(structure=ModelStructure(outcome, policy, (ContextRef(outcome),)))
-    updater = HierarchyUpdater(HierarchyConfig(min_events=10), load_registry().build("competence", "knn_gain"),
-                               np.random.default_rng(0))
+    hierarchy, updater = _room_hierarchy()
     own = ModelStructure("reward", "object2", (ContextRef("object2"),))
-    assert updater.sees_own_policy(own, ContextRef("object2"))
-    assert not updater.sees_own_policy(own, ContextRef("object2", (0,)))
-    assert not updater.sees_own_policy(ModelStructure("reward", "robot", (ContextRef("robot"),), (0, 1)),
-                                       ContextRef("robot"))
+    assert own.sees_own_policy(ContextRef("object2"))
+    assert not own.sees_own_policy(ContextRef("object2", (0,)))
+    assert not ModelStructure("reward", "robot", (ContextRef("robot"),), (0, 1)).sees_own_policy(ContextRef("robot"))
     with updater._decision():
         assert updater._replaced(own, -np.inf, data, hierarchy, ["robot"]) is None
         other = own.with_contexts((ContextRef("offset"),))

@@ -62,7 +62,7 @@ class FrontierAssociation:
         reset, never shows its new value in a row's *before*, so it never looks stateful), and no model."""
         for name in stateful:
             self._unexplained[self._index[name]] = True
-        self._unexplained |= (self.changed > 0) & (self.changed < 0.5 * self.rows)
+        self._unexplained |= (self.changed > 0) & self._rare()
         self._modelled[:] = False
         for name in modelled:
             self._unexplained[self._index[name]] = False
@@ -76,9 +76,12 @@ class FrontierAssociation:
         if changed.any():
             idx = np.flatnonzero(changed)
             self.joint[np.ix_(idx, idx)] += 1
-        rare = self.changed < 0.5 * self.rows
-        if (changed & (self._unexplained | (rare & ~self._modelled))).any():
+        if (changed & (self._unexplained | (self._rare() & ~self._modelled))).any():
             self._events.append((row, changed))
+
+    def _rare(self) -> np.ndarray:
+        """Per space: changed on fewer than half the rows so far (never white noise)."""
+        return self.changed < 0.5 * self.rows
 
     def event_rows(self, name: str) -> list[int]:
         """Rows where a space unexplained now changed together with ``name``: situations worth reproducing."""

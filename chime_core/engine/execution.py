@@ -209,12 +209,10 @@ class Executor:
         ``p`` spends two pursuits on one object; asking object 1 to end at
         ``c + p`` is one, and it is the same change of the reward.
         """
-        if model.structure.policy_dims is not None:
-            return None
         offset = 0
         for ref in model.structure.contexts:
             width = ref.width(self.layout)
-            if ref.space == model.structure.policy and ref.dims is None:
+            if model.structure.sees_own_policy(ref):
                 start = prediction.source_context[offset : offset + width]
                 return self.layout.wrap_value(start + prediction.policy, ref.space)
             offset += width

@@ -36,7 +36,6 @@ from chime_core.interfaces import CompetenceMeasure
 
 __all__ = ["Hierarchy", "HierarchyEvent", "HierarchyUpdater"]
 
-EVENT_THRESHOLD = CHANGE_THRESHOLD  # normalised change below which an outcome "did not move"
 NULL_TRIALS = 5  # shuffles of the policy a new model's gain must beat, every one
 
 
@@ -225,7 +224,7 @@ class HierarchyUpdater:
         # Incremental: only the rows stored since the last call are scanned.
         fresh = dataset.column("delta_unit")[self._moved_upto :]
         self._moved_upto = len(dataset)
-        moved_now = np.any(np.abs(fresh) > EVENT_THRESHOLD, axis=0)
+        moved_now = np.any(np.abs(fresh) > CHANGE_THRESHOLD, axis=0)
         self._moved = moved_now if self._moved is None else self._moved | moved_now
         return [
             slot.space.name
@@ -242,7 +241,7 @@ class HierarchyUpdater:
             deltas = dataset.column("delta_unit")[rows_all]  # gathered once, not once per outcome
             rare = []
             for o in stale:
-                moved = np.linalg.norm(deltas[:, dataset.layout.by_name[o].columns], axis=1) > EVENT_THRESHOLD
+                moved = np.linalg.norm(deltas[:, dataset.layout.by_name[o].columns], axis=1) > CHANGE_THRESHOLD
                 if 0 < moved.mean() < 0.5:
                     rare.append(moved)
             rows = enriched_subsample(rows_all, rare, self.config.screen_samples, self.rng)
@@ -570,8 +569,8 @@ class HierarchyUpdater:
         (a model that already looks at the object's offset needs no absolute robot position)."""
         full = self._swapped(current, feature, dataset, dims)
         lean = full.with_contexts(tuple(c for c in full.contexts if c.space != feature or c in current.contexts))
-        if lean == full or not lean.contexts or any(self.sees_own_policy(full, c) for c in full.contexts):
-            return [full]  # a whole policy's own value is kept (sees_own_policy)
+        if lean == full or not lean.contexts or any(full.sees_own_policy(c) for c in full.contexts):
+            return [full]  # a whole policy's own value is kept (ModelStructure.sees_own_policy)
         return [full, lean]
 
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
@@ -619,7 +618,7 @@ class HierarchyUpdater:
         best = None
         for space in spaces:
             for old in current.contexts:
-                if old.space == space or self.sees_own_policy(current, old):
+                if old.space == space or current.sees_own_policy(old):
                     continue
                 kept = tuple(c for c in current.contexts if c != old and c.space != space)
                 cand = current.with_contexts((*kept, ContextRef(space)))
@@ -629,16 +628,6 @@ class HierarchyUpdater:
                 if gain > base + self.config.epsilon and (best is None or gain > best[1]):
                     best = (cand, gain, "replace_context")
         return best
-
-    @staticmethod
-    def sees_own_policy(structure: ModelStructure, ref: ContextRef) -> bool:
-        """Whether context ``ref`` is the whole value of the model's whole policy space
-        (``r_spots <- object1 | object1``). Such a context is kept: through it the executor asks
-        the policy space to end where the evidence left it, one pursuit instead of two (test
-        reward competence 0.60-0.75 with it, 0 without), which the k-NN gain does not see: the
-        reward model of seed 16 was created with it and ended as ``r_spots <- object2 | r_spots,
-        robot``, scoring 0."""
-        return structure.policy_dims is None and ref.dims is None and ref.space == structure.policy
 
     def _deeper_margin(self, base: float) -> float:
         """What a policy further from the primitives must add: ε, or 10 % of the gain when larger.
@@ -696,7 +685,7 @@ class HierarchyUpdater:
                     best = None
         if best is None:
             for ref in current.contexts:
-                if self.sees_own_policy(current, ref):
+                if current.sees_own_policy(ref):
                     continue
                 cand = current.with_contexts(tuple(c for c in current.contexts if c != ref))
                 gain, _, _ = self.evaluate(cand, dataset)

@@ -74,6 +74,15 @@ class ModelStructure:
         mode = " (absolute)" if self.absolute else ""
         return f"{self.outcome} <- {self.policy_label}{mode}" + (f" | {ctx}" if ctx else "")
 
+    def sees_own_policy(self, ref: ContextRef) -> bool:
+        """Whether context ``ref`` is the whole value of this model's whole policy space
+        (``r_spots <- object1 | object1``). The hierarchy update keeps such a context: through it
+        the executor asks the policy space to end where the evidence left it, one pursuit instead
+        of two (test reward competence 0.60-0.75 with it, 0 without), which the k-NN gain does not
+        see: the reward model of seed 16 was created with it and ended as ``r_spots <- object2 |
+        r_spots, robot``, scoring 0."""
+        return self.policy_dims is None and ref.dims is None and ref.space == self.policy
+
     def policy_width(self, layout: SpaceLayout) -> int:
         return layout.by_name[self.policy].space.dim if self.policy_dims is None else len(self.policy_dims)
 
