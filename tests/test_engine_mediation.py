@@ -122,3 +122,51 @@ def test_a_model_keeps_the_value_of_its_whole_policy_space_as_context():
         assert replaced is not None and replaced[0].contexts == (ContextRef("robot"),)
         swaps = updater._swap_candidates(own, "object1", None, data)
     assert [s.contexts for s in swaps] == [(ContextRef("object1"),)]
+
+
+def test_a_context_tried_in_place_of_the_defaults_keeps_the_policy_value():
+    """Creation also tries each stateful space as context in place of the default ones; for a model
+    that sees its policy's value, that value stays (``reward <- object2 | offset`` alone cannot
+    tell where object 2 lies)."""
+    data = _room_rows(pushed_right=True)
+    hierarchy, updater = _room_hierarchy()
+    default = updater.default_structure("reward", "object2", data)
+    assert set(default.contexts) == {ContextRef("reward"), ContextRef("object2")}
+    tried = []
+
+    def evaluate(structure, dataset):
+        tried.append(structure)
+        return 1.0, 3000, 100
+
+    updater.evaluate = evaluate
+    updater._with_best_context([(default, 0.1, 3000)], data, hierarchy)
+    assert len(tried) >= 2
+    assert all(ContextRef("object2") in s.contexts for s in tried), [s.label for s in tried]
+    assert any(ContextRef("reward") not in s.contexts for s in tried)  # the defaults were replaced
+    assert len(set(tried)) == len(tried)  # no candidate judged twice
+
+
+def test_a_settled_model_whose_outcome_has_not_changed_since_is_not_refined_again():
+    """Object 1 out of the room: its offset frozen, it cannot move however the robot drives. Rows
+    gathered then would talk its push model out of the context it pushes from, so the model is
+    re-judged only once its outcome has changed again."""
+    data = _room_rows(2000)
+    hierarchy, updater = _room_hierarchy()
+    del hierarchy.models["object2"], hierarchy.models["robot"]
+    hierarchy.gains = {}
+    judged = []
+    updater._refine_model = lambda iteration, dataset, h, build, outcome, model: judged.append(outcome) or []
+    updater._settled_at["object1"] = (len(data), updater.changes_of("object1", data))
+    state = data.column("after")[-1].copy()
+    rng = np.random.default_rng(1)
+    for _ in range(1000):  # the robot drives, object 1 stays where it is
+        after = state.copy()
+        after[0:2] = np.clip(after[0:2] + rng.normal(0, 0.01, 2), 0.0, 1.0)
+        data.append("wheels", rng.uniform(-1, 1, 2), state, after)
+        state = after
+    assert updater._refine(3000, data, hierarchy, build=None) == [] and judged == []
+    after = state.copy()
+    after[2] += 0.01  # pushed once more
+    data.append("wheels", rng.uniform(-1, 1, 2), state, after)
+    updater._refine(3001, data, hierarchy, build=None)
+    assert judged == ["object1"]

@@ -125,7 +125,9 @@ class HierarchyUpdater:
         self._refine_turn = 0
         self._decision_seed: int | None = None  # set while candidates of one decision are compared
         self._unsettled: set[str] = set()  # models changed at their last refinement: refined again first
-        self._settled_at: dict[str, int] = {}  # rows of D when a model's refinement last changed nothing
+        # (rows of D, rows where the outcome had changed) when a model's refinement last changed nothing
+        self._settled_at: dict[str, tuple[int, int]] = {}
+        self._changes: dict[str, tuple[int, int]] = {}  # per outcome: (rows counted, rows where it changed)
         self._tried_at: dict[str, int] = {}  # rows of D when creating a model for an outcome last failed
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
         # Verdicts that depend on D alone, asked many times per update: kept while D keeps its length.
@@ -349,6 +351,9 @@ class HierarchyUpdater:
         push poorly, with the object's offset from the robot it predicts it
         well. Judging policies on their best single context, not only on the
         default one, keeps a proxy from winning by the choice of context.
+        In place of the defaults, a model that sees its policy space's value
+        keeps that one: ``r_spots <- object1`` with the other object's offset
+        alone cannot tell where object 1 lies, nor act from it.
         """
         refs = [ContextRef(name) for name in self.stateful_observables(dataset)]
         extra = []
@@ -357,11 +362,13 @@ class HierarchyUpdater:
             per_policy.setdefault(cand[0].policy, cand)  # the best way to use each policy space
         for structure, gain, _ in list(per_policy.values())[:top]:
             best = None
+            kept = tuple(c for c in structure.contexts if structure.sees_own_policy(c))
             for ref in refs:
                 if ref in structure.contexts:
                     continue
                 # the extra context added to the default ones, and in their place
-                for cand in (structure.with_contexts((*structure.contexts, ref)), structure.with_contexts((ref,))):
+                for cand in dict.fromkeys((structure.with_contexts((*structure.contexts, ref)),
+                                           structure.with_contexts((*kept, ref)))):
                     if not hierarchy.acyclic_with(cand):
                         continue
                     g, n_rows, n_events = self.evaluate(cand, dataset)
@@ -578,16 +585,31 @@ class HierarchyUpdater:
         if self._unsettled:  # a model that just changed is refined again until it settles
             outcome = sorted(self._unsettled)[0]
         else:
-            # Round robin over the models whose data grew by a quarter since they last settled:
-            # refining a settled model on the same data would only re-roll the noise.
+            # Round robin over the models whose data grew by a quarter since they last settled, and
+            # whose outcome changed since: refining a settled model on the same data would only re-roll
+            # the noise, and rows where the outcome could not move (object 1 out of the room, its offset
+            # frozen) would talk a push model out of the context it pushes from.
             n = len(dataset)
-            due = [o for o in sorted(hierarchy.models) if n >= 1.25 * self._settled_at.get(o, 0) + 50]
+            due = [o for o in sorted(hierarchy.models)
+                   if n >= 1.25 * self._settled_at.get(o, (0, -1))[0] + 50
+                   and self.changes_of(o, dataset) > self._settled_at.get(o, (0, -1))[1]]
             if not due:
                 return []
             outcome = due[self._refine_turn % len(due)]
             self._refine_turn += 1
         with self._decision():
             return self._refine_model(iteration, dataset, hierarchy, build, outcome, hierarchy.models[outcome])
+
+    def changes_of(self, outcome: str, dataset: Dataset) -> int:
+        """Rows of D where ``outcome`` changed, counted incrementally (only new rows are read)."""
+        upto, count = self._changes.get(outcome, (0, 0))
+        n = len(dataset)
+        if n < upto:  # another dataset: count afresh
+            upto, count = 0, 0
+        if n > upto:
+            count += int(dataset.changed(outcome, slice(upto, n)).sum())
+        self._changes[outcome] = (n, count)
+        return count
 
     def _widened(self, current: ModelStructure, base: float, dataset: Dataset):
         """Some dimensions of a context space give way to the whole space when it does about as well.
@@ -743,7 +765,7 @@ class HierarchyUpdater:
         hierarchy.gains[outcome] = base
         if best is None:
             self._unsettled.discard(outcome)
-            self._settled_at[outcome] = len(dataset)
+            self._settled_at[outcome] = (len(dataset), self.changes_of(outcome, dataset))
             return []
         cand, gain, action = best
         return [self._adopt(iteration, hierarchy, build, outcome, cand, gain, action, current.label, base, n_rows)]
