@@ -170,3 +170,19 @@ def test_a_settled_model_whose_outcome_has_not_changed_since_is_not_refined_agai
     data.append("wheels", rng.uniform(-1, 1, 2), state, after)
     updater._refine(3001, data, hierarchy, build=None)
     assert judged == ["object1"]
+
+
+def test_refinement_goes_to_the_model_judged_longest_ago_even_while_others_are_unsettled():
+    """New models keep changing at their first refinements; when they went first outright, the robot
+    waited from 500 to 1,400 iterations for the refinement that gives it its heading."""
+    data = _room_rows(2000)
+    hierarchy, updater = _room_hierarchy()
+    hierarchy.gains = {}
+    judged = []
+    updater._refine_model = lambda iteration, dataset, h, build, outcome, model: judged.append(outcome) or []
+    updater._unsettled = {"object1", "object2"}
+    updater._settled_at["robot"] = (500, 0)  # settled long ago, its data grew since
+    updater._judged_at.update({"robot": 500, "object1": 1900, "object2": 1950})
+    updater._refine(2000, data, hierarchy, build=None)
+    updater._refine(2000, data, hierarchy, build=None)  # the robot was judged just now: an unsettled one
+    assert judged == ["robot", "object1"]

@@ -122,12 +122,12 @@ class HierarchyUpdater:
         self.competence = competence
         self.rng = rng
         self._screen: dict[tuple[str, str], tuple[int, float]] = {}
-        self._refine_turn = 0
         self._decision_seed: int | None = None  # set while candidates of one decision are compared
         self._unsettled: set[str] = set()  # models changed at their last refinement: refined again first
         # (rows of D, rows where the outcome had changed) when a model's refinement last changed nothing
         self._settled_at: dict[str, tuple[int, int]] = {}
         self._changes: dict[str, tuple[int, int]] = {}  # per outcome: (rows counted, rows where it changed)
+        self._judged_at: dict[str, int] = {}  # rows of D when a model was last refined
         self._tried_at: dict[str, int] = {}  # rows of D when creating a model for an outcome last failed
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
         # Verdicts that depend on D alone, asked many times per update: kept while D keeps its length.
@@ -581,22 +581,25 @@ class HierarchyUpdater:
         return [full, lean]
 
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
+        """Refine one model: of those that changed at their last refinement (refined again until
+        they settle) and those due, the one judged longest ago.
+
+        A model is due when its data grew by a quarter since it last settled and its outcome changed
+        since: refining a settled model on the same data would only re-roll the noise, and rows where
+        the outcome could not move (object 1 out of the room, its offset frozen) would talk a push
+        model out of the context it pushes from. Unsettled models went first outright before; while
+        new models kept arriving they took every update, and the robot, settled at 500 rows without
+        its heading, waited until 1,400 for the refinement that adds it.
+        """
         self._unsettled &= set(hierarchy.models)
-        if self._unsettled:  # a model that just changed is refined again until it settles
-            outcome = sorted(self._unsettled)[0]
-        else:
-            # Round robin over the models whose data grew by a quarter since they last settled, and
-            # whose outcome changed since: refining a settled model on the same data would only re-roll
-            # the noise, and rows where the outcome could not move (object 1 out of the room, its offset
-            # frozen) would talk a push model out of the context it pushes from.
-            n = len(dataset)
-            due = [o for o in sorted(hierarchy.models)
-                   if n >= 1.25 * self._settled_at.get(o, (0, -1))[0] + 50
-                   and self.changes_of(o, dataset) > self._settled_at.get(o, (0, -1))[1]]
-            if not due:
-                return []
-            outcome = due[self._refine_turn % len(due)]
-            self._refine_turn += 1
+        n = len(dataset)
+        settled = {o: self._settled_at.get(o, (0, -1)) for o in hierarchy.models}
+        eligible = [o for o in sorted(hierarchy.models) if o in self._unsettled
+                    or (n >= 1.25 * settled[o][0] + 50 and self.changes_of(o, dataset) > settled[o][1])]
+        if not eligible:
+            return []
+        outcome = min(eligible, key=lambda o: self._judged_at.get(o, 0))
+        self._judged_at[outcome] = n
         with self._decision():
             return self._refine_model(iteration, dataset, hierarchy, build, outcome, hierarchy.models[outcome])
 
