@@ -123,7 +123,7 @@ class HierarchyUpdater:
         self.rng = rng
         self._screen: dict[tuple[str, str], tuple[int, float]] = {}
         self._decision_seed: int | None = None  # set while candidates of one decision are compared
-        self._unsettled: set[str] = set()  # models changed at their last refinement: refined again first
+        self._unsettled: set[str] = set()  # models changed at their last refinement: eligible until they settle
         # (rows of D, rows where the outcome had changed) when a model's refinement last changed nothing
         self._settled_at: dict[str, tuple[int, int]] = {}
         self._changes: dict[str, tuple[int, int]] = {}  # per outcome: (rows counted, rows where it changed)
