@@ -19,6 +19,7 @@ from chime_core.cli import main
 from chime_core.errors import ChimeError
 from chime_core.experiment.checkpoint import (
     CHECKPOINT_FILE,
+    Checkpoint,
     detached_callbacks,
     dumps_learner,
     load_checkpoint,
@@ -196,6 +197,10 @@ def test_resume_refuses_what_it_cannot_resume(tmp_path, registry, uninterrupted,
     (tmp_path / CHECKPOINT_FILE).write_bytes(b"not a pickle")
     assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
     assert "not a readable checkpoint" in capsys.readouterr().err
+    # a checkpoint of an earlier format (the learner's state had another shape): refused by name
+    (tmp_path / CHECKPOINT_FILE).write_bytes(pickle.dumps(Checkpoint(iteration=10, wall_s=0.0, learner=b"", format=1)))
+    assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
+    assert "not a checkpoint of this version of CHIME" in capsys.readouterr().err
 
 
 class _Spec:

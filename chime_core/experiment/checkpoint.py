@@ -63,7 +63,7 @@ __all__ = [
 ]
 
 CHECKPOINT_FILE = "checkpoint.pkl"
-FORMAT = 1
+FORMAT = 2  # 2: the hierarchy updater keeps (rows, changes) per settled model and when each was judged
 _REGISTRY = "registry"
 
 
@@ -261,8 +261,11 @@ def load_checkpoint(run_dir: Path) -> Checkpoint | None:
         checkpoint = pickle.loads(path.read_bytes())
     except Exception as exc:  # noqa: BLE001 - written atomically, so this is another file or another version
         raise ChimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
-    if not isinstance(checkpoint, Checkpoint) or checkpoint.format != FORMAT:
+    if not isinstance(checkpoint, Checkpoint):
         raise ChimeError(f"{path}: not a checkpoint of this version of CHIME")
+    if checkpoint.format != FORMAT:
+        raise ChimeError(f"{path}: not a checkpoint of this version of CHIME (format {checkpoint.format}, this "
+                         f"version reads format {FORMAT}); run it again from the start with `chime run`")
     return checkpoint
 
 
