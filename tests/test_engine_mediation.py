@@ -60,6 +60,13 @@ def _room_hierarchy() -> tuple[Hierarchy, HierarchyUpdater]:
     return hierarchy, updater
 
 
+def _judged_outcomes(updater: HierarchyUpdater) -> list[str]:
+    """Record which model each refinement picks, instead of refining it."""
+    judged: list[str] = []
+    updater._refine_model = lambda iteration, dataset, h, build, outcome, model: judged.append(outcome) or []
+    return judged
+
+
 def test_each_object_screens_off_the_robot_from_the_reward_but_not_from_the_other_object():
     data = _room_rows()
     robot = ("robot", None)
@@ -154,8 +161,7 @@ def test_a_settled_model_whose_outcome_has_not_changed_since_is_not_refined_agai
     hierarchy, updater = _room_hierarchy()
     del hierarchy.models["object2"], hierarchy.models["robot"]
     hierarchy.gains = {}
-    judged = []
-    updater._refine_model = lambda iteration, dataset, h, build, outcome, model: judged.append(outcome) or []
+    judged = _judged_outcomes(updater)
     updater._settled_at["object1"] = (len(data), updater.changes_of("object1", data))
     state = data.column("after")[-1].copy()
     rng = np.random.default_rng(1)
@@ -178,8 +184,7 @@ def test_refinement_goes_to_the_model_judged_longest_ago_even_while_others_are_u
     data = _room_rows(2000)
     hierarchy, updater = _room_hierarchy()
     hierarchy.gains = {}
-    judged = []
-    updater._refine_model = lambda iteration, dataset, h, build, outcome, model: judged.append(outcome) or []
+    judged = _judged_outcomes(updater)
     updater._unsettled = {"object1", "object2"}
     updater._settled_at["robot"] = (500, 0)  # settled long ago, its data grew since
     updater._judged_at.update({"robot": 500, "object1": 1900, "object2": 1950})

@@ -185,7 +185,6 @@ class Executor:
             prediction = model.inverse.predict(self._query(model, wanted), context)
         except ValueError:
             return 0
-        spent = 0
         planning = self.config.context_planning and prediction.source_context is not None
         end = self._evidence_end(model, prediction) if planning else None
         if planning and depth < MAX_DEPTH:

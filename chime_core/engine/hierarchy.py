@@ -362,7 +362,7 @@ class HierarchyUpdater:
             per_policy.setdefault(cand[0].policy, cand)  # the best way to use each policy space
         for structure, gain, _ in list(per_policy.values())[:top]:
             best = None
-            kept = tuple(c for c in structure.contexts if structure.sees_own_policy(c))
+            kept = structure.fixed_contexts
             for ref in refs:
                 if ref in structure.contexts:
                     continue
@@ -576,8 +576,8 @@ class HierarchyUpdater:
         (a model that already looks at the object's offset needs no absolute robot position)."""
         full = self._swapped(current, feature, dataset, dims)
         lean = full.with_contexts(tuple(c for c in full.contexts if c.space != feature or c in current.contexts))
-        if lean == full or not lean.contexts or any(full.sees_own_policy(c) for c in full.contexts):
-            return [full]  # a whole policy's own value is kept (ModelStructure.sees_own_policy)
+        if lean == full or not lean.contexts or full.fixed_contexts:
+            return [full]  # a whole policy's own value is kept (ModelStructure.fixed_contexts)
         return [full, lean]
 
     def _refine(self, iteration, dataset, hierarchy, build) -> list[HierarchyEvent]:
@@ -643,7 +643,7 @@ class HierarchyUpdater:
         best = None
         for space in spaces:
             for old in current.contexts:
-                if old.space == space or current.sees_own_policy(old):
+                if old.space == space or old in current.fixed_contexts:
                     continue
                 kept = tuple(c for c in current.contexts if c != old and c.space != space)
                 cand = current.with_contexts((*kept, ContextRef(space)))
@@ -710,7 +710,7 @@ class HierarchyUpdater:
                     best = None
         if best is None:
             for ref in current.contexts:
-                if current.sees_own_policy(ref):
+                if ref in current.fixed_contexts:
                     continue
                 cand = current.with_contexts(tuple(c for c in current.contexts if c != ref))
                 gain, _, _ = self.evaluate(cand, dataset)

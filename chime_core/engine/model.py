@@ -83,6 +83,11 @@ class ModelStructure:
         r_spots, robot``, scoring 0."""
         return self.policy_dims is None and ref.dims is None and ref.space == self.policy
 
+    @property
+    def fixed_contexts(self) -> tuple[ContextRef, ...]:
+        """The contexts the hierarchy update never takes away (see :meth:`sees_own_policy`)."""
+        return tuple(c for c in self.contexts if self.sees_own_policy(c))
+
     def policy_width(self, layout: SpaceLayout) -> int:
         return layout.by_name[self.policy].space.dim if self.policy_dims is None else len(self.policy_dims)
 
