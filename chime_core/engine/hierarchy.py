@@ -724,6 +724,17 @@ class HierarchyUpdater:
             # with a higher gain, may not.
             screened = [current.with_policy(space) for space in sorted(hierarchy.below(current.policy))
                         if self.is_direct_over(current, current.with_policy(space), dataset, hierarchy)]
+            # A proxy goes back to the space it restates (below), or to a direct parent above that space:
+            # seed 9's r_spots <- object1_offset went to the robot for good, though all 25 reward
+            # changes came with object 2 moving, which screens the robot off.
+            restated = [current.with_policy(space, dims) for space in self.controllable(dataset, hierarchy)
+                        if hierarchy.parsimony_key(space) < hierarchy.parsimony_key(current.policy)
+                        for dims in self.policy_options(space, dataset)
+                        if self.is_proxy(current, current.with_policy(space, dims), dataset)]
+
+            def over_restated(option: ModelStructure) -> bool:
+                return any(self.is_direct_over(option, r, dataset, hierarchy) for r in restated)
+
             for feature in self.controllable(dataset, hierarchy):
                 if feature == current.outcome:
                     continue
@@ -732,7 +743,7 @@ class HierarchyUpdater:
                 score = self._screen.get((outcome, feature))
                 if score is not None and score[1] <= self.config.screen_threshold and not (
                     deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
-                ):
+                ) and not over_restated(current.with_policy(feature)):
                     continue  # the screen's verdict, unless the data say this space screens the current one off
                 for dims in self.policy_options(feature, dataset):
                     if (feature, dims) == (current.policy, current.policy_dims):
@@ -749,7 +760,7 @@ class HierarchyUpdater:
                         not simpler and self.proxy_source(option, dataset, hierarchy) is not None
                     )):
                         continue  # a restatement (of the current policy, or of any space below) never wins
-                    back_to_source = simpler and self.is_proxy(current, option, dataset)
+                    back_to_source = (simpler and self.is_proxy(current, option, dataset)) or over_restated(option)
                     for cand in self._swap_candidates(current, feature, dims, dataset):
                         if not hierarchy.acyclic_with(cand):
                             break
