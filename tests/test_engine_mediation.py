@@ -191,3 +191,30 @@ def test_refinement_goes_to_the_model_judged_longest_ago_even_while_others_are_u
     updater._refine(2000, data, hierarchy, build=None)
     updater._refine(2000, data, hierarchy, build=None)  # the robot was judged just now: an unsettled one
     assert judged == ["robot", "object1"]
+
+
+def test_a_proxy_goes_to_the_direct_parent_above_the_space_it_restates():
+    """``reward <- offset``: the offset (object 1 minus the robot) moves exactly as the robot does on
+    every reward row, so it restates the robot; but object 2, above the robot, screens the robot off
+    (the reward changes exactly when object 2 is pushed right). The refinement takes the reward to
+    object 2, not to the robot for good (seed 9)."""
+    data = _room_rows(pushed_right=True)
+    hierarchy, updater = _room_hierarchy()
+    hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "wheels", ()))
+    current = ModelStructure("reward", "offset", (ContextRef("offset"), ContextRef("reward")))
+    hierarchy.models["reward"] = SimpleNamespace(structure=current, created_at=0)
+    hierarchy.gains = {"robot": 0.9, "offset": 0.5}  # the robot is the better controlled: the simpler space
+    by_robot = current.with_policy("robot", (0, 1))
+    gains = {"offset": 0.44, "robot": 0.22, "object2": 0.41}  # seed 9 at 3,250: the proxy scored best
+
+    def evaluate(structure, dataset, **kw):  # the proxy as it stands scores best; changing its contexts does not pay
+        gain = gains.get(structure.policy, 0.0) if structure.policy != "offset" or structure == current else 0.3
+        return gain, 3000, 100
+
+    updater.evaluate = evaluate
+    with updater._decision():
+        assert updater.is_proxy(current, by_robot, data)  # what sent seed 9's reward to the robot
+        events = updater._refine_model(3000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
+            structure=s, created_at=created), "reward", hierarchy.models["reward"])
+    assert [e.action for e in events] == ["swap_policy"]
+    assert hierarchy.models["reward"].structure.policy == "object2", events[0].model
