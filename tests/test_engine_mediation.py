@@ -218,3 +218,23 @@ def test_a_proxy_goes_to_the_direct_parent_above_the_space_it_restates():
             structure=s, created_at=created), "reward", hierarchy.models["reward"])
     assert [e.action for e in events] == ["swap_policy"]
     assert hierarchy.models["reward"].structure.policy == "object2", events[0].model
+
+
+def test_creation_sent_back_from_a_proxy_takes_the_candidate_that_screens_the_restated_space_off():
+    """Seed 20 at 4,350: ``r_spots <- object1_offset`` scored best, the offset restates the robot, so
+    creation went to ``r_spots <- robot[0,1]``; all 25 reward changes came with object 2, which was a
+    candidate and screens the robot off. Creation takes object 2."""
+    data = _room_rows(pushed_right=True)
+    hierarchy, updater = _room_hierarchy()
+    hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "robot", ()))
+    hierarchy.gains = {"robot": 0.9, "object2": 0.5, "offset": 0.5}
+    gains = {"offset": 0.45, "robot": 0.29, "object2": 0.36}
+
+    def evaluate(structure, dataset, permute_policy=False, trial=0):
+        return (0.0 if permute_policy else gains.get(structure.policy, -1.0)), 3000, 100
+
+    updater.evaluate = evaluate
+    with updater._decision():
+        assert updater.is_proxy(ModelStructure("reward", "offset", ()), ModelStructure("reward", "robot", ()), data)
+        best = updater._best_creation("reward", ["offset", "robot", "object2"], data, hierarchy)
+    assert best is not None and best[0].policy == "object2", best[0].label
