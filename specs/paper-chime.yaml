@@ -25,5 +25,6 @@ learner:
     every: 50
   execution:
     step_budget: 10
+    context_noise: 0.01  # about 5 cm around the pose a push was made from: pushes go new ways (docs/engine.md)
 evaluation:
   every: 500

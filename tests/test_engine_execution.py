@@ -247,3 +247,45 @@ def test_a_change_one_step_was_seen_to_make_is_asked_for_whole():
     np.testing.assert_allclose(wanted, [0.5])
     reward.max_step = np.array([0.2])  # a change larger than any seen is still split by the planner
     assert executor._first_step(reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))[0] < 0.5
+
+
+def _context_reacher(explore: bool | None, noise: float = 0.01):
+    """A push model that saw its evidence with the pusher at (0.3, 0.6); the pusher stands at (0.5, 0.5).
+    ``explore=None`` builds the executor as the testbench does, with the default."""
+    layout = SpaceLayout(
+        [Space("drive", "primitive", (-1, -1), (1, 1))],
+        [Space("pusher", "observable", (0, 0), (1, 1)), Space("thing", "observable", (0, 0), (1, 1))],
+    )
+    env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.2, 0.2]))
+    hierarchy = Hierarchy()
+    hierarchy.models["pusher"] = SimpleNamespace(outcome="pusher", structure=ModelStructure("pusher", "drive"))
+    kw = {} if explore is None else {"explore": explore}
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(context_noise=noise),
+                        np.random.default_rng(0), on_iteration=lambda row: None, **kw)
+    asked = []
+    executor.pursue = lambda model, target, **kw: asked.append(np.asarray(target)) or SimpleNamespace(steps=1)
+    executor.budget = 10**6
+    push = SimpleNamespace(outcome="thing", structure=ModelStructure("thing", "pusher", (ContextRef("pusher"),)))
+    return executor, push, asked
+
+
+def test_while_learning_a_context_is_reached_with_noise_and_the_testbench_reaches_it_exactly():
+    """SAGG-RIAC explores around the inverse prediction: the learner's executor asks for a pose near
+    the one the evidence was gathered in (a push from there goes a way no example went), with the
+    configured spread; an executor that does not explore (the testbench's) asks for the pose itself."""
+    source = np.array([0.3, 0.6])
+    executor, push, asked = _context_reacher(explore=None)  # as evaluation.Testbench builds it
+    for _ in range(5):
+        executor._reach_context(push, source, depth=0)
+    np.testing.assert_allclose(np.array(asked), np.tile(source, (5, 1)))
+
+    executor, push, asked = _context_reacher(explore=True)
+    for _ in range(400):
+        executor._reach_context(push, source, depth=0)
+    spread = np.array(asked) - source
+    assert 0.008 < spread.std() < 0.012 and np.all(np.abs(spread.mean(axis=0)) < 0.002)
+
+    executor, push, asked = _context_reacher(explore=True, noise=0.0)  # off: the learner reaches it exactly
+    executor._reach_context(push, source, depth=0)
+    np.testing.assert_allclose(asked[0], source)
+

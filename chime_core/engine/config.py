@@ -64,6 +64,13 @@ class ExecutionConfig(_Frozen):
     shooting_elites: int = Field(8, ge=1, description="Best sequences a cross-entropy round is fitted to.")
     context_tolerance: float = Field(0.02, gt=0.0, description="Context gap (normalised) worth reaching first.")
     context_budget: int = Field(8, ge=1, description="Primitives allowed to reach one context.")
+    context_noise: float = Field(
+        0.0,
+        ge=0.0,
+        description="Standard deviation (normalised) of the noise added to a context to reach while learning "
+        "(SAGG-RIAC's exploration around the inverse prediction): a push from a neighbouring pose goes in a "
+        "direction no example shows yet. The testbench never adds it. 0: off.",
+    )
 
 
 class LearnerConfig(_Frozen):

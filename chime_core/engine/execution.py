@@ -80,9 +80,12 @@ class Executor:
         config: ExecutionConfig,
         rng: np.random.Generator,
         on_iteration: Callable[[int], None],
+        explore: bool = False,
     ):
         self.env, self.layout, self.dataset, self.hierarchy = env, layout, dataset, hierarchy
         self.planner, self.config, self.rng = planner, config, rng
+        #: contexts to reach get config.context_noise (the learner's executor, never the testbench's)
+        self.explore = explore and config.context_noise > 0.0
         self.on_iteration = on_iteration
         self.obs = env.observe()
         self.obs_unit = layout.normalise_observation(self.obs)
@@ -255,6 +258,8 @@ class Executor:
                 gap = self.layout.wrap(gap, ref.space)
             if np.linalg.norm(gap) <= self.config.context_tolerance:
                 continue
+            if self.explore:  # a neighbouring pose: the push goes a way no example went yet
+                gap = gap + self.rng.normal(0.0, self.config.context_noise, len(gap))
             full = self.value_of(ref.space)
             weights = np.full(len(full), 0.1)
             dims = range(len(full)) if ref.dims is None else ref.dims

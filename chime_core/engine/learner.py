@@ -57,7 +57,7 @@ class Learner:
         self.updater = HierarchyUpdater(self.config.hierarchy, self.competence, np.random.default_rng(hier_seq))
         self.executor = Executor(
             self.env, self.layout, self.dataset, self.hierarchy, planner,
-            self.config.execution, np.random.default_rng(exec_seq), self._after_iteration,
+            self.config.execution, np.random.default_rng(exec_seq), self._after_iteration, explore=True,
         )
         self.iteration = 0
         #: what goes with unexplained changes; counted only when curiosity uses it
