@@ -325,7 +325,13 @@ class HierarchyUpdater:
                     scored.append((structure, gain, n_rows))
         if scored:
             scored += self._with_best_context(scored, dataset, hierarchy)
-        best = self._without_proxies(self._parsimonious(scored, dataset, hierarchy), scored, dataset, hierarchy)
+        parsimonious = self._parsimonious(scored, dataset, hierarchy)
+        best = self._without_proxies(parsimonious, scored, dataset, hierarchy)
+        if best is not None and best[0].policy != parsimonious[0].policy:
+            # sent back to the space a proxy restates: a candidate that screens that space off goes
+            # first (seed 20: r_spots <- object1_offset became r_spots <- robot[0,1], though all 25
+            # reward changes came with object 2, and r_spots <- object2 was a candidate)
+            best = self._screening_off(best, scored, dataset, hierarchy)
         if best is not None:
             best = self._direct_instead(best, features, dataset, hierarchy) or best
         source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
@@ -461,8 +467,13 @@ class HierarchyUpdater:
         top = max(g for _, g, _ in scored)
         near = [c for c in scored if c[1] >= top - self._deeper_margin(top)]
         best = min(near, key=lambda c: (*hierarchy.parsimony_key(c[0].policy), -c[1]))
-        # Any accepted candidate that screens the choice off, even a little below it: the indirect
-        # parent's gain is often lifted by a context (seed 8: the robot with object 1's position).
+        return self._screening_off(best, scored, dataset, hierarchy)
+
+    def _screening_off(self, best, scored, dataset: Dataset, hierarchy: Hierarchy):
+        """The best of the ``scored`` candidates that screen ``best``'s policy off, else ``best``.
+
+        Any accepted one, even a little below it: the indirect parent's gain is often lifted by a
+        context (seed 8: the robot with object 1's position)."""
         direct = [c for c in scored if self.is_direct_over(c[0], best[0], dataset, hierarchy)]
         return max(direct, key=lambda c: c[1]) if direct else best
 
