@@ -325,13 +325,7 @@ class HierarchyUpdater:
                     scored.append((structure, gain, n_rows))
         if scored:
             scored += self._with_best_context(scored, dataset, hierarchy)
-        parsimonious = self._parsimonious(scored, dataset, hierarchy)
-        best = self._without_proxies(parsimonious, scored, dataset, hierarchy)
-        if best is not None and best[0].policy != parsimonious[0].policy:
-            # sent back to the space a proxy restates: a candidate that screens that space off goes
-            # first (seed 20: r_spots <- object1_offset became r_spots <- robot[0,1], though all 25
-            # reward changes came with object 2, and r_spots <- object2 was a candidate)
-            best = self._screening_off(best, scored, dataset, hierarchy)
+        best = self._without_proxies(self._parsimonious(scored, dataset, hierarchy), scored, dataset, hierarchy)
         if best is not None:
             best = self._direct_instead(best, features, dataset, hierarchy) or best
         source = None if best is None else self.proxy_source(best[0], dataset, hierarchy)
@@ -436,7 +430,10 @@ class HierarchyUpdater:
 
     def _without_proxies(self, best, scored, dataset: Dataset, hierarchy: Hierarchy):
         """``best``, or — if its policy restates a shallower candidate's — that candidate's policy
-        on ``best``'s contexts (or the shallower candidate itself when it scores higher)."""
+        on ``best``'s contexts (or the shallower candidate itself when it scores higher); either way
+        a scored candidate that screens the restated space off goes first (seed 20: ``r_spots <-
+        object1_offset`` became ``r_spots <- robot[0,1]``, though all 25 reward changes came with
+        object 2, and ``r_spots <- object2`` was a candidate)."""
         if best is None:
             return None
         depth = hierarchy.depth(best[0].policy)
@@ -445,12 +442,12 @@ class HierarchyUpdater:
                     or self.is_direct_over(best[0], cand[0], dataset, hierarchy)):
                 continue
             moved = best[0].with_policy(cand[0].policy, cand[0].policy_dims)
-            if not hierarchy.acyclic_with(moved):
-                return cand
-            gain, n_rows, n_events = self.evaluate(moved, dataset)
-            if self.accepts(gain, n_rows, n_events) and gain >= cand[1]:
-                return (moved, gain, n_rows)
-            return cand
+            restated = cand
+            if hierarchy.acyclic_with(moved):
+                gain, n_rows, n_events = self.evaluate(moved, dataset)
+                if self.accepts(gain, n_rows, n_events) and gain >= cand[1]:
+                    restated = (moved, gain, n_rows)
+            return self._screening_off(restated, scored, dataset, hierarchy)
         return best
 
     def _parsimonious(self, scored, dataset: Dataset, hierarchy: Hierarchy):
@@ -735,7 +732,7 @@ class HierarchyUpdater:
             # with a higher gain, may not.
             screened = [current.with_policy(space) for space in sorted(hierarchy.below(current.policy))
                         if self.is_direct_over(current, current.with_policy(space), dataset, hierarchy)]
-            # A proxy goes back to the space it restates (below), or to a direct parent above that space:
+            # A proxy goes back to a simpler space it restates, or to a direct parent above that space:
             # seed 9's r_spots <- object1_offset went to the robot for good, though all 25 reward
             # changes came with object 2 moving, which screens the robot off.
             restated = [current.with_policy(space, dims) for space in self.controllable(dataset, hierarchy)
@@ -771,7 +768,7 @@ class HierarchyUpdater:
                         not simpler and self.proxy_source(option, dataset, hierarchy) is not None
                     )):
                         continue  # a restatement (of the current policy, or of any space below) never wins
-                    back_to_source = (simpler and self.is_proxy(current, option, dataset)) or over_restated(option)
+                    back_to_source = option in restated or over_restated(option)
                     for cand in self._swap_candidates(current, feature, dims, dataset):
                         if not hierarchy.acyclic_with(cand):
                             break
