@@ -289,3 +289,17 @@ def test_while_learning_a_context_is_reached_with_noise_and_the_testbench_reache
     executor._reach_context(push, source, depth=0)
     np.testing.assert_allclose(asked[0], source)
 
+
+
+def test_a_context_the_policy_pursuit_puts_in_place_itself_is_not_reached_first():
+    """``reward <- thing | thing, pusher``: pushing the thing moves the pusher to where that push needs
+    it, so the reward model does not first drive the pusher to where it stood in the example (that
+    spent the test budget: such reward models scored 0). A push model still reaches its pusher first."""
+    executor, push, asked = _context_reacher(explore=False)
+    executor.hierarchy.models["thing"] = push
+    reward = SimpleNamespace(outcome="reward", structure=ModelStructure(
+        "reward", "thing", (ContextRef("thing"), ContextRef("pusher"))))
+    executor._reach_context(reward, np.array([0.2, 0.2, 0.3, 0.6]), depth=0, skip="thing")
+    assert asked == []
+    executor._reach_context(push, np.array([0.3, 0.6]), depth=0)
+    np.testing.assert_allclose(asked[0], [0.3, 0.6])

@@ -245,11 +245,12 @@ class Executor:
     def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int, skip: str | None = None) -> int:
         """Bring controllable context features to where the evidence was gathered (all but ``skip``)."""
         spent, offset = 0, 0
+        below = self._positioned_below(model)
         for ref in model.structure.contexts:
             width = ref.width(self.layout)
             wanted = source[offset : offset + width]
             offset += width
-            if ref.space in (model.outcome, skip) or ref.space not in self.hierarchy.models:
+            if ref.space in (model.outcome, skip) or ref.space in below or ref.space not in self.hierarchy.models:
                 continue
             controller = self.hierarchy.models[ref.space]
             current = ref.current(self.layout, self.obs_unit)
@@ -274,6 +275,26 @@ class Executor:
             if self.jumped or self.budget <= 0:
                 break
         return spent
+
+    def _positioned_below(self, model: LearnedModel) -> set[str]:
+        """Spaces the pursuit of ``model``'s policy space puts in place itself, so not worth reaching first.
+
+        ``r_spots <- object1 | object1, robot``: the push of object 1 moves the
+        robot (object 1's policy) and reaches object 1's offset (its context)
+        on its own. Driving the robot first to where it stood in the example
+        spent the test budget: such reward models scored 0 on their tests.
+        Going down the policy chain, each model's policy space and the contexts
+        that are not its own outcome are collected.
+        """
+        below: set[str] = set()
+        sub = self.hierarchy.models.get(model.structure.policy)
+        for _ in range(MAX_DEPTH):
+            if sub is None:
+                break
+            below.update(ref.space for ref in sub.structure.contexts if ref.space != sub.outcome)
+            below.add(sub.structure.policy)
+            sub = self.hierarchy.models.get(sub.structure.policy)
+        return below
 
     # -- primitive choice ------------------------------------------------------------------
     def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:
