@@ -254,9 +254,10 @@ def _context_reacher(explore: bool | None, noise: float = 0.01):
     ``explore=None`` builds the executor as the testbench does, with the default."""
     layout = SpaceLayout(
         [Space("drive", "primitive", (-1, -1), (1, 1))],
-        [Space("pusher", "observable", (0, 0), (1, 1)), Space("thing", "observable", (0, 0), (1, 1))],
+        [Space("pusher", "observable", (0, 0), (1, 1)), Space("thing", "observable", (0, 0), (1, 1)),
+         Space("mark", "observable", (0, 0), (1, 1))],
     )
-    env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.2, 0.2]))
+    env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.2, 0.2, 0.7, 0.7]))
     hierarchy = Hierarchy()
     hierarchy.models["pusher"] = SimpleNamespace(outcome="pusher", structure=ModelStructure("pusher", "drive"))
     kw = {} if explore is None else {"explore": explore}
@@ -291,15 +292,30 @@ def test_while_learning_a_context_is_reached_with_noise_and_the_testbench_reache
 
 
 
-def test_a_context_the_policy_pursuit_puts_in_place_itself_is_not_reached_first():
-    """``reward <- thing | thing, pusher``: pushing the thing moves the pusher to where that push needs
-    it, so the reward model does not first drive the pusher to where it stood in the example (that
-    spent the test budget: such reward models scored 0). A push model still reaches its pusher first."""
-    executor, push, asked = _context_reacher(explore=False)
+def _reward_over_push(explore: bool):
+    """``reward <- thing | thing, pusher, mark``: the thing is pushed by the pusher, and the mark (the
+    pusher's offset from something) is moved through the pusher too."""
+    executor, push, asked = _context_reacher(explore=explore)
     executor.hierarchy.models["thing"] = push
+    executor.hierarchy.models["mark"] = SimpleNamespace(outcome="mark", structure=ModelStructure("mark", "pusher"))
     reward = SimpleNamespace(outcome="reward", structure=ModelStructure(
-        "reward", "thing", (ContextRef("thing"), ContextRef("pusher"))))
-    executor._reach_context(reward, np.array([0.2, 0.2, 0.3, 0.6]), depth=0, skip="thing")
+        "reward", "thing", (ContextRef("thing"), ContextRef("pusher"), ContextRef("mark"))))
+    executor._reach_context(reward, np.array([0.2, 0.2, 0.3, 0.6, 0.4, 0.4]), depth=0, skip="thing")
+    return executor, push, asked
+
+
+def test_exploiting_a_context_the_policy_pursuit_puts_in_place_or_undoes_is_not_reached_first():
+    """Pushing the thing moves the pusher where that push needs it, and so moves the mark again: the
+    testbench's executor does not first drive the pusher to where it stood in the example, nor the mark
+    (that spent the test budget: such reward models scored 0). A push model still reaches its pusher."""
+    executor, push, asked = _reward_over_push(explore=False)
     assert asked == []
     executor._reach_context(push, np.array([0.3, 0.6]), depth=0)
     np.testing.assert_allclose(asked[0], [0.3, 0.6])
+
+
+def test_the_learner_still_re_enacts_every_context_of_the_evidence():
+    """While learning, the whole context of the example is reached (the data then show whether it matters)."""
+    _, _, asked = _reward_over_push(explore=True)
+    assert len(asked) == 2
+    np.testing.assert_allclose(asked[0], [0.3, 0.6], atol=0.05)  # the pusher, with the context noise

@@ -84,6 +84,9 @@ class Executor:
     ):
         self.env, self.layout, self.dataset, self.hierarchy = env, layout, dataset, hierarchy
         self.planner, self.config, self.rng = planner, config, rng
+        #: the learner's executor re-enacts every context of the evidence; an exploiting one (the
+        #: testbench's) skips those the pursuit below puts in place or undoes (_undone_contexts)
+        self.exploring = explore
         #: contexts to reach get config.context_noise (the learner's executor, never the testbench's)
         self.explore = explore and config.context_noise > 0.0
         self.on_iteration = on_iteration
@@ -245,12 +248,12 @@ class Executor:
     def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int, skip: str | None = None) -> int:
         """Bring controllable context features to where the evidence was gathered (all but ``skip``)."""
         spent, offset = 0, 0
-        below = self._positioned_below(model)
+        undone = set() if self.exploring else self._undone_contexts(model)
         for ref in model.structure.contexts:
             width = ref.width(self.layout)
             wanted = source[offset : offset + width]
             offset += width
-            if ref.space in (model.outcome, skip) or ref.space in below or ref.space not in self.hierarchy.models:
+            if ref.space in (model.outcome, skip) or ref.space in undone or ref.space not in self.hierarchy.models:
                 continue
             controller = self.hierarchy.models[ref.space]
             current = ref.current(self.layout, self.obs_unit)
@@ -276,16 +279,26 @@ class Executor:
                 break
         return spent
 
-    def _positioned_below(self, model: LearnedModel) -> set[str]:
-        """Spaces the pursuit of ``model``'s policy space puts in place itself, so not worth reaching first.
+    def _undone_contexts(self, model: LearnedModel) -> set[str]:
+        """Contexts of ``model`` not worth reaching first when exploiting: the pursuit of its policy
+        space puts them in place itself, or moves again what reaching them moved.
 
         ``r_spots <- object1 | object1, robot``: the push of object 1 moves the
         robot (object 1's policy) and reaches object 1's offset (its context)
-        on its own. Driving the robot first to where it stood in the example
-        spent the test budget: such reward models scored 0 on their tests.
-        Going down the policy chain, each model's policy space and the contexts
-        that are not its own outcome are collected.
+        on its own; ``object2_offset``, reached by moving the robot, would be
+        undone by that push. Driving the robot first to where it stood in the
+        example spent the test budget before the push began: such reward
+        models scored 0 on their tests. The learner's executor still reaches
+        them: re-enacting the example's whole context is how the data show
+        whether a context matters, and skipping them while learning changed
+        how early proxy and obstacle models act, and so whole runs (engine.md).
         """
+        below = self._positioned_below(model)
+        return {ref.space for ref in model.structure.contexts if below & self._moved_through(ref.space)}
+
+    def _positioned_below(self, model: LearnedModel) -> set[str]:
+        """Learned spaces the pursuit of ``model``'s policy space puts in place or moves itself: down the
+        policy chain, each model's policy space and its contexts that are not its own outcome."""
         below: set[str] = set()
         sub = self.hierarchy.models.get(model.structure.policy)
         for _ in range(MAX_DEPTH):
@@ -294,7 +307,18 @@ class Executor:
             below.update(ref.space for ref in sub.structure.contexts if ref.space != sub.outcome)
             below.add(sub.structure.policy)
             sub = self.hierarchy.models.get(sub.structure.policy)
-        return below
+        return {space for space in below if space in self.hierarchy.models}
+
+    def _moved_through(self, space: str) -> set[str]:
+        """``space`` and the learned spaces its model moves it through, down the policy chain."""
+        spaces = {space}
+        sub = self.hierarchy.models.get(space)
+        for _ in range(MAX_DEPTH):
+            if sub is None or sub.structure.policy not in self.hierarchy.models:
+                break
+            spaces.add(sub.structure.policy)
+            sub = self.hierarchy.models[sub.structure.policy]
+        return spaces
 
     # -- primitive choice ------------------------------------------------------------------
     def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -63,7 +63,8 @@ __all__ = [
 ]
 
 CHECKPOINT_FILE = "checkpoint.pkl"
-FORMAT = 2  # 2: the hierarchy updater keeps (rows, changes) per settled model and when each was judged
+FORMAT = 3  # 3: the executor knows whether it explores (context noise, which contexts it re-enacts); 2: the
+# hierarchy updater keeps (rows, changes) per settled model and when each was judged
 _REGISTRY = "registry"
 
 
