@@ -291,7 +291,6 @@ def test_while_learning_a_context_is_reached_with_noise_and_the_testbench_reache
     np.testing.assert_allclose(asked[0], source)
 
 
-
 def _reward_over_push(explore: bool):
     """``reward <- thing | thing, pusher, mark``: the thing is pushed by the pusher, and the mark (the
     pusher's offset from something) is moved through the pusher too."""

@@ -84,11 +84,10 @@ class Executor:
     ):
         self.env, self.layout, self.dataset, self.hierarchy = env, layout, dataset, hierarchy
         self.planner, self.config, self.rng = planner, config, rng
-        #: the learner's executor re-enacts every context of the evidence; an exploiting one (the
-        #: testbench's) skips those the pursuit below puts in place or undoes (_undone_contexts)
+        #: The learner's executor explores: it reaches every context of the evidence, with
+        #: config.context_noise. An exploiting one (the testbench's) reaches them exactly, and not
+        #: those the pursuit below puts in place or undoes (_undone_contexts).
         self.exploring = explore
-        #: contexts to reach get config.context_noise (the learner's executor, never the testbench's)
-        self.explore = explore and config.context_noise > 0.0
         self.on_iteration = on_iteration
         self.obs = env.observe()
         self.obs_unit = layout.normalise_observation(self.obs)
@@ -262,7 +261,7 @@ class Executor:
                 gap = self.layout.wrap(gap, ref.space)
             if np.linalg.norm(gap) <= self.config.context_tolerance:
                 continue
-            if self.explore:  # a neighbouring pose: the push goes a way no example went yet
+            if self.exploring and self.config.context_noise > 0.0:  # a push from a neighbouring pose goes new ways
                 gap = gap + self.rng.normal(0.0, self.config.context_noise, len(gap))
             full = self.value_of(ref.space)
             weights = np.full(len(full), 0.1)
