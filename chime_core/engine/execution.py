@@ -292,32 +292,15 @@ class Executor:
         whether a context matters, and skipping them while learning changed
         how early proxy and obstacle models act, and so whole runs (engine.md).
         """
-        below = self._positioned_below(model)
-        return {ref.space for ref in model.structure.contexts if below & self._moved_through(ref.space)}
-
-    def _positioned_below(self, model: LearnedModel) -> set[str]:
-        """Learned spaces the pursuit of ``model``'s policy space puts in place or moves itself: down the
-        policy chain, each model's policy space and its contexts that are not its own outcome."""
-        below: set[str] = set()
-        sub = self.hierarchy.models.get(model.structure.policy)
-        for _ in range(MAX_DEPTH):
-            if sub is None:
-                break
-            below.update(ref.space for ref in sub.structure.contexts if ref.space != sub.outcome)
-            below.add(sub.structure.policy)
-            sub = self.hierarchy.models.get(sub.structure.policy)
-        return {space for space in below if space in self.hierarchy.models}
-
-    def _moved_through(self, space: str) -> set[str]:
-        """``space`` and the learned spaces its model moves it through, down the policy chain."""
-        spaces = {space}
-        sub = self.hierarchy.models.get(space)
-        for _ in range(MAX_DEPTH):
-            if sub is None or sub.structure.policy not in self.hierarchy.models:
-                break
-            spaces.add(sub.structure.policy)
-            sub = self.hierarchy.models[sub.structure.policy]
-        return spaces
+        models, policy = self.hierarchy.models, model.structure.policy
+        chain = self.hierarchy.below(policy)  # what the pursuit of the policy space moves
+        placed = set(chain)
+        for space in chain | {policy}:  # and the contexts each model on the way reaches
+            if space in models:
+                placed.update(ref.space for ref in models[space].structure.contexts if ref.space != space)
+        placed &= models.keys()
+        return {ref.space for ref in model.structure.contexts
+                if placed & ({ref.space} | self.hierarchy.below(ref.space))}
 
     # -- primitive choice ------------------------------------------------------------------
     def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:
