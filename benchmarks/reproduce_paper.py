@@ -2,6 +2,7 @@
 
     python benchmarks/reproduce_paper.py [--seeds 10] [--first-seed 0] [--iterations 5000] [--workers 2]
                                          [--out runs/reproduce] [--adaptation-seeds 3] [--figures docs/img/results]
+                                         [--set KEY=VALUE ...]
 
 Runs every seed of ``specs/paper-chime.yaml`` and ``specs/paper-sagg-riac.yaml``
 through ``chime run``'s own runner (one run folder each, testbench scored every
@@ -19,6 +20,12 @@ adaptation figures; and ends with the headline lines::
     min_final_competence: X
     sagg_riac_models_learned: X
 
+``--set`` changes the CHIME and SAGG-RIAC specs alike, e.g. a testbench that
+gives a push time to finish: ``--set evaluation.step_budget=20 --set
+"evaluation.environment={reset_every: 0}" --adaptation-seeds 0``. The
+adaptation runs keep the spec as it is (their cases start from the run's
+world, with its resets).
+
 Finished run folders are reused (delete ``--out`` to start again), so an
 interrupted reproduction continues where it stopped.
 """
@@ -28,11 +35,13 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
 from chime_core.interfaces import ground_truth_of
+from chime_core.errors import SpecError
 from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
@@ -123,13 +132,15 @@ def main() -> None:
     ap.add_argument("--out", default="runs/reproduce")
     ap.add_argument("--adaptation-seeds", type=int, default=3)
     ap.add_argument("--figures", default=None, help="folder for adaptation.png (e.g. docs/img/results)")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a key of the CHIME and SAGG-RIAC specs (repeatable), as `chime run --set`")
     args = ap.parse_args()
 
     registry = load_registry()
     truth = ground_truth_of(registry.build("environment", "room", load_spec(SPECS["chime"], registry).environment))
     out = Path(args.out)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    common = [f"iterations={args.iterations}"]
+    common = [f"iterations={args.iterations}", *args.overrides]
     jobs = [(SPECS[v], [*common, f"seed={s}"], str(out / f"{v}-seed{s}")) for v in SPECS for s in seeds]
     changes = json.dumps([{"at": REMOVED_AT, "action": "remove", "target": "object1"},
                           {"at": ADDED_AT, "action": "add", "target": "object1"}])
@@ -137,6 +148,11 @@ def main() -> None:
     jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", f"environment.changes={changes}",
                                "evaluation.every=250", "evaluation.start=current"], str(out / f"adaptation-seed{s}"))
              for s in range(args.adaptation_seeds)]
+    for spec_path, overrides, _ in jobs:  # a bad --set fails here, with its message, not in a worker
+        try:
+            load_spec(spec_path, registry, overrides)
+        except SpecError as exc:
+            sys.exit(f"reproduce_paper: {exc}")
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for done, folder in enumerate(pool.map(_run, jobs), 1):
             print(f"[{done}/{len(jobs)}] {folder}", flush=True)

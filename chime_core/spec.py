@@ -89,6 +89,12 @@ class EvaluationConfig(BaseModel):
         "evaluation) or 'current' (a copy of the run's world as it is now, goals still seeded: shows a world "
         "change, e.g. an object taken away, in the scores).",
     )
+    environment: dict[str, Any] = Field(
+        default_factory=dict,
+        description="Parameters of the environment changed for the testbench's own instance only, e.g. "
+        "{reset_every: 0} so that a step_budget longer than the room's reset period is not cut short by the "
+        "reset. Checked against the environment's parameters; needs start: reset.",
+    )
 
 
 class RunSpec(BaseModel):
@@ -115,6 +121,14 @@ class RunSpec(BaseModel):
         if kind not in KINDS:
             raise KeyError(f"unknown component kind {kind!r}; valid kinds: {', '.join(KINDS)}")
         return getattr(self, kind)
+
+    def test_environment(self) -> BaseModel:
+        """The environment section the testbench builds its own instance from: ``environment``
+        with ``evaluation.environment`` applied (:func:`validate_spec` has checked it)."""
+        if not self.evaluation.environment:
+            return self.environment
+        merged = {**self.environment.model_dump(), **self.evaluation.environment}
+        return type(self.environment).model_validate(merged)
 
     def run_folder(self) -> Path:
         """``output`` if given, else ``runs/<name>-seed<seed>``."""
@@ -448,6 +462,37 @@ def _describe(error: Mapping[str, Any], built: _Built, registry: Registry) -> tu
     return f"{path}: {error['msg']} (got {_short(value)}){where}", False
 
 
+def _test_environment_problems(spec: RunSpec, registry: Registry) -> list[str]:
+    """What is wrong with ``evaluation.environment``, one line per problem (none: it is valid)."""
+    overrides = spec.evaluation.environment
+    if not overrides:
+        return []
+    where = "evaluation.environment"
+    kind = spec.environment.type
+    if "type" in overrides:
+        return [f"{where}.type: the testbench tests in the run's own environment ({kind!r}); "
+                "give only parameters to change"]
+    if spec.evaluation.start == "current":
+        return [f"{where}: needs evaluation.start: reset (a 'current' case starts from a snapshot of the "
+                "run's world, made with the run's parameters)"]
+    try:
+        spec.test_environment()
+    except ValidationError as exc:
+        component = next((c for c in registry.components("environment") if c.name == kind), None)
+        provider = f" (parameters of environment {kind!r} from {component.provider})" if component else ""
+        lines = []
+        for error in exc.errors():
+            key = ".".join(str(part) for part in error["loc"])
+            if error["type"] == "extra_forbidden":
+                valid = [k for k in _keys(type(spec.environment)) if k != "type"]
+                lines.append(f"{where}.{key}: unknown key{did_you_mean(key, valid)}; valid keys: "
+                             f"{', '.join(valid)}{provider}")
+            else:
+                lines.append(f"{where}.{key}: {error['msg']} (got {_short(error.get('input'))}){provider}")
+        return lines
+    return []
+
+
 def validate_spec(data: Mapping[str, Any], registry: Registry, source: str = "<spec>") -> RunSpec:
     """Validate ``data`` against the spec model of ``registry``.
 
@@ -459,9 +504,14 @@ def validate_spec(data: Mapping[str, Any], registry: Registry, source: str = "<s
         raise SpecError(f"{source}: the top level of a spec must be a mapping, got {_kind_of(data)}")
     built = _built(registry)
     try:
-        return built.model.model_validate(dict(data))
+        spec = built.model.model_validate(dict(data))
     except ValidationError as exc:
         described = [_describe(error, built, registry) for error in exc.errors()]
+    else:
+        problems = _test_environment_problems(spec, registry)
+        if not problems:
+            return spec
+        described = [(line, False) for line in problems]
     lines = list(dict.fromkeys(line for line, _ in described))  # one line per problem, no repeats
     if any(names_at_fault for _, names_at_fault in described):
         lines += [f"note: {failure}" for failure in registry.errors]

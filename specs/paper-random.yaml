@@ -19,3 +19,4 @@ learner:
   random_spaces: primitive
 evaluation:
   every: 500
+  step_budget: 10  # the tests of paper-chime.yaml: one reset period (the room resets every 10 steps)

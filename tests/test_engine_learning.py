@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 import textwrap
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -161,7 +162,7 @@ def test_testbench_evaluation_never_changes_the_run(start):
     }
     runs = {}
     for every in (0, 200):
-        learner = Learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start}}, reg), reg)
+        learner = Learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start, "step_budget": 10}}, reg), reg)
         learner.run()
         runs[every] = learner
     off, on = runs[0], runs[200]
@@ -173,6 +174,30 @@ def test_testbench_evaluation_never_changes_the_run(start):
     robot = on.evaluations[-1]["models"]["robot"]
     assert robot["present"] and robot["goals"] == 4 and 0.0 <= robot["competence"] <= 1.0
     assert set(on.evaluations[-1]["models"]) == {"robot", "object1", "object2", "r_spots"}  # the room's truth
+
+
+def test_a_test_budget_longer_than_the_reset_period_is_reported_or_given_room():
+    """The room resets every 10 steps; 20-primitive test cases are cut short (warned, counted)
+    unless evaluation.environment switches the testbench's own reset off. The run is the same."""
+    reg = load_registry()
+    if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
+        pytest.skip("room environment not installed")
+    base = {"seed": 3, "iterations": 400, "environment": {"type": "room", "reset_every": 10},
+            "learner": {"hierarchy": {"every": 50}}}
+    runs = {}
+    for name, extra in (("cut", {}), ("free", {"environment": {"reset_every": 0}})):
+        spec = validate_spec({**base, "evaluation": {"every": 400, "goals": 4, "step_budget": 20, **extra}}, reg)
+        learner = Learner(spec, reg)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            learner.run()
+        runs[name] = learner, [str(w.message) for w in caught if "cut short" in str(w.message)]
+    (cut, cut_warnings), (free, free_warnings) = runs["cut"], runs["free"]
+    assert cut.evaluations[-1]["models"]["robot"]["interrupted"] > 0
+    assert len(cut_warnings) == 1 and "reset_every: 0" in cut_warnings[0]
+    assert free.evaluations[-1]["models"]["robot"]["interrupted"] == 0 and not free_warnings
+    assert free.env.params.reset_every == 10 and free.testbench.env.params.reset_every == 0
+    np.testing.assert_array_equal(cut.dataset.column("after"), free.dataset.column("after"))
 
 
 def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_not(registry):

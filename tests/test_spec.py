@@ -164,6 +164,15 @@ def test_unknown_type_suggests_and_lists_choices_with_their_distribution():
         ({"seed": -2}, "seed: Input should be greater than or equal to 0 (got -2)"),
         ({"name": "a/b"}, "name: String should match pattern"),
         ({"evaluation": {"every": -1}}, "evaluation.every: Input should be greater than or equal to 0 (got -1)"),
+        ({"evaluation": {"environment": {"lenght": 2}}},
+         "evaluation.environment.lenght: unknown key (did you mean 'length'?); valid keys: length, noise "
+         "(parameters of environment 'line' from plugin 'fakeworlds')"),
+        ({"evaluation": {"environment": {"noise": -1}}},
+         "evaluation.environment.noise: Input should be greater than or equal to 0 (got -1)"),
+        ({"evaluation": {"environment": {"type": "line"}}},
+         "evaluation.environment.type: the testbench tests in the run's own environment ('line')"),
+        ({"evaluation": {"environment": {"length": 2}, "start": "current"}},
+         "evaluation.environment: needs evaluation.start: reset"),
         ({"learner": {"hierarchy": {"policies": "all"}}},
          "learner.hierarchy.policies: Input should be 'controllable' or 'primitive' (got 'all')"),
         ({"learner": 5}, "learner: Input should be a valid dictionary or instance of LearnerConfig (got 5)"),
@@ -173,6 +182,14 @@ def test_each_problem_gets_its_own_specific_message(fake_registry, change, expec
     message = problems({**MINIMAL, **change}, fake_registry)
     assert message.startswith("s.yaml: ") and expected in message
     assert "\n" not in message  # a single problem is a single line
+
+
+def test_evaluation_environment_changes_only_the_testbench_instance(fake_registry):
+    spec = validate_spec({**MINIMAL, "evaluation": {"environment": {"length": 2.5}}}, fake_registry)
+    assert spec.test_environment().length == 2.5 and spec.test_environment().type == "line"
+    assert spec.environment.length == 1.0
+    plain = validate_spec(MINIMAL, fake_registry)
+    assert plain.test_environment() is plain.environment
 
 
 def test_missing_required_fields(fake_registry):

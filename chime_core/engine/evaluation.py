@@ -13,11 +13,19 @@ run's world, its dataset or any generator it draws from.
 Goals come from the environment when it knows what a meaningful test is
 (``env.test_goal(outcome, rng)``: the room asks for a push of 20–50 cm or a
 change of the reward); otherwise a random change of size ``goal_radius``.
+
+A case the world cuts short by changing on its own while primitives were left
+(the room's periodic reset inside a ``step_budget`` longer than its period)
+is counted as ``interrupted`` in the record, and warned about once for cases
+from reset states: ``evaluation.environment`` can switch the reset off for
+the testbench (a case from the run's current world starts wherever the run is
+in its period, and must keep the run's parameters).
 """
 
 from __future__ import annotations
 
 import copy
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,6 +63,7 @@ class Episode:
     env_state: Any = None
     reached: bool = False
     competence: float = 0.0
+    interrupted: bool = False  # the world changed on its own before the budget was spent
 
     def as_dict(self, iteration: int) -> dict:
         return {
@@ -66,6 +75,7 @@ class Episode:
             "env_state": self.env_state,
             "reached": self.reached,
             "competence": self.competence,
+            "interrupted": self.interrupted,
         }
 
 
@@ -94,6 +104,7 @@ class Testbench:
         self.goals, self.seed, self.goal_radius = goals, seed, goal_radius
         self.outcomes = outcomes
         self.start = start
+        self._warned = False
         self._cases: dict[str, list[TestCase]] = {}
         for name in outcomes or []:
             if name not in layout.by_name or layout.is_primitive(name):
@@ -161,23 +172,38 @@ class Testbench:
         for outcome in self.tested(hierarchy):
             model = models.models.get(outcome)
             if model is None:
-                record["models"][outcome] = {"competence": 0.0, "goals": 0, "present": False, "reached": 0}
+                record["models"][outcome] = {"competence": 0.0, "goals": 0, "present": False, "reached": 0,
+                                             "interrupted": 0}
                 scores.append(0.0)
                 continue
-            values, reached = [], 0
+            values, reached, interrupted = [], 0, 0
             cases = self.cases(outcome) if self.start == "reset" else self._make_cases(outcome, current, iteration)
             for i, case in enumerate(cases):
                 episode = self._run_case(case, models, planner, iteration, i)
                 values.append(episode.competence)
                 reached += episode.reached
+                interrupted += episode.interrupted
                 if i == 0:
                     episodes.append(episode)
             mean = float(np.mean(values))
             record["models"][outcome] = {"competence": round(mean, 4), "goals": len(values), "present": True,
-                                         "reached": reached}
+                                         "reached": reached, "interrupted": interrupted}
             scores.append(mean)
+            self._warn_interrupted(outcome, interrupted, len(values))
         record["mean"] = round(float(np.mean(scores)), 4) if scores else 0.0
         return record, episodes
+
+    def _warn_interrupted(self, outcome: str, interrupted: int, total: int) -> None:
+        if interrupted == 0 or self._warned or self.start != "reset":  # a 'current' case starts mid-period
+            return
+        self._warned = True
+        warnings.warn(
+            f"testbench: {interrupted} of {total} {outcome} test cases were cut short by the environment "
+            f"changing on its own (a periodic reset?) before their step_budget of {self.execution.step_budget} "
+            "was spent; they are scored where they got. evaluation.environment changes the testbench's own "
+            "environment, e.g. {reset_every: 0} for the room.",
+            stacklevel=3,
+        )
 
     def _run_case(self, case: TestCase, models: Hierarchy, planner: Planner, iteration: int, i: int) -> Episode:
         env = self.env
@@ -195,5 +221,6 @@ class Testbench:
         executor.budget = self.execution.step_budget
         result = executor.pursue(models.models[case.outcome], case.goal)
         episode.reached = result.success
+        episode.interrupted = executor.jumped and executor.budget > 0
         episode.competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
         return episode
