@@ -305,6 +305,23 @@ def test_training_competence_when_there_is_no_evaluation(run_dir, registry, tmp_
     assert (copy / "report" / "competence.png").exists()
 
 
+def test_summary_says_when_test_cases_were_cut_short(run_dir, registry, tmp_path):
+    import shutil
+
+    copy = tmp_path / "cut"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("report"))
+    build_report(copy, registry)
+    assert "cut short" not in (copy / "report" / "summary.md").read_text()
+    records = [json.loads(line) for line in (copy / "evaluation.jsonl").read_text().splitlines()]
+    name = next(iter(records[-1]["models"]))
+    records[-1]["models"][name]["interrupted"] = 3
+    (copy / "evaluation.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    build_report(copy, registry)
+    text = (copy / "report" / "summary.md").read_text()
+    assert f"cut short by the environment changing on its own (a periodic reset) before their step budget " \
+           f"was spent: {name} 3 of 5" in text
+
+
 def test_a_broken_episode_costs_only_the_trajectory(run_dir, registry, tmp_path):
     import shutil
 

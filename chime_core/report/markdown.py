@@ -85,6 +85,12 @@ def summary_markdown(run: RunFolder, order: list[str], truth_result: dict[str, A
     if run.evaluations and run.evaluations[-1].get("mean") is not None:
         lines += [f"Mean test-bench competence at iteration {run.evaluations[-1]['iteration']}: "
                   f"{run.evaluations[-1]['mean']:.2f}.", ""]
+        cut = {name: m.get("interrupted", 0) for name, m in last_eval.items() if m.get("interrupted")}
+        if cut:
+            listing = ", ".join(f"{name} {n} of {last_eval[name].get('goals', '?')}" for name, n in cut.items())
+            lines += [f"Test cases cut short by the environment changing on its own (a periodic reset) "
+                      f"before their step budget was spent: {listing}. They are scored where they got; "
+                      "`evaluation.environment` can switch the reset off for the testbench.", ""]
     lines += ["## Comparison with the ground truth", ""]
     if truth_result is None:
         lines += ["The environment does not declare a ground-truth hierarchy.", ""]
