@@ -39,9 +39,9 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from chime_core.errors import SpecError
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
 from chime_core.interfaces import ground_truth_of
-from chime_core.errors import SpecError
 from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
