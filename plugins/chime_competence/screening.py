@@ -72,7 +72,8 @@ def knn_skill(
     if jitter > 0:
         Z = Z + rng.normal(0.0, jitter, Z.shape)
     k = max(1, min(int(k), n - 1))
-    _, idx = cKDTree(Z).query(Z, k=k + 1)
+    # Larger leaves pay off from 5 columns on (2,000 rows: 7.5 instead of 8.7 ms at 6, 12 instead of 16 at 8).
+    _, idx = cKDTree(Z, leafsize=16 if Z.shape[1] < 5 else 48).query(Z, k=k + 1)
     idx = np.asarray(idx).reshape(n, k + 1)
     # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.
     is_self = idx == np.arange(n)[:, None]
