@@ -23,18 +23,25 @@ from __future__ import annotations
 
 import argparse
 import io
-import json
 import sys
 from pathlib import Path
+
+from chime_core.report.run_folder import load_run
 
 OUTCOMES = ("robot", "object1", "object2", "r_spots")
 
 
 def _final(run: Path) -> tuple[dict, list]:
-    lines = [line for line in (run / "evaluation.jsonl").read_text().splitlines() if line]
-    summary = json.loads((run / "summary.json").read_text())
-    events = [(e["iteration"], e["action"], e["model"]) for e in summary["events"]]
-    return json.loads(lines[-1])["models"], events
+    """The last testbench record of a finished run, and its hierarchy events (what it learned)."""
+    folder = load_run(run)
+    events = [(e["iteration"], e["action"], e["model"]) for e in folder.events]
+    return (folder.evaluations[-1]["models"] if folder.evaluations else {}), events
+
+
+def _scores(rows, outcome: str) -> list[tuple[float, float]]:
+    """(before, after) final competence of ``outcome`` in every run that had a model of it in both."""
+    return [(a[outcome]["competence"], b[outcome]["competence"]) for _, a, b in rows
+            if a.get(outcome, {}).get("present") and b.get(outcome, {}).get("present")]
 
 
 def _pairs(args: list[str]) -> list[tuple[str, dict, dict]]:
@@ -67,8 +74,7 @@ def _figure(rows, labels: tuple[str, str], path: Path) -> None:
 
     fig, axes = plt.subplots(1, len(OUTCOMES), figsize=(12, 4.2), sharey=True)
     for ax, outcome in zip(axes, OUTCOMES):
-        pairs = [(a[outcome]["competence"], b[outcome]["competence"]) for _, a, b in rows
-                 if a.get(outcome, {}).get("present") and b.get(outcome, {}).get("present")]
+        pairs = _scores(rows, outcome)
         for x, y in pairs:
             ax.plot([0, 1], [x, y], color="C0" if y >= x else "C3", alpha=0.45, lw=1.2, marker="o", ms=3)
         ax.axhline(0.8, color="0.4", ls="--", lw=0.9)
@@ -98,8 +104,7 @@ def main() -> None:
     print(f"{len(rows)} runs, final testbench competence {labels[0]} -> {labels[1]}:")
     means = {}
     for outcome in OUTCOMES:
-        pairs = [(a[outcome]["competence"], b[outcome]["competence"]) for _, a, b in rows
-                 if a.get(outcome, {}).get("present") and b.get(outcome, {}).get("present")]
+        pairs = _scores(rows, outcome)
         if not pairs:
             print(f"  {outcome}: no model in any run")
             continue

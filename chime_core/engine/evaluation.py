@@ -36,6 +36,7 @@ from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import Executor
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
+from chime_core.errors import SpecError
 from chime_core.interfaces import CompetenceMeasure, Environment, Planner
 
 __all__ = ["Episode", "TestCase", "Testbench"]
@@ -99,6 +100,12 @@ class Testbench:
         start: str = "reset",
     ):
         self.env = env  # its own instance, never the run's
+        observed = [(sp.name, sp.dim) for sp in (*env.primitive_spaces, *env.observable_spaces)]
+        if observed != [(slot.space.name, slot.space.dim) for slot in (*layout.primitives, *layout.observables)]:
+            raise SpecError(
+                "the testbench's environment has other spaces than the run's; evaluation.environment may change "
+                "behaviour such as reset_every, not what is observed or commanded"
+            )
         self.layout, self.competence = layout, competence
         self.execution = execution if step_budget is None else execution.model_copy(update={"step_budget": step_budget})
         self.goals, self.seed, self.goal_radius = goals, seed, goal_radius

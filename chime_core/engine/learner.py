@@ -24,7 +24,6 @@ from chime_core.engine.execution import Executor, PursuitResult
 from chime_core.engine.hierarchy import Hierarchy, HierarchyEvent, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel, ModelStructure
-from chime_core.errors import SpecError
 from chime_core.registry import Registry
 
 __all__ = ["Learner"]
@@ -75,26 +74,10 @@ class Learner:
         self._next_evaluation = 0 if ev.every > 0 else None
         if ev.every > 0:
             self.testbench = Testbench(
-                self._test_environment(), self.layout,
+                registry.build("environment", spec.environment.type, spec.test_environment()), self.layout,
                 self.competence, self.config.execution, goals=ev.goals, seed=ev.seed, outcomes=ev.models,
                 goal_radius=ev.goal_radius, step_budget=ev.step_budget, start=ev.start,
             )
-
-    def _test_environment(self) -> Any:
-        """The testbench's own instance; ``evaluation.environment`` may change how it behaves, not its spaces."""
-        spec = self.spec
-        env = self.registry.build("environment", spec.environment.type, spec.test_environment())
-        if spec.evaluation.environment:
-            def spaces(e: Any) -> list[tuple[str, int]]:
-                return [(s.name, s.dim) for s in (*e.primitive_spaces, *e.observable_spaces)]
-
-            if spaces(env) != spaces(self.env):
-                raise SpecError(
-                    f"evaluation.environment {spec.evaluation.environment!r} changes the environment's spaces; "
-                    "the testbench must observe and command the run's spaces (change behaviour such as "
-                    "reset_every, not what is observed)"
-                )
-        return env
 
     # -- models -----------------------------------------------------------------------
     def build_model(self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None) -> LearnedModel:
