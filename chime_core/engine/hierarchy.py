@@ -239,7 +239,7 @@ class HierarchyUpdater:
     def _rare_news(self, outcome: str, changes: int, dataset: Dataset, by: float) -> bool:
         """Did ``outcome``, changing on fewer than half the rows (a reward), change ``by`` more often
         than the ``changes`` of an earlier verdict? For such an outcome a change is news: waiting for
-        more rows alone left the reward edge 150-900 iterations behind its 20th change."""
+        a tenth more rows left the reward model a median of 183 iterations behind its 20th change."""
         now = self.changes_of(outcome, dataset)
         return 2 * now < len(dataset) and now >= (1.0 + by) * changes + 1
 
