@@ -121,16 +121,14 @@ class HierarchyUpdater:
         self.config = config
         self.competence = competence
         self.rng = rng
-        # per (outcome, policy space): (rows of D, rows where the outcome changed, score) of the last screen
-        self._screen: dict[tuple[str, str], tuple[int, int, float]] = {}
+        self._screen: dict[tuple[str, str], tuple[int, float]] = {}
         self._decision_seed: int | None = None  # set while candidates of one decision are compared
         self._unsettled: set[str] = set()  # models changed at their last refinement: eligible until they settle
         # (rows of D, rows where the outcome had changed) when a model's refinement last changed nothing
         self._settled_at: dict[str, tuple[int, int]] = {}
         self._changes: dict[str, tuple[int, int]] = {}  # per outcome: (rows counted, rows where it changed)
         self._judged_at: dict[str, int] = {}  # rows of D when a model was last refined
-        # (rows of D, rows where the outcome changed) when creating a model for an outcome last failed
-        self._tried_at: dict[str, tuple[int, int]] = {}
+        self._tried_at: dict[str, int] = {}  # rows of D when creating a model for an outcome last failed
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
         # Verdicts that depend on D alone, asked many times per update: kept while D keeps its length.
         self._memo_key: tuple[int, int] | None = None  # (which D, its length) the verdicts are about
@@ -236,21 +234,11 @@ class HierarchyUpdater:
             if slot.space.name not in hierarchy and not slot.space.is_constant and self._moved[slot.columns].any()
         ]
 
-    def _rare_news(self, outcome: str, changes: int, dataset: Dataset, by: float) -> bool:
-        """Did ``outcome``, changing on fewer than half the rows (a reward), change ``by`` more often
-        than the ``changes`` of an earlier verdict? For such an outcome a change is news: waiting for
-        a tenth more rows left the reward model a median of 183 iterations behind its 20th change."""
-        now = self.changes_of(outcome, dataset)
-        return 2 * now < len(dataset) and now >= (1.0 + by) * changes + 1
-
     def _screen_pairs(self, dataset: Dataset, outcomes: list[str], feature: str) -> dict[str, float]:
-        """Distance-correlation screen, recomputed only when a pair's data (rows, or the outcome's
-        changes if it changes rarely) grew by 25 %."""
+        """Distance-correlation screen, recomputed only when a pair's data grew by 25 %."""
         rows_all = model_rows(ModelStructure("", feature), dataset)
         n = len(rows_all)
-        stale = [o for o in outcomes if (o, feature) not in self._screen
-                 or n >= 1.25 * self._screen[(o, feature)][0] + 10
-                 or self._rare_news(o, self._screen[(o, feature)][1], dataset, 0.25)]
+        stale = [o for o in outcomes if (o, feature) not in self._screen or n >= 1.25 * self._screen[(o, feature)][0] + 10]
         if stale and n >= 20:
             deltas = dataset.column("delta_unit")[rows_all]  # gathered once, not once per outcome
             rare = []
@@ -265,8 +253,8 @@ class HierarchyUpdater:
             scores = np.max([distance_correlations(feat if dims is None else feat[:, list(dims)], deltas_o)
                              for dims in self.policy_options(feature, dataset)], axis=0)
             for o, s in zip(stale, scores):
-                self._screen[(o, feature)] = (n, self.changes_of(o, dataset), float(s))
-        return {o: self._screen[(o, feature)][2] for o in outcomes if (o, feature) in self._screen}
+                self._screen[(o, feature)] = (n, float(s))
+        return {o: self._screen[(o, feature)][1] for o in outcomes if (o, feature) in self._screen}
 
     @staticmethod
     def policy_options(feature: str, dataset: Dataset) -> list[tuple[int, ...] | None]:
@@ -313,15 +301,12 @@ class HierarchyUpdater:
                     passing.setdefault(outcome, []).append(feature)
         events = []
         for outcome, features in sorted(passing.items()):
-            if self.changes_of(outcome, dataset) < self.config.min_events:
-                continue  # no candidate can pass yet
-            rows, changes = self._tried_at.get(outcome, (0, 0))
-            if len(dataset) < 1.1 * rows + 50 and not self._rare_news(outcome, changes, dataset, 0.1):
-                continue  # it failed on almost the same data: wait for 10 % more (rows, or rare changes)
+            if len(dataset) < 1.1 * self._tried_at.get(outcome, 0) + 50:
+                continue  # it failed on almost the same data: wait for 10 % more
             with self._decision():
                 best = self._best_creation(outcome, features, dataset, hierarchy)
             if best is None:
-                self._tried_at[outcome] = (len(dataset), self.changes_of(outcome, dataset))
+                self._tried_at[outcome] = len(dataset)
             else:
                 structure, gain, n_rows = best
                 events.append(self._adopt(iteration, hierarchy, build, outcome, structure, gain, "create",
@@ -764,7 +749,7 @@ class HierarchyUpdater:
                 simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
                 deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
                 score = self._screen.get((outcome, feature))
-                if score is not None and score[2] <= self.config.screen_threshold and not (
+                if score is not None and score[1] <= self.config.screen_threshold and not (
                     deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
                 ) and not over_restated(current.with_policy(feature)):
                     continue  # the screen's verdict, unless the data say this space screens the current one off

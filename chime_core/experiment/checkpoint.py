@@ -63,8 +63,7 @@ __all__ = [
 ]
 
 CHECKPOINT_FILE = "checkpoint.pkl"
-FORMAT = 5  # 5: the hierarchy updater keeps rows and the outcome's changes for each screen and failed creation;
-# 4: the testbench counts and warns about cases the world cut short; 3: the executor knows whether
+FORMAT = 4  # 4: the testbench counts and warns about cases the world cut short; 3: the executor knows whether
 # it explores (context noise, which contexts it re-enacts); 2: the hierarchy updater keeps (rows, changes) per
 # settled model and when each was judged
 _REGISTRY = "registry"
