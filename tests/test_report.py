@@ -353,3 +353,28 @@ def test_bad_folders_give_clear_errors(tmp_path, run_dir):
     (unfinished / "summary.json").write_text("{}")
     with pytest.raises(ChimeError, match="lacks 'iterations'"):
         build_report(unfinished)
+
+
+def test_a_curved_arrow_is_routed_inside_the_drawing():
+    """A context arrow from a top-row box to a far box one row lower: bowing upward would leave the
+    figure (and be cut off), bowing downward stays in; routing counts points off the drawing as hidden."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from chime_core.report.graph import _arc_points, _route
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.set_xlim(-0.75, 6.75)
+    ax.set_ylim(-0.6, 3.6)
+    fig.canvas.draw()
+    pos = {"r_spots": (0.0, 3.0), "spot": (6.0, 2.0)}
+    up = -0.5  # for this direction (+x), a negative curvature bows the arc upward
+    top = ax.transData.transform((0, 3.6))[1]
+    p0, p1 = ax.transData.transform(pos["r_spots"]), ax.transData.transform(pos["spot"])
+    assert _arc_points(p0, p1, up)[:, 1].max() > top  # the test's premise: this one leaves the figure
+    assert _arc_points(p0, p1, -up)[:, 1].max() < top
+    rad, hidden = _route(ax, pos, {}, "r_spots", "spot", (up, -up))
+    assert rad == -up and hidden == 0
+    plt.close(fig)

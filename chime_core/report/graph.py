@@ -235,13 +235,16 @@ def _arc_points(p0, p1, rad: float, n: int = 40):
 
 
 def _route(ax: Any, pos: dict, extents: dict, u: str, v: str, candidates: tuple[float, ...]) -> tuple[float, int]:
-    """(curvature, points hidden) of the candidate whose arrow runs least behind other boxes (first if tied)."""
+    """(curvature, points hidden) of the candidate whose arrow runs least behind other boxes or off
+    the drawing (first if tied): a long arc between distant boxes otherwise bows out of the figure."""
     p0, p1 = ax.transData.transform(pos[u]), ax.transData.transform(pos[v])
+    (x0, y0), (x1, y1) = ax.bbox.get_points()
     best, best_hidden = candidates[0], None
     for rad in candidates:
         pts = _arc_points(p0, p1, rad)
         hidden = sum(int(((pts >= lo) & (pts <= hi)).all(axis=1).sum())
                      for name, (lo, hi) in extents.items() if name not in (u, v))
+        hidden += int(((pts[:, 0] < x0) | (pts[:, 0] > x1) | (pts[:, 1] < y0) | (pts[:, 1] > y1)).sum())
         if best_hidden is None or hidden < best_hidden:
             best, best_hidden = rad, hidden
         if hidden == 0:
@@ -286,9 +289,10 @@ def _draw_nodes(ax: Any, g: nx.MultiDiGraph, pos: dict) -> dict:
     return boxes
 
 
-def _draw_edges(ax: Any, g: nx.MultiDiGraph, pos: dict, boxes: dict) -> None:
-    """Policy arrows straight (the tidy layout keeps them clear); the others curved around the boxes."""
-    extents = {}
+def _draw_edges(ax: Any, g: nx.MultiDiGraph, pos: dict, boxes: dict, avoid: tuple = ()) -> None:
+    """Policy arrows straight (the tidy layout keeps them clear); the others curved around the boxes
+    (and around the display-space extents ``avoid``, e.g. the distractor box)."""
+    extents = {f"_avoid{i}": extent for i, extent in enumerate(avoid)}
     for name, (x, y) in pos.items():
         lo = ax.transData.transform((x - _BOX_W / 2, y - _BOX_H / 2)) - 3
         hi = ax.transData.transform((x + _BOX_W / 2, y + _BOX_H / 2)) + 3
@@ -355,9 +359,10 @@ def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = No
     ax = fig.add_subplot(1, 1, 1)
     boxes = _draw_nodes(ax, g, pos)
     bottom = -0.6
+    distractor_box = None
     if box_text:
         bottom = -1.45
-        ax.text((left + right) / 2, -0.95, box_text, ha="center", va="center", fontsize=8.5, color="0.35",
+        distractor_box = ax.text((left + right) / 2, -0.95, box_text, ha="center", va="center", fontsize=8.5, color="0.35",
                 linespacing=1.5, bbox=dict(boxstyle="round,pad=0.5", facecolor="0.93", edgecolor="0.7"), zorder=3)
     if not pos:
         ax.text(0, 0, "no model was created", ha="center", va="center", fontsize=11, color="0.4")
@@ -368,5 +373,9 @@ def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = No
     ax.set_title(title or "Discovered hierarchy", fontsize=11, loc="left")
     fig.draw_without_rendering()  # settle the layout, then freeze it: arrows are routed in display space
     fig.set_layout_engine("none")
-    _draw_edges(ax, g, pos, boxes)
+    avoid = ()
+    if distractor_box is not None:
+        extent = distractor_box.get_bbox_patch().get_window_extent()
+        avoid = ((extent.p0 - 3, extent.p1 + 3),)
+    _draw_edges(ax, g, pos, boxes, avoid)
     return fig
