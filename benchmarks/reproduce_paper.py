@@ -43,6 +43,7 @@ from chime_core.errors import SpecError
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
+from chime_core.report.run_folder import load_run
 from chime_core.spec import load_spec
 
 SPECS = {"chime": "specs/paper-chime.yaml", "sagg_riac": "specs/paper-sagg-riac.yaml"}
@@ -67,10 +68,9 @@ def _run(job: tuple[str, list[str], str]) -> str:
 
 
 def _read(folder: str) -> dict:
-    root = Path(folder)
-    summary = json.loads((root / "summary.json").read_text())
-    evaluations = [json.loads(line) for line in (root / "evaluation.jsonl").read_text().splitlines() if line]
-    return {"summary": summary, "evaluations": evaluations}
+    """A finished run's summary and testbench records, through the checked loader `chime report` uses."""
+    run = load_run(folder)
+    return {"summary": run.summary, "evaluations": run.evaluations}
 
 
 def _final_competence(run: dict, outcomes) -> dict[str, float]:
