@@ -238,13 +238,13 @@ def _route(ax: Any, pos: dict, extents: dict, u: str, v: str, candidates: tuple[
     """(curvature, points hidden) of the candidate whose arrow runs least behind other boxes or off
     the drawing (first if tied): a long arc between distant boxes otherwise bows out of the figure."""
     p0, p1 = ax.transData.transform(pos[u]), ax.transData.transform(pos[v])
-    (x0, y0), (x1, y1) = ax.bbox.get_points()
+    drawing_lo, drawing_hi = ax.bbox.get_points()
     best, best_hidden = candidates[0], None
     for rad in candidates:
         pts = _arc_points(p0, p1, rad)
         hidden = sum(int(((pts >= lo) & (pts <= hi)).all(axis=1).sum())
                      for name, (lo, hi) in extents.items() if name not in (u, v))
-        hidden += int(((pts[:, 0] < x0) | (pts[:, 0] > x1) | (pts[:, 1] < y0) | (pts[:, 1] > y1)).sum())
+        hidden += int((~((pts >= drawing_lo) & (pts <= drawing_hi)).all(axis=1)).sum())  # off the drawing
         if best_hidden is None or hidden < best_hidden:
             best, best_hidden = rad, hidden
         if hidden == 0:
@@ -362,8 +362,9 @@ def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = No
     distractor_box = None
     if box_text:
         bottom = -1.45
-        distractor_box = ax.text((left + right) / 2, -0.95, box_text, ha="center", va="center", fontsize=8.5, color="0.35",
-                linespacing=1.5, bbox=dict(boxstyle="round,pad=0.5", facecolor="0.93", edgecolor="0.7"), zorder=3)
+        distractor_box = ax.text((left + right) / 2, -0.95, box_text, ha="center", va="center", fontsize=8.5,
+                                 color="0.35", linespacing=1.5, zorder=3,
+                                 bbox=dict(boxstyle="round,pad=0.5", facecolor="0.93", edgecolor="0.7"))
     if not pos:
         ax.text(0, 0, "no model was created", ha="center", va="center", fontsize=11, color="0.4")
     ax.set_xlim(left, right)
