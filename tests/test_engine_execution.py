@@ -124,6 +124,35 @@ def test_a_context_that_stands_in_for_the_right_one_is_replaced_by_it():
         assert updater._replaced(wrong, base, data, hierarchy, ["other"]) is None
 
 
+def test_an_absolute_model_of_a_driven_point_gives_way_to_the_change_model():
+    """A point driven by velocity commands moves by the command; created absolute (its value after
+    the iteration, as for a position-controlled hand), the refinement makes it predict the change.
+    A point that goes where it is commanded keeps its absolute model."""
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("driven", "observable", (0, 0), (100, 100)), Space("placed", "observable", (0, 0), (100, 100))],
+    )
+    data, rng = Dataset(layout), np.random.default_rng(4)
+    driven = np.array([50.0, 50.0])
+    for _ in range(600):
+        command = rng.uniform(-1, 1, 2)
+        placed = 50.0 + 50.0 * command
+        after_driven = np.clip(driven + 5.0 * command, 0, 100)
+        data.append("wheels", command, np.concatenate([driven, data.column("after")[-1, 2:] if len(data) else placed]),
+                    np.concatenate([after_driven, placed]))
+        driven = after_driven
+    competence = load_registry().build("competence", "knn_gain", None)
+    updater = HierarchyUpdater(HierarchyConfig(), competence, np.random.default_rng(0))
+    build = lambda structure, created, previous=None: SimpleNamespace(structure=structure, created_at=created)  # noqa: E731
+    for name, expected in (("driven", ["predict_change"]), ("placed", [])):
+        hierarchy = Hierarchy()
+        hierarchy.models[name] = SimpleNamespace(structure=ModelStructure(name, "wheels", absolute=True), created_at=0)
+        with updater._decision():
+            events = updater._refine_model(100, data, hierarchy, build, name, hierarchy.models[name])
+        assert [e.action for e in events][:1] == expected, name
+        assert hierarchy.models[name].structure.absolute is (name == "placed")
+
+
 def test_frontier_lift_points_at_the_space_whose_rare_changes_go_with_an_unexplained_one():
     """The robot moves in most rows, the object in one row in ten, and the reward changes only
     on some object rows: the object's lift is high, the robot's about 1, a noise's none."""

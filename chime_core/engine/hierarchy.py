@@ -44,7 +44,7 @@ class HierarchyEvent:
     """One change of H, with the evidence that justified it."""
 
     iteration: int
-    action: str  # create | add_context | replace_context | remove_context | swap_policy
+    action: str  # create | add_context | replace_context | remove_context | swap_policy | predict_change
     outcome: str
     model: str
     previous: str | None
@@ -622,6 +622,25 @@ class HierarchyUpdater:
         self._changes[outcome] = (n, count)
         return count
 
+    def _as_change(self, current: ModelStructure, base: float, dataset: Dataset):
+        """An absolute model gives way to the same model predicting the change, when that gains ε.
+
+        Creation may pick the value after the iteration (a position-controlled
+        arm's hand) on a few hundred rows, before the context that makes the
+        change predictable is found. Seed 14 created ``object1_offset <- wheels
+        (absolute) | robot`` at 550, before the robot's heading was a context;
+        no refinement could undo the choice, its offset models never brought
+        the robot behind an object (test pushes 0.15), and the reward changed 7
+        times in 5,000 iterations.
+        """
+        if not current.absolute:
+            return None
+        cand = replace(current, absolute=False)
+        gain, n_rows, n_events = self.evaluate(cand, dataset)
+        if gain > base + self.config.epsilon and self.accepts(gain, n_rows, n_events):
+            return cand, gain, "predict_change"
+        return None
+
     def _widened(self, current: ModelStructure, base: float, dataset: Dataset):
         """Some dimensions of a context space give way to the whole space when it does about as well.
 
@@ -678,7 +697,9 @@ class HierarchyUpdater:
                 return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
                                     current.label, base, n_rows)]
         eps = self.config.epsilon
-        best = self._widened(current, base, dataset)
+        best = self._as_change(current, base, dataset)
+        if best is None:
+            best = self._widened(current, base, dataset)
 
         if best is None and len(current.contexts) < self.config.max_context_spaces + 1:
             # Whole spaces first; single dimensions only of the two whole spaces that helped most
