@@ -133,14 +133,12 @@ def test_an_absolute_model_of_a_driven_point_gives_way_to_the_change_model():
         [Space("driven", "observable", (0, 0), (100, 100)), Space("placed", "observable", (0, 0), (100, 100))],
     )
     data, rng = Dataset(layout), np.random.default_rng(4)
-    driven = np.array([50.0, 50.0])
+    driven, placed = np.array([50.0, 50.0]), np.array([50.0, 50.0])
     for _ in range(600):
         command = rng.uniform(-1, 1, 2)
-        placed = 50.0 + 50.0 * command
-        after_driven = np.clip(driven + 5.0 * command, 0, 100)
-        data.append("wheels", command, np.concatenate([driven, data.column("after")[-1, 2:] if len(data) else placed]),
-                    np.concatenate([after_driven, placed]))
-        driven = after_driven
+        after_driven, after_placed = np.clip(driven + 5.0 * command, 0, 100), 50.0 + 50.0 * command
+        data.append("wheels", command, np.concatenate([driven, placed]), np.concatenate([after_driven, after_placed]))
+        driven, placed = after_driven, after_placed
     competence = load_registry().build("competence", "knn_gain", None)
     updater = HierarchyUpdater(HierarchyConfig(), competence, np.random.default_rng(0))
     build = lambda structure, created, previous=None: SimpleNamespace(structure=structure, created_at=created)  # noqa: E731

@@ -697,9 +697,7 @@ class HierarchyUpdater:
                 return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
                                     current.label, base, n_rows)]
         eps = self.config.epsilon
-        best = self._as_change(current, base, dataset)
-        if best is None:
-            best = self._widened(current, base, dataset)
+        best = self._as_change(current, base, dataset) or self._widened(current, base, dataset)
 
         if best is None and len(current.contexts) < self.config.max_context_spaces + 1:
             # Whole spaces first; single dimensions only of the two whole spaces that helped most
