@@ -1,13 +1,17 @@
 """Final testbench scores of the same CHIME runs under two test protocols, seed by seed, and a figure.
 
-    python benchmarks/compare_testbenches.py BEFORE:AFTER [BEFORE:AFTER ...] [--labels A,B] [--figure PNG]
+    python benchmarks/compare_testbenches.py ROOT@NAME | BEFORE:AFTER [...] [--labels A,B] [--figure PNG]
 
-Each ``BEFORE:AFTER`` is a pair of ``reproduce_paper.py`` output folders made
-with the same seeds and learning but different ``evaluation`` settings, e.g.
-``runs/reproduce:runs/finish`` (one reset period against 20 primitives
-without a reset in the middle, ``docs/results.md``). Learning must be the same
-in both (the testbench never touches the run): the script checks that each
-pair found the same models at the same iterations. Prints, per ground-truth
+``ROOT@NAME`` compares each CHIME run of a ``reproduce_paper.py`` output
+folder with its own retest ``NAME`` (``chime retest RUN --name NAME``, or
+``reproduce_paper.py --retest NAME``): the same learner, scored again under
+other ``evaluation`` settings, e.g. ``runs/reproduce@finish`` (one reset
+period against 20 primitives without a reset in the middle,
+``docs/results.md``). ``BEFORE:AFTER`` is a pair of output folders made with
+the same seeds and learning but different ``evaluation`` settings; learning
+must be the same in both (the testbench never touches the run), which the
+script checks: each pair must have found the same models at the same
+iterations. Prints, per ground-truth
 model, the range and mean of the final scores under each protocol, draws one
 panel per model (a line per seed from its first score to its second), and
 ends with::
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import sys
 from pathlib import Path
 
@@ -44,14 +49,34 @@ def _scores(rows, outcome: str) -> list[tuple[float, float]]:
             if a.get(outcome, {}).get("present") and b.get(outcome, {}).get("present")]
 
 
+def _seed_folders(root: Path) -> list[Path]:
+    return sorted(root.glob("chime-seed*"), key=lambda p: int(p.name.removeprefix("chime-seed")))
+
+
+def _retested(root: str, name: str) -> list[tuple[str, dict, dict]]:
+    """(seed name, the run's own final scores, its retest ``name``'s) for every finished run of ``root``."""
+    rows = []
+    for run in _seed_folders(Path(root)):
+        retest = run / "retest" / f"{name}.json"
+        if (run / "summary.json").exists() and retest.exists():
+            rows.append((run.name.removeprefix("chime-"), _final(run)[0],
+                         json.loads(retest.read_text())["evaluation"]["models"]))
+    return rows
+
+
 def _pairs(args: list[str]) -> list[tuple[str, dict, dict]]:
     """(seed name, scores before, scores after) for every CHIME run folder both roots hold."""
     rows = []
     for pair in args:
+        root, at, name = pair.partition("@")
+        if at:
+            rows += _retested(root, name)
+            continue
         before, sep, after = pair.partition(":")
         if not sep:
-            sys.exit(f"compare_testbenches: {pair!r} is not BEFORE:AFTER (two reproduce_paper.py --out folders)")
-        for run in sorted(Path(before).glob("chime-seed*"), key=lambda p: int(p.name.removeprefix("chime-seed"))):
+            sys.exit(f"compare_testbenches: {pair!r} is neither ROOT@NAME (a reproduce_paper.py --out folder and a "
+                     "retest name) nor BEFORE:AFTER (two such folders)")
+        for run in _seed_folders(Path(before)):
             other = Path(after) / run.name
             if not (run / "summary.json").exists() or not (other / "summary.json").exists():
                 continue
@@ -60,7 +85,8 @@ def _pairs(args: list[str]) -> list[tuple[str, dict, dict]]:
                 sys.exit(f"compare_testbenches: {run} and {other} learned differently; compare runs of one learning")
             rows.append((run.name.removeprefix("chime-"), a, b))
     if not rows:
-        sys.exit("compare_testbenches: no finished chime-seed* folder is in both roots of any pair")
+        sys.exit("compare_testbenches: no finished chime-seed* folder is in both roots of any pair, "
+                 "nor has the retest named after any ROOT@")
     return rows
 
 
@@ -94,7 +120,7 @@ def _figure(rows, labels: tuple[str, str], path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("pairs", nargs="+", metavar="BEFORE:AFTER")
+    ap.add_argument("pairs", nargs="+", metavar="ROOT@NAME|BEFORE:AFTER")
     ap.add_argument("--labels", default="before,after", help="names of the two protocols, comma-separated")
     ap.add_argument("--figure", default=None, help="PNG to write (e.g. docs/img/results/time_to_finish.png)")
     args = ap.parse_args()

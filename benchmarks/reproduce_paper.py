@@ -2,7 +2,7 @@
 
     python benchmarks/reproduce_paper.py [--seeds 10] [--first-seed 0] [--iterations 5000] [--workers 2]
                                          [--out runs/reproduce] [--adaptation-seeds 3] [--figures docs/img/results]
-                                         [--set KEY=VALUE ...]
+                                         [--set KEY=VALUE ...] [--retest NAME --retest-set KEY=VALUE ...]
 
 Runs every seed of ``specs/paper-chime.yaml`` and ``specs/paper-sagg-riac.yaml``
 through ``chime run``'s own runner (one run folder each, testbench scored every
@@ -26,8 +26,16 @@ gives a push time to finish: ``--set evaluation.step_budget=20 --set
 adaptation runs keep the spec as it is (their cases start from the run's
 world, with its resets).
 
-Finished run folders are reused (delete ``--out`` to start again), so an
-interrupted reproduction continues where it stopped.
+``--retest NAME --retest-set KEY=VALUE ...`` then scores every finished CHIME
+run's learner again under a changed testbench (``chime retest``: learning is
+not repeated) and prints those scores seed by seed, e.g. the tests with time
+to finish: ``--retest finish --retest-set evaluation.step_budget=20
+--retest-set "evaluation.environment={reset_every: 0}"``. Each goes to
+``RUN/retest/NAME.json``; ``benchmarks/compare_testbenches.py OUT@NAME`` sets
+them beside the runs' own scores.
+
+Finished run folders and retests are reused (delete ``--out`` to start
+again), so an interrupted reproduction continues where it stopped.
 """
 
 from __future__ import annotations
@@ -39,7 +47,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from chime_core.errors import SpecError
+from chime_core.errors import ChimeError
+from chime_core.experiment.retest import check_testbench_overrides
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
@@ -64,6 +73,16 @@ def _run(job: tuple[str, list[str], str]) -> str:
         shutil.rmtree(folder)
     registry = load_registry()
     run_from_spec(load_spec(spec_path, registry, overrides), registry, Path(folder), progress=False)
+    return folder
+
+
+def _retest(job: tuple[str, list[str], str]) -> str:
+    """Score a finished run's learner again under changed ``evaluation`` settings, in a worker process."""
+    folder, overrides, name = job
+    from chime_core.experiment.retest import retest_run
+
+    if not (Path(folder) / "retest" / f"{name}.json").exists():
+        retest_run(Path(folder), load_registry(), overrides, name)
     return folder
 
 
@@ -134,7 +153,13 @@ def main() -> None:
     ap.add_argument("--figures", default=None, help="folder for adaptation.png (e.g. docs/img/results)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a key of the CHIME and SAGG-RIAC specs (repeatable), as `chime run --set`")
+    ap.add_argument("--retest", default=None, metavar="NAME",
+                    help="then score every CHIME run's learner again under --retest-set (chime retest --name NAME)")
+    ap.add_argument("--retest-set", dest="retest_overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="an evaluation.* change for --retest (repeatable)")
     args = ap.parse_args()
+    if args.retest_overrides and not args.retest:
+        sys.exit("reproduce_paper: --retest-set needs --retest NAME")
 
     registry = load_registry()
     truth = ground_truth_of(registry.build("environment", "room", load_spec(SPECS["chime"], registry).environment))
@@ -151,11 +176,18 @@ def main() -> None:
     for spec_path, overrides, _ in jobs:  # a bad --set fails here, with its message, not in a worker
         try:
             load_spec(spec_path, registry, overrides)
-        except SpecError as exc:
+            if args.retest and spec_path == SPECS["chime"]:
+                check_testbench_overrides(args.retest_overrides)
+                load_spec(spec_path, registry, [*overrides, *args.retest_overrides])
+        except ChimeError as exc:
             sys.exit(f"reproduce_paper: {exc}")
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for done, folder in enumerate(pool.map(_run, jobs), 1):
             print(f"[{done}/{len(jobs)}] {folder}", flush=True)
+        if args.retest:
+            retests = [(str(out / f"chime-seed{s}"), args.retest_overrides, args.retest) for s in seeds]
+            for done, folder in enumerate(pool.map(_retest, retests), 1):
+                print(f"[retest {done}/{len(retests)}] {folder}", flush=True)
 
     print("\nCHIME on the paper room, seed by seed (testbench competence at the end):")
     exact, discovery, minima = 0, [], []
@@ -175,6 +207,13 @@ def main() -> None:
               f"| {comp}")
         if score["wrong"]:
             print(f"          wrong edges: {score['wrong']}")
+    if args.retest:
+        print(f"\nThe same CHIME learners retested as {args.retest!r} ({' '.join(args.retest_overrides) or 'no change'}):")
+        for s in seeds:
+            record = json.loads((out / f"chime-seed{s}" / "retest" / f"{args.retest}.json").read_text())
+            models = record["evaluation"]["models"]
+            comp = "  ".join(f"{o} {models.get(o, {}).get('competence', 0.0):.2f}" for o in outcomes)
+            print(f"  seed {s}: {comp}")
     print(f"\nSAGG-RIAC (flat: primitive policies only); a model counts as learned at testbench "
           f"competence >= {LEARNED}:")
     sagg_counts = []
@@ -187,7 +226,8 @@ def main() -> None:
         tested = "  ".join(f"{o} {c:.2f}" for o, c in final.items())
         print(f"  seed {s}: learned {learned or 'none'} | {tested} | models {sorted(models)}")
 
-    print(f"\nAdaptation: object1 removed at {REMOVED_AT}, added back at {ADDED_AT} (testbench every 250):")
+    if args.adaptation_seeds:
+        print(f"\nAdaptation: object1 removed at {REMOVED_AT}, added back at {ADDED_AT} (testbench every 250):")
     recoveries = []
     for s in range(args.adaptation_seeds):
         folder = str(out / f"adaptation-seed{s}")
@@ -202,7 +242,7 @@ def main() -> None:
         changes = [f"{e['iteration']} {e['action']} {e['model']}" for e in run["summary"]["events"]
                    if e["outcome"] == "object1" and REMOVED_AT <= e["iteration"] <= ADDED_AT + 1000]
         print(f"          object1 model changes meanwhile: {changes or 'none'}")
-    if args.figures:
+    if args.figures and args.adaptation_seeds:
         Path(args.figures).mkdir(parents=True, exist_ok=True)
         _adaptation_figure([str(out / f"adaptation-seed{s}") for s in range(args.adaptation_seeds)],
                            Path(args.figures) / "adaptation.png")
@@ -216,7 +256,8 @@ def main() -> None:
     print(f"min_final_competence: {min(minima):.3f}")
     print(f"sagg_riac_models_learned: {max(sagg_counts) if sagg_counts else 0}")
     recovered = [r for r in recoveries if r is not None]
-    print(f"adaptation_recovered: {len(recovered)}/{len(recoveries)}")
+    if recoveries:
+        print(f"adaptation_recovered: {len(recovered)}/{len(recoveries)}")
     if recovered:
         print(f"adaptation_iterations_to_recover_median: {statistics.median(recovered)}")
 

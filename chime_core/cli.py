@@ -267,6 +267,37 @@ def _run_resume(args: argparse.Namespace, context: Context) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- retest
+
+
+def _configure_retest(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder of a finished run (with learner.pkl)")
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help="change the testbench, e.g. --set evaluation.step_budget=20 (repeatable; only evaluation.* keys)",
+    )
+    parser.add_argument("--name", default="retest", help="the record goes to RUN_DIR/retest/NAME.json "
+                        "(default: retest)")
+
+
+def _run_retest(args: argparse.Namespace, context: Context) -> int:
+    from chime_core.experiment.retest import retest_run
+
+    path, result = retest_run(args.run_dir, context.registry, args.overrides, args.name)
+    record = result["evaluation"]
+    print(f"{args.run_dir} at iteration {record['iteration']}, "
+          f"{' '.join(args.overrides) if args.overrides else 'its own testbench'}:")
+    for outcome, score in record["models"].items():
+        if not score["present"]:
+            print(f"  {outcome:<16s} no model")
+            continue
+        print(f"  {outcome:<16s} competence {score['competence']:.2f}  reached {score['reached']}/{score['goals']}"
+              + (f"  interrupted {score['interrupted']}" if score["interrupted"] else ""))
+    print(f"  {'mean':<16s} {record['mean']:.2f}")
+    print(f"wrote {path}")
+    return 0
+
+
 # --------------------------------------------------------------------------- table and entry point
 
 COMMANDS: dict[str, Command] = {
@@ -276,6 +307,7 @@ COMMANDS: dict[str, Command] = {
     "run": Command("run a spec", _configure_run, _run_run),
     "report": Command(_REPORT_HELP, configure_report, run_report),
     "resume": Command("continue an interrupted run from its last checkpoint", _configure_resume, _run_resume),
+    "retest": Command("score a finished run's learner again on a changed testbench", _configure_retest, _run_retest),
     "ablate": Command("run variants x seeds of a spec and summarise them", _configure_ablate, _run_ablate),
 }
 

@@ -115,6 +115,7 @@ class RunSpec(BaseModel):
         learner: LearnerConfig
         evaluation: EvaluationConfig
         checkpoint_every: int
+        keep_learner: bool
 
     def component(self, kind: str) -> BaseModel:
         """The section of component ``kind``: its params model instance, with ``type``."""
@@ -231,6 +232,14 @@ def _built(registry: Registry) -> _Built:
             ge=0,
             description="Iterations between two checkpoints of the whole learner in the run folder "
             "(0 = none); `chime resume RUN_DIR` continues a killed run from the last one.",
+        ),
+    )
+    fields["keep_learner"] = (
+        bool,
+        Field(
+            True,
+            description="Keep the finished run's learner in learner.pkl (about 10 MB for 5,000 iterations of the "
+            "paper room), so that `chime retest RUN_DIR` can score it on another testbench without learning again.",
         ),
     )
     model = create_model("RunSpec", __base__=RunSpec, __module__=__name__, **fields)

@@ -69,15 +69,20 @@ class Learner:
         self.on_event: Callable[[HierarchyEvent], None] | None = None
         self.evaluations: list[dict] = []
         self.on_evaluation: Callable[[dict, list[Episode]], None] | None = None
+        self._next_evaluation = 0 if spec.evaluation.every > 0 else None
+        self.testbench: Testbench | None = self.build_testbench(spec) if spec.evaluation.every > 0 else None
+
+    def build_testbench(self, spec: Any) -> Testbench:
+        """A testbench for this learner from ``spec``'s ``evaluation`` (and ``evaluation.environment``).
+
+        The run's own comes from its spec; ``chime retest`` builds another from a changed one.
+        """
         ev = spec.evaluation
-        self.testbench: Testbench | None = None
-        self._next_evaluation = 0 if ev.every > 0 else None
-        if ev.every > 0:
-            self.testbench = Testbench(
-                registry.build("environment", spec.environment.type, spec.test_environment()), self.layout,
-                self.competence, self.config.execution, goals=ev.goals, seed=ev.seed, outcomes=ev.models,
-                goal_radius=ev.goal_radius, step_budget=ev.step_budget, start=ev.start,
-            )
+        return Testbench(
+            self.registry.build("environment", spec.environment.type, spec.test_environment()), self.layout,
+            self.competence, self.config.execution, goals=ev.goals, seed=ev.seed, outcomes=ev.models,
+            goal_radius=ev.goal_radius, step_budget=ev.step_budget, start=ev.start,
+        )
 
     # -- models -----------------------------------------------------------------------
     def build_model(self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None) -> LearnedModel:

@@ -38,6 +38,7 @@ import io
 import os
 import pickle
 import sys
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -52,17 +53,21 @@ from chime_core.registry import KINDS, Registry
 
 __all__ = [
     "CHECKPOINT_FILE",
+    "LEARNER_FILE",
     "Checkpoint",
     "checkpoint_and_reload",
     "detached_callbacks",
     "dumps_learner",
     "load_checkpoint",
+    "load_final_learner",
     "loads_learner",
     "rewind_run_folder",
     "save_checkpoint",
+    "save_final_learner",
 ]
 
 CHECKPOINT_FILE = "checkpoint.pkl"
+LEARNER_FILE = "learner.pkl"  # the finished run's learner (``keep_learner``), for ``chime retest``
 FORMAT = 4  # 4: the testbench counts and warns about cases the world cut short; 3: the executor knows whether
 # it explores (context noise, which contexts it re-enacts); 2: the hierarchy updater keeps (rows, changes) per
 # settled model and when each was judged
@@ -269,6 +274,32 @@ def load_checkpoint(run_dir: Path) -> Checkpoint | None:
         raise ChimeError(f"{path}: not a checkpoint of this version of CHIME (format {checkpoint.format}, this "
                          f"version reads format {FORMAT}); run it again from the start with `chime run`")
     return checkpoint
+
+
+def save_final_learner(run_dir: Path, learner: Any) -> Path:
+    """Write the finished run's learner to ``learner.pkl`` atomically (zlib-compressed: a third of the size)."""
+    blob = zlib.compress(dumps_learner(learner), 1)
+    record = {"format": FORMAT, "iteration": learner.iteration, "learner": blob}
+    return write_bytes_atomic(Path(run_dir) / LEARNER_FILE, pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def load_final_learner(run_dir: Path, spec: Any, registry: Registry) -> Any:
+    """The learner :func:`save_final_learner` kept, bound to ``spec`` and ``registry``."""
+    path = Path(run_dir) / LEARNER_FILE
+    if not path.exists():
+        raise ChimeError(
+            f"{run_dir} has no {LEARNER_FILE}: the run is not finished, was run with keep_learner: false, or "
+            "was run by a version of CHIME that did not keep its learner; run its spec.json again with `chime run`"
+        )
+    try:
+        record = pickle.loads(path.read_bytes())
+        fmt = record["format"]
+    except Exception as exc:  # noqa: BLE001 - written atomically, so this is another file or another version
+        raise ChimeError(f"{path}: not a readable learner file ({type(exc).__name__}: {exc})") from None
+    if fmt != FORMAT:
+        raise ChimeError(f"{path}: written by another version of CHIME (format {fmt}, this version reads format "
+                         f"{FORMAT}); run its spec.json again with `chime run`")
+    return loads_learner(zlib.decompress(record["learner"]), spec, registry)
 
 
 def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:

@@ -6,7 +6,8 @@ The run folder holds ``spec.json`` (the resolved spec), ``metrics.jsonl``
 ``evaluation.jsonl`` and ``evaluation/iter_NNNNNN_<model>.pkl`` (testbench
 scores and one recorded episode per model, every ``evaluation.every``),
 ``checkpoint.pkl`` (every ``checkpoint_every`` iterations, removed when the
-run finishes), ``dataset.npz`` and ``summary.json``. Every file is written
+run finishes), ``dataset.npz``, ``learner.pkl`` (the finished learner, unless
+``keep_learner`` is false; ``chime retest`` scores it again) and ``summary.json``. Every file is written
 atomically or appended line by line, so an interrupted run never leaves a
 half-written file; ``summary.json`` appears last and marks the run finished.
 
@@ -39,11 +40,12 @@ from chime_core.experiment.checkpoint import (
     load_checkpoint,
     loads_learner,
     rewind_run_folder,
+    save_final_learner,
 )
 from chime_core.experiment.progress import ProgressLine
 from chime_core.registry import Registry
 
-__all__ = ["report_interval", "resume_run", "run_from_spec", "write_npz_atomic"]
+__all__ = ["one_blas_thread", "report_interval", "resume_run", "run_from_spec", "write_npz_atomic"]
 
 
 def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -103,7 +105,7 @@ class _Recorder:
 
 
 @contextmanager
-def _one_blas_thread() -> Iterator[None]:
+def one_blas_thread() -> Iterator[None]:
     """Run with single-threaded BLAS/OpenMP pools, as Dask workers do.
 
     A multithreaded BLAS sums in an order that depends on its thread count,
@@ -123,7 +125,7 @@ def _one_blas_thread() -> Iterator[None]:
 
 def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float) -> Path:
     """Run ``learner`` to the budget, recording, checkpointing; write the summary."""
-    with _one_blas_thread():
+    with one_blas_thread():
         return _run_to_budget(run_dir, spec, learner, registry, progress, spent_s)
 
 
@@ -152,6 +154,8 @@ def _run_to_budget(
     bar.close(learner.iteration, f"models: {len(learner.hierarchy)}")
 
     write_npz_atomic(run_dir / "dataset.npz", learner.dataset.state_dict())
+    if spec.keep_learner:
+        save_final_learner(run_dir, learner)
     summary = {
         "name": spec.name,
         "seed": spec.seed,

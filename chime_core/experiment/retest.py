@@ -1,0 +1,75 @@
+"""Score a finished run's learner again, on a testbench other than its own (``chime retest``).
+
+A test protocol is a choice of the study, not of learning: how many
+primitives a test may spend, whether the room resets in the middle of one,
+how many goals, from which seed. Since the testbench never touches the run
+(it executes on copies), the learner kept in ``learner.pkl`` can be scored
+under another protocol afterwards, and gives the numbers the run would have
+recorded with that protocol, without learning again.
+
+Only ``evaluation.*`` may change: anything else would describe another run.
+The record goes to ``retest/<name>.json`` in the run folder, written
+atomically, with the overrides and the resolved evaluation section beside it.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+from chime_core.errors import ChimeError
+from chime_core.experiment.atomic import write_json_atomic
+from chime_core.experiment.checkpoint import load_final_learner
+from chime_core.experiment.runner import one_blas_thread
+from chime_core.registry import Registry
+
+__all__ = ["RETEST_FOLDER", "check_testbench_overrides", "retest_run"]
+
+RETEST_FOLDER = "retest"
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def check_testbench_overrides(overrides: list[str]) -> None:
+    """Refuse any ``--set`` that is not under ``evaluation.``, by name."""
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        if key != "evaluation" and not key.startswith("evaluation."):
+            raise ChimeError(
+                f"retest changes only the testbench: {key!r} is not under 'evaluation.' (a change of "
+                "learning is another run: `chime run RUN_DIR/spec.json --set ...`)"
+            )
+
+
+def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict]:
+    """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it."""
+    from chime_core.spec import load_spec, resolved_spec_dict
+
+    run_dir = Path(run_dir)
+    if not _NAME.match(name):
+        raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
+    if not (run_dir / "spec.json").exists():
+        raise ChimeError(f"{run_dir} is not a run folder: it has no spec.json")
+    if not (run_dir / "summary.json").exists():
+        raise ChimeError(f"{run_dir} holds no finished run (no summary.json); finish it with `chime resume` first")
+    check_testbench_overrides(overrides)
+    spec = load_spec(run_dir / "spec.json", registry, overrides)
+    learner = load_final_learner(run_dir, spec, registry)
+    with one_blas_thread():  # as the run itself scored, so a retest with no override repeats its last record
+        record = _evaluate(learner, spec)
+    result = {
+        "name": name,
+        "run": run_dir.name,
+        "overrides": list(overrides),
+        "evaluation_spec": resolved_spec_dict(spec)["evaluation"],
+        "evaluation": record,
+    }
+    path = write_json_atomic(run_dir / RETEST_FOLDER / f"{name}.json", result)
+    return path, result
+
+
+def _evaluate(learner: Any, spec: Any) -> dict:
+    testbench = learner.build_testbench(spec)
+    current = learner.env.get_state() if testbench.start == "current" else None
+    record, _ = testbench.evaluate(learner.iteration, learner.hierarchy, learner.executor.planner, current)
+    return record

@@ -1,0 +1,94 @@
+"""``chime retest``: a finished run's learner, kept in ``learner.pkl``, scored again on a changed testbench."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from chime_core.cli import main
+from chime_core.experiment.checkpoint import LEARNER_FILE
+
+# The plain room with a small hierarchy interval: by iteration 300 it has models
+# whose tests really execute (robot and offsets), scored at 0, 150 and 300.
+TINY = """\
+name: tiny
+seed: 3
+iterations: 300
+environment: {type: room, preset: plain}
+learner:
+  hierarchy: {every: 20}
+evaluation: {every: 150, goals: 3}
+"""
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory, room_registry) -> Path:
+    folder = tmp_path_factory.mktemp("retest")
+    (folder / "tiny.yaml").write_text(TINY)
+    assert main(["run", str(folder / "tiny.yaml"), "-o", str(folder / "run"), "--no-progress"],
+                registry_factory=lambda: room_registry) == 0
+    return folder / "run"
+
+
+def _retest(registry, *args: str) -> int:
+    return main(["retest", *args], registry_factory=lambda: registry)
+
+
+def _last_evaluation(run: Path) -> dict:
+    return json.loads((run / "evaluation.jsonl").read_text().splitlines()[-1])
+
+
+def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, room_registry, capsys):
+    assert (finished / LEARNER_FILE).exists()
+    logs = {name: (finished / name).read_bytes() for name in ("evaluation.jsonl", "summary.json", "events.jsonl")}
+    assert _retest(room_registry, str(finished), "--name", "same") == 0
+    out = capsys.readouterr().out
+    result = json.loads((finished / "retest" / "same.json").read_text())
+    last = _last_evaluation(finished)
+    assert any(m["present"] and m["goals"] for m in last["models"].values()), "nothing was tested: proves little"
+    assert result["evaluation"] == last  # the kept learner is the one the run scored last, bit for bit
+    assert result["overrides"] == [] and result["run"] == "run"
+    assert "its own testbench" in out and "wrote" in out
+    assert {name: (finished / name).read_bytes() for name in logs} == logs  # the run's own records are untouched
+
+
+def test_a_retest_applies_the_changed_protocol(finished, room_registry):
+    assert _retest(room_registry, str(finished), "--name", "longer", "--set", "evaluation.goals=2",
+                   "--set", "evaluation.step_budget=4", "--set", "evaluation.environment={reset_every: 0}") == 0
+    result = json.loads((finished / "retest" / "longer.json").read_text())
+    assert result["evaluation_spec"]["goals"] == 2 and result["evaluation_spec"]["step_budget"] == 4
+    assert result["evaluation_spec"]["environment"] == {"reset_every": 0}
+    tested = [m for m in result["evaluation"]["models"].values() if m["present"]]
+    assert tested and all(m["goals"] == 2 for m in tested)
+    assert result["evaluation"]["iteration"] == 300
+
+
+def test_retest_refuses_what_would_not_be_the_same_run(finished, room_registry, tmp_path, capsys):
+    assert _retest(room_registry, str(finished), "--set", "learner.p_random=0.5") == 2
+    err = capsys.readouterr().err
+    assert "retest changes only the testbench: 'learner.p_random' is not under 'evaluation.'" in err
+    assert _retest(room_registry, str(finished), "--name", "../escape") == 2
+    assert "retest name '../escape'" in capsys.readouterr().err
+    assert _retest(room_registry, str(tmp_path)) == 2
+    assert "is not a run folder: it has no spec.json" in capsys.readouterr().err
+    (tmp_path / "spec.json").write_text((finished / "spec.json").read_text())
+    assert _retest(room_registry, str(tmp_path)) == 2
+    assert "holds no finished run (no summary.json)" in capsys.readouterr().err
+    (tmp_path / "summary.json").write_text((finished / "summary.json").read_text())
+    assert _retest(room_registry, str(tmp_path)) == 2
+    assert f"has no {LEARNER_FILE}" in capsys.readouterr().err
+    (tmp_path / LEARNER_FILE).write_bytes(b"not a pickle")
+    assert _retest(room_registry, str(tmp_path)) == 2
+    assert "not a readable learner file" in capsys.readouterr().err
+    assert not (tmp_path / "retest").exists()
+
+
+def test_keep_learner_false_keeps_no_learner(tmp_path, room_registry):
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(TINY.replace("iterations: 300", "iterations: 30\nkeep_learner: false"))
+    assert main(["run", str(spec), "-o", str(tmp_path / "run"), "--no-progress"],
+                registry_factory=lambda: room_registry) == 0
+    assert (tmp_path / "run" / "summary.json").exists()
+    assert not (tmp_path / "run" / LEARNER_FILE).exists()
