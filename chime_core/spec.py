@@ -238,7 +238,7 @@ def _built(registry: Registry) -> _Built:
         bool,
         Field(
             True,
-            description="Keep the finished run's learner in learner.pkl (about 10 MB for 5,000 iterations of the "
+            description="Keep the finished run's learner in learner.pkl (about 14 MB for 5,000 iterations of the "
             "paper room), so that `chime retest RUN_DIR` can score it on another testbench without learning again.",
         ),
     )

@@ -92,3 +92,13 @@ def test_keep_learner_false_keeps_no_learner(tmp_path, room_registry):
                 registry_factory=lambda: room_registry) == 0
     assert (tmp_path / "run" / "summary.json").exists()
     assert not (tmp_path / "run" / LEARNER_FILE).exists()
+
+
+def test_the_report_sets_the_retests_beside_the_runs_own_scores(finished, room_registry, tmp_path):
+    assert _retest(room_registry, str(finished), "--name", "goals2", "--set", "evaluation.goals=2") == 0
+    assert main(["report", str(finished), "-o", str(tmp_path / "report")], registry_factory=lambda: room_registry) == 0
+    summary = (tmp_path / "report" / "summary.md").read_text()
+    section = summary.split("## Retests of the final learner", 1)[1].split("\n## ", 1)[0]
+    assert "- `goals2`: `evaluation.goals=2`" in section
+    own = _last_evaluation(finished)["models"]["robot"]["competence"]
+    assert f"| robot | {own:.2f} |" in section

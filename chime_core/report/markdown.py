@@ -37,6 +37,29 @@ def _wall(seconds: float) -> str:
     return f"{seconds:.1f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
 
+def _retest_lines(run: RunFolder, order: list[str]) -> list[str]:
+    """The final learner's test scores under each ``chime retest`` protocol, beside the run's own."""
+    if not run.retests or not run.evaluations:
+        return []
+    own = run.evaluations[-1]["models"]
+    names = list(run.retests)
+    models = [m for m in order if m in own] + [m for m in own if m not in order]
+    lines = ["## Retests of the final learner", "",
+             "The same learner scored on other testbenches afterwards (`chime retest`):", ""]
+    lines += [f"- `{name}`: {' '.join(f'`{o}`' for o in run.retests[name].get('overrides', [])) or 'no change'}"
+              for name in names]
+    lines += ["", "| model | own testbench | " + " | ".join(f"`{n}`" for n in names) + " |",
+              "|---|---:|" + "---:|" * len(names)]
+
+    def cell(record: dict[str, Any]) -> str:
+        return f"{record['competence']:.2f}" if record.get("present") and "competence" in record else "—"
+
+    for model in models:
+        others = [cell(run.retests[n].get("evaluation", {}).get("models", {}).get(model, {})) for n in names]
+        lines.append(f"| {model} | {cell(own[model])} | " + " | ".join(others) + " |")
+    return lines + [""]
+
+
 def summary_markdown(run: RunFolder, order: list[str], truth_result: dict[str, Any] | None,
                      discovery: int | None, figures: dict[str, str], notes: list[str]) -> str:
     """The text of ``summary.md``. ``figures``: caption → file name inside the report folder."""
@@ -91,6 +114,7 @@ def summary_markdown(run: RunFolder, order: list[str], truth_result: dict[str, A
             lines += [f"Test cases cut short by the environment changing on its own (a periodic reset) "
                       f"before their step budget was spent: {listing}. They are scored where they got; "
                       "`evaluation.environment` can switch the reset off for the testbench.", ""]
+    lines += _retest_lines(run, order)
     lines += ["## Comparison with the ground truth", ""]
     if truth_result is None:
         lines += ["The environment does not declare a ground-truth hierarchy.", ""]

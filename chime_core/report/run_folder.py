@@ -35,6 +35,7 @@ class RunFolder:
     metrics: list[dict[str, Any]]
     events: list[dict[str, Any]]
     evaluations: list[dict[str, Any]] = field(default_factory=list)
+    retests: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> retest/<name>.json (chime retest)
 
     @property
     def name(self) -> str:
@@ -128,4 +129,5 @@ def load_run(run_dir: str | Path) -> RunFolder:
         metrics=_lines(path / "metrics.jsonl"),
         events=events,
         evaluations=_lines(path / "evaluation.jsonl"),
+        retests={p.stem: _json(p, "a retest record") for p in sorted((path / "retest").glob("*.json"))},
     )
