@@ -30,6 +30,7 @@ import argparse
 import time
 from pathlib import Path
 
+import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
 from chime_arm.environment import JOINT_LIMIT, hand_position

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
 from chime_interest.sagg_riac import SaggRiac

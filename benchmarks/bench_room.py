@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
 from chime_plugins_pymunk import RoomEnvironment, RoomParams

@@ -183,7 +183,8 @@ def test_a_test_budget_longer_than_the_reset_period_is_reported_or_given_room():
     if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
         pytest.skip("room environment not installed")
     base = {"seed": 3, "iterations": 400, "environment": {"type": "room", "reset_every": 10},
-            "learner": {"hierarchy": {"every": 50}}}
+            # a tolerance no pursuit meets, so every test case wants its whole budget
+            "learner": {"hierarchy": {"every": 50}, "execution": {"tolerance": 0.001}}}
     runs = {}
     for name, extra in (("cut", {}), ("free", {"environment": {"reset_every": 0}})):
         spec = validate_spec({**base, "evaluation": {"every": 400, "goals": 4, "step_budget": 20, **extra}}, reg)

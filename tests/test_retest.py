@@ -42,6 +42,7 @@ def _last_evaluation(run: Path) -> dict:
 
 def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, room_registry, capsys):
     assert (finished / LEARNER_FILE).exists()
+    assert json.loads((finished / "summary.json").read_text())["platform"]["numpy_simd"] == "portable"
     logs = {name: (finished / name).read_bytes() for name in ("evaluation.jsonl", "summary.json", "events.jsonl")}
     assert _retest(room_registry, str(finished), "--name", "same") == 0
     out = capsys.readouterr().out

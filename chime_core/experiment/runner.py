@@ -166,10 +166,21 @@ def _run_to_budget(
         "events": [e.as_dict() for e in learner.events],
         "hierarchy": learner.hierarchy.node_link(),
         "evaluation": learner.evaluations[-1] if learner.evaluations else None,
+        "platform": _platform(),
     }
     write_json_atomic(run_dir / "summary.json", summary)
     (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is finished: the summary replaces it
     return run_dir
+
+
+def _platform() -> dict[str, str]:
+    """What a run's numbers depend on beyond the spec: the interpreter, numpy and its SIMD code path."""
+    import platform
+
+    from chime_core.portable_simd import simd_mode
+
+    return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
+            "numpy_simd": simd_mode()}
 
 
 def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None, progress: bool = True) -> Path:
