@@ -173,10 +173,10 @@ def main() -> None:
     jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", f"environment.changes={changes}",
                                "evaluation.every=250", "evaluation.start=current"], str(out / f"adaptation-seed{s}"))
              for s in range(args.adaptation_seeds)]
-    for spec_path, overrides, _ in jobs:  # a bad --set fails here, with its message, not in a worker
+    for spec_path, overrides, folder in jobs:  # a bad --set fails here, with its message, not in a worker
         try:
             load_spec(spec_path, registry, overrides)
-            if args.retest and spec_path == SPECS["chime"]:
+            if args.retest and Path(folder).name.startswith("chime-"):  # what --retest will score again
                 check_testbench_overrides(args.retest_overrides)
                 load_spec(spec_path, registry, [*overrides, *args.retest_overrides])
         except ChimeError as exc:
