@@ -95,6 +95,12 @@ class EvaluationConfig(BaseModel):
         "{reset_every: 0} so that a step_budget longer than the room's reset period is not cut short by the "
         "reset. Checked against the environment's parameters; needs start: reset.",
     )
+    execution: dict[str, Any] = Field(
+        default_factory=dict,
+        description="Settings of learner.execution changed for the testbench only, e.g. {tolerance: 0.025, "
+        "context_budget: 12}: how closely and patiently a test pursues its goal, a choice of the test protocol "
+        "like step_budget (which has its own key). context_noise never applies to tests.",
+    )
 
 
 class RunSpec(BaseModel):
@@ -130,6 +136,13 @@ class RunSpec(BaseModel):
             return self.environment
         merged = {**self.environment.model_dump(), **self.evaluation.environment}
         return type(self.environment).model_validate(merged)
+
+    def test_execution(self) -> Any:
+        """``learner.execution`` with ``evaluation.execution`` applied (:func:`validate_spec` has checked it)."""
+        if not self.evaluation.execution:
+            return self.learner.execution
+        merged = {**self.learner.execution.model_dump(), **self.evaluation.execution}
+        return type(self.learner.execution).model_validate(merged)
 
     def run_folder(self) -> Path:
         """``output`` if given, else ``runs/<name>-seed<seed>``."""
@@ -471,6 +484,25 @@ def _describe(error: Mapping[str, Any], built: _Built, registry: Registry) -> tu
     return f"{path}: {error['msg']} (got {_short(value)}){where}", False
 
 
+def _test_execution_problems(spec: RunSpec) -> list[str]:
+    """What is wrong with ``evaluation.execution``, one line per problem (none: it is valid)."""
+    overrides, where = spec.evaluation.execution, "evaluation.execution"
+    own = {"step_budget": "evaluation.step_budget has it", "context_noise": "the testbench never explores"}
+    lines = [f"{where}.{key}: not a test setting ({why})" for key, why in own.items() if key in overrides]
+    rest = {k: v for k, v in overrides.items() if k not in own}
+    try:
+        type(spec.learner.execution).model_validate({**spec.learner.execution.model_dump(), **rest})
+    except ValidationError as exc:
+        valid = [k for k in type(spec.learner.execution).model_fields if k not in own]
+        for error in exc.errors():
+            key = ".".join(str(part) for part in error["loc"])
+            if error["type"] == "extra_forbidden":
+                lines.append(f"{where}.{key}: unknown key{did_you_mean(key, valid)}; valid keys: {', '.join(valid)}")
+            else:
+                lines.append(f"{where}.{key}: {error['msg']} (got {_short(error.get('input'))})")
+    return lines
+
+
 def _test_environment_problems(spec: RunSpec, registry: Registry) -> list[str]:
     """What is wrong with ``evaluation.environment``, one line per problem (none: it is valid)."""
     overrides = spec.evaluation.environment
@@ -517,7 +549,7 @@ def validate_spec(data: Mapping[str, Any], registry: Registry, source: str = "<s
     except ValidationError as exc:
         described = [_describe(error, built, registry) for error in exc.errors()]
     else:
-        problems = _test_environment_problems(spec, registry)
+        problems = _test_environment_problems(spec, registry) + _test_execution_problems(spec)
         if not problems:
             return spec
         described = [(line, False) for line in problems]

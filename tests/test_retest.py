@@ -66,6 +66,18 @@ def test_a_retest_applies_the_changed_protocol(finished, room_registry):
     assert result["evaluation"]["iteration"] == 300
 
 
+def test_a_retest_can_pursue_its_goals_differently(finished, room_registry):
+    robot = {}
+    for name, tolerance in (("strict", 0.0001), ("loose", 2.0)):
+        assert _retest(room_registry, str(finished), "--name", name, "--set",
+                       f"evaluation.execution={{tolerance: {tolerance}}}") == 0
+        result = json.loads((finished / "retest" / f"{name}.json").read_text())
+        assert result["evaluation_spec"]["execution"] == {"tolerance": tolerance}
+        robot[name] = result["evaluation"]["models"]["robot"]
+    assert robot["strict"]["reached"] == 0  # no pose is ever that close
+    assert robot["loose"]["reached"] == robot["loose"]["goals"] == 3  # every pose is within 2 of its goal
+
+
 def test_retest_refuses_what_would_not_be_the_same_run(finished, room_registry, tmp_path, capsys):
     assert _retest(room_registry, str(finished), "--set", "learner.p_random=0.5") == 2
     err = capsys.readouterr().err

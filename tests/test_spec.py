@@ -173,6 +173,14 @@ def test_unknown_type_suggests_and_lists_choices_with_their_distribution():
          "evaluation.environment.type: the testbench tests in the run's own environment ('line')"),
         ({"evaluation": {"environment": {"length": 2}, "start": "current"}},
          "evaluation.environment: needs evaluation.start: reset"),
+        ({"evaluation": {"execution": {"tolerence": 0.02}}},
+         "evaluation.execution.tolerence: unknown key (did you mean 'tolerance'?); valid keys: tolerance, "),
+        ({"evaluation": {"execution": {"tolerance": 0}}},
+         "evaluation.execution.tolerance: Input should be greater than 0 (got 0)"),
+        ({"evaluation": {"execution": {"step_budget": 20}}},
+         "evaluation.execution.step_budget: not a test setting (evaluation.step_budget has it)"),
+        ({"evaluation": {"execution": {"context_noise": 0.1}}},
+         "evaluation.execution.context_noise: not a test setting (the testbench never explores)"),
         ({"learner": {"hierarchy": {"policies": "all"}}},
          "learner.hierarchy.policies: Input should be 'controllable' or 'primitive' (got 'all')"),
         ({"learner": 5}, "learner: Input should be a valid dictionary or instance of LearnerConfig (got 5)"),
@@ -190,6 +198,15 @@ def test_evaluation_environment_changes_only_the_testbench_instance(fake_registr
     assert spec.environment.length == 1.0
     plain = validate_spec(MINIMAL, fake_registry)
     assert plain.test_environment() is plain.environment
+
+
+def test_evaluation_execution_changes_only_the_tests_execution(fake_registry):
+    spec = validate_spec({**MINIMAL, "learner": {"execution": {"context_budget": 5}},
+                          "evaluation": {"execution": {"tolerance": 0.02}}}, fake_registry)
+    assert spec.test_execution().tolerance == 0.02 and spec.test_execution().context_budget == 5
+    assert spec.learner.execution.tolerance == 0.05
+    plain = validate_spec(MINIMAL, fake_registry)
+    assert plain.test_execution() is plain.learner.execution
 
 
 def test_missing_required_fields(fake_registry):

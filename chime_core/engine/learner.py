@@ -73,14 +73,14 @@ class Learner:
         self.testbench: Testbench | None = self.build_testbench(spec) if spec.evaluation.every > 0 else None
 
     def build_testbench(self, spec: Any) -> Testbench:
-        """A testbench for this learner from ``spec``'s ``evaluation`` (and ``evaluation.environment``).
+        """A testbench for this learner from ``spec``'s ``evaluation`` (``.environment``, ``.execution`` too).
 
         The run's own comes from its spec; ``chime retest`` builds another from a changed one.
         """
         ev = spec.evaluation
         return Testbench(
             self.registry.build("environment", spec.environment.type, spec.test_environment()), self.layout,
-            self.competence, self.config.execution, goals=ev.goals, seed=ev.seed, outcomes=ev.models,
+            self.competence, spec.test_execution(), goals=ev.goals, seed=ev.seed, outcomes=ev.models,
             goal_radius=ev.goal_radius, step_budget=ev.step_budget, start=ev.start,
         )
 
