@@ -132,7 +132,7 @@ def main() -> None:
     for outcome in OUTCOMES:
         pairs = _scores(rows, outcome)
         if not pairs:
-            print(f"  {outcome}: no model in any run")
+            print(f"  {outcome}: scored under both protocols in no run")
             continue
         before, after = zip(*pairs)
         means[outcome] = (sum(before) / len(before), sum(after) / len(after))
