@@ -271,7 +271,8 @@ def _run_resume(args: argparse.Namespace, context: Context) -> int:
 
 
 def _configure_retest(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="folder of a finished run (with learner.pkl)")
+    parser.add_argument("run_dirs", metavar="RUN_DIR", type=Path, nargs="+",
+                        help="folder of a finished run (with learner.pkl); several, e.g. the runs of an ablation")
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="change the testbench, e.g. --set evaluation.step_budget=20 (repeatable; only evaluation.* keys)",
@@ -283,18 +284,19 @@ def _configure_retest(parser: argparse.ArgumentParser) -> None:
 def _run_retest(args: argparse.Namespace, context: Context) -> int:
     from chime_core.experiment.retest import retest_run
 
-    path, result = retest_run(args.run_dir, context.registry, args.overrides, args.name)
-    record = result["evaluation"]
-    print(f"{args.run_dir} at iteration {record['iteration']}, "
-          f"{' '.join(args.overrides) if args.overrides else 'its own testbench'}:")
-    for outcome, score in record["models"].items():
-        if not score["present"]:
-            print(f"  {outcome:<16s} no model")
-            continue
-        print(f"  {outcome:<16s} competence {score['competence']:.2f}  reached {score['reached']}/{score['goals']}"
-              + (f"  interrupted {score['interrupted']}" if score["interrupted"] else ""))
-    print(f"  {'mean':<16s} {record['mean']:.2f}")
-    print(f"wrote {path}")
+    for run_dir in args.run_dirs:
+        path, result = retest_run(run_dir, context.registry, args.overrides, args.name)
+        record = result["evaluation"]
+        print(f"{run_dir} at iteration {record['iteration']}, "
+              f"{' '.join(args.overrides) if args.overrides else 'its own testbench'}:")
+        for outcome, score in record["models"].items():
+            if not score["present"]:
+                print(f"  {outcome:<16s} no model")
+                continue
+            print(f"  {outcome:<16s} competence {score['competence']:.2f}  reached {score['reached']}/{score['goals']}"
+                  + (f"  interrupted {score['interrupted']}" if score["interrupted"] else ""))
+        print(f"  {'mean':<16s} {record['mean']:.2f}")
+        print(f"wrote {path}")
     return 0
 
 

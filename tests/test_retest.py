@@ -115,3 +115,15 @@ def test_the_report_sets_the_retests_beside_the_runs_own_scores(finished, room_r
     assert "- `goals2`: `evaluation.goals=2`" in section
     own = _last_evaluation(finished)["models"]["robot"]["competence"]
     assert f"| robot | {own:.2f} |" in section
+
+
+def test_one_command_retests_several_runs(finished, room_registry, tmp_path, capsys):
+    import shutil
+
+    other = tmp_path / "copy"
+    shutil.copytree(finished, other)
+    assert _retest(room_registry, str(finished), str(other), "--name", "both", "--set", "evaluation.goals=1") == 0
+    out = capsys.readouterr().out
+    for run in (finished, other):
+        assert json.loads((run / "retest" / "both.json").read_text())["evaluation_spec"]["goals"] == 1
+        assert f"wrote {run / 'retest' / 'both.json'}" in out
