@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import json
 import sys
 from pathlib import Path
 
@@ -57,10 +56,12 @@ def _retested(root: str, name: str) -> list[tuple[str, dict, dict]]:
     """(seed name, the run's own final scores, its retest ``name``'s) for every finished run of ``root``."""
     rows = []
     for run in _seed_folders(Path(root)):
-        retest = run / "retest" / f"{name}.json"
-        if (run / "summary.json").exists() and retest.exists():
-            rows.append((run.name.removeprefix("chime-"), _final(run)[0],
-                         json.loads(retest.read_text())["evaluation"]["models"]))
+        if not (run / "summary.json").exists():
+            continue
+        folder = load_run(run)
+        if name in folder.retests and folder.evaluations:
+            rows.append((run.name.removeprefix("chime-"), folder.evaluations[-1]["models"],
+                         folder.retests[name]["evaluation"]["models"]))
     return rows
 
 

@@ -210,8 +210,7 @@ def main() -> None:
     if args.retest:
         print(f"\nThe same CHIME learners retested as {args.retest!r} ({' '.join(args.retest_overrides) or 'no change'}):")
         for s in seeds:
-            record = json.loads((out / f"chime-seed{s}" / "retest" / f"{args.retest}.json").read_text())
-            models = record["evaluation"]["models"]
+            models = load_run(out / f"chime-seed{s}").retests[args.retest]["evaluation"]["models"]
             comp = "  ".join(f"{o} {models.get(o, {}).get('competence', 0.0):.2f}" for o in outcomes)
             print(f"  seed {s}: {comp}")
     print(f"\nSAGG-RIAC (flat: primitive policies only); a model counts as learned at testbench "

@@ -57,9 +57,10 @@ def pin_numpy_simd() -> None:
     if os.environ.get(NATIVE_VARIABLE) == "1" or NUMPY_VARIABLE in os.environ:
         return
     if "numpy" in sys.modules:
-        if simd_mode().startswith("native"):
+        mode = simd_mode()
+        if mode.startswith("native"):
             warnings.warn(
-                f"numpy was imported before chime_core with CPU-specific SIMD loops ({simd_mode()}); runs in this "
+                f"numpy was imported before chime_core with CPU-specific SIMD loops ({mode}); runs in this "
                 "process are identical only on machines with the same CPU features. Import chime_core first, or set "
                 f"{NATIVE_VARIABLE}=1 to accept it (docs/user-guide.md, Reproducibility).",
                 stacklevel=3,

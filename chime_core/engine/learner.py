@@ -144,12 +144,16 @@ class Learner:
         """Score the testbench now (on copies: the run is not changed); notify ``on_evaluation``."""
         if self.testbench is None:
             raise ValueError("evaluation is off (evaluation.every = 0)")
-        current = self.env.get_state() if self.testbench.start == "current" else None
-        record, episodes = self.testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner, current)
+        record, episodes = self.score(self.testbench)
         self.evaluations.append(record)
         if self.on_evaluation is not None:
             self.on_evaluation(record, episodes)
         return record
+
+    def score(self, testbench: Testbench) -> tuple[dict, list[Episode]]:
+        """``testbench``'s record and episodes for the hierarchy as it is now, recording nothing."""
+        current = self.env.get_state() if testbench.start == "current" else None
+        return testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner, current)
 
     def _maybe_evaluate(self) -> None:
         if self._next_evaluation is not None and self.iteration >= self._next_evaluation:

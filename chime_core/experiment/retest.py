@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
 
 from chime_core.errors import ChimeError
+from chime_core.experiment.ablation import NAME_PATTERN
 from chime_core.experiment.atomic import write_json_atomic
 from chime_core.experiment.checkpoint import load_final_learner
 from chime_core.experiment.runner import one_blas_thread
@@ -27,7 +27,6 @@ from chime_core.registry import Registry
 __all__ = ["RETEST_FOLDER", "check_testbench_overrides", "retest_run"]
 
 RETEST_FOLDER = "retest"
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 def check_testbench_overrides(overrides: list[str]) -> None:
@@ -46,7 +45,7 @@ def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: st
     from chime_core.spec import load_spec, resolved_spec_dict
 
     run_dir = Path(run_dir)
-    if not _NAME.match(name):
+    if not re.match(NAME_PATTERN, name):
         raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
     if not (run_dir / "spec.json").exists():
         raise ChimeError(f"{run_dir} is not a run folder: it has no spec.json")
@@ -56,7 +55,7 @@ def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: st
     spec = load_spec(run_dir / "spec.json", registry, overrides)
     learner = load_final_learner(run_dir, spec, registry)
     with one_blas_thread():  # as the run itself scored, so a retest with no override repeats its last record
-        record = _evaluate(learner, spec)
+        record, _ = learner.score(learner.build_testbench(spec))
     result = {
         "name": name,
         "run": run_dir.name,
@@ -66,10 +65,3 @@ def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: st
     }
     path = write_json_atomic(run_dir / RETEST_FOLDER / f"{name}.json", result)
     return path, result
-
-
-def _evaluate(learner: Any, spec: Any) -> dict:
-    testbench = learner.build_testbench(spec)
-    current = learner.env.get_state() if testbench.start == "current" else None
-    record, _ = testbench.evaluate(learner.iteration, learner.hierarchy, learner.executor.planner, current)
-    return record
