@@ -848,7 +848,10 @@ def check_competence(
     noise, and for white noise seen through its own last value (the
     context-only baseline, DESIGN §5); at least ``control_min`` for a linear
     function of the features; identical for equally seeded generators and
-    for a pickled copy; zero-column contexts accepted.
+    for a pickled copy; zero-column contexts accepted. ``data_skill`` on the
+    same cases: at most ``noise_tol`` for what nothing predicts, at least
+    ``control_min`` for the linear function and for the white noise seen
+    through its last value (no baseline is subtracted), repeatable.
     """
     c = "check_competence"
     _require(
@@ -920,6 +923,27 @@ def _check_data_competence(c, measure, n, seed, noise_tol, control_min) -> None:
             )
         _require(run(measure) == value, c, f"{what} differs between two equally seeded calls; use only the rng passed in")
         _require(run(clone) == value, c, f"{what} differs for a pickled copy of the measure")
+    for label, (outcomes, contexts) in cases.items():
+        _check_data_skill(c, measure, clone, label, outcomes, features, contexts, seed, noise_tol, control_min)
+
+
+def _check_data_skill(c, measure, clone, label, outcomes, features, contexts, seed, noise_tol, control_min) -> None:
+    """``data_skill``: no baseline, so the contexts' own share of the prediction counts."""
+    what = f"data_skill(outcomes {outcomes.shape}, features {features.shape}, contexts {contexts.shape}) [{label}]"
+
+    def run(m: CompetenceMeasure) -> float:
+        value = _call(c, what, m.data_skill, _readonly(outcomes), _readonly(features), _readonly(contexts),
+                      np.random.default_rng(seed))
+        return _check_scalar(c, what, value, -1.0, 1.0)
+
+    value = run(measure)
+    if label in ("a linear function of the features", "white noise seen through its own last value"):
+        _require(value >= control_min, c, f"{what} is {value:.3g}; an outcome the features and contexts predict "
+                 f"must score >= {control_min:g} (data_skill subtracts no context-only baseline)")
+    else:
+        _require(value <= noise_tol, c, f"{what} is {value:.3g}; an outcome nothing predicts must score <= {noise_tol:g}")
+    _require(run(measure) == value, c, f"{what} differs between two equally seeded calls; use only the rng passed in")
+    _require(run(clone) == value, c, f"{what} differs for a pickled copy of the measure")
 
 
 # --------------------------------------------------------------------------- registry components

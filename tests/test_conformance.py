@@ -526,6 +526,13 @@ class BlindCompetence(KnnCompetence):
         return 0.0
 
 
+class SkillWithBaseline(KnnCompetence):
+    """data_skill that still subtracts the context-only baseline: it would keep stand-in contexts."""
+
+    def data_skill(self, outcomes, features, contexts, rng):
+        return self.data_competence(outcomes, features, contexts, rng)
+
+
 @pytest.mark.parametrize(
     "measure, message",
     [
@@ -534,6 +541,8 @@ class BlindCompetence(KnnCompetence):
         (ExpCompetence(), r"not moving is 0\.368; the contract says 0 is 'no better than not moving'"),
         (SignedCompetence(), r"\[overshoot\] returned -3, outside \[0, 1\]"),
         (BlindCompetence(), r"\[a linear function of the features\] is 0; a controllable outcome must score >= 0\.3"),
+        (SkillWithBaseline(), r"data_skill\(.*\[white noise seen through its own last value\] is -?0\.\d+; an outcome "
+                              r"the features and contexts predict must score >= 0\.3"),
     ],
 )
 def test_check_competence_catches(measure, message):

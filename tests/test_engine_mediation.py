@@ -141,8 +141,9 @@ def test_a_context_tried_in_place_of_the_defaults_keeps_the_policy_value():
     assert set(default.contexts) == {ContextRef("reward"), ContextRef("object2")}
     tried = []
 
-    def evaluate(structure, dataset):
-        tried.append(structure)
+    def evaluate(structure, dataset, baseline=True, **_):
+        if not baseline:  # the contexts are chosen by skill()
+            tried.append(structure)
         return 1.0, 3000, 100
 
     updater.evaluate = evaluate
@@ -230,7 +231,7 @@ def test_creation_sent_back_from_a_proxy_takes_the_candidate_that_screens_the_re
     hierarchy.gains = {"robot": 0.9, "object2": 0.5, "offset": 0.5}
     gains = {"offset": 0.45, "robot": 0.29, "object2": 0.36}
 
-    def evaluate(structure, dataset, permute_policy=False, trial=0):
+    def evaluate(structure, dataset, permute_policy=False, trial=0, **_):
         return (0.0 if permute_policy else gains.get(structure.policy, -1.0)), 3000, 100
 
     updater.evaluate = evaluate

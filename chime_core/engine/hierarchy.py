@@ -159,11 +159,14 @@ class HierarchyUpdater:
         permute: int | None = None,
         permute_policy: bool = False,
         trial: int = 0,
+        baseline: bool = True,
     ) -> tuple[float, int, int]:
         """(gain, rows used, rows where the outcome changed) of a structure, from D alone.
 
         ``permute`` shuffles context feature number ``permute``, ``permute_policy``
         the policy column: the nulls that tell a real gain from a lucky one.
+        ``baseline=False`` scores the skill of policy and contexts together,
+        with no context-only baseline: see :meth:`skill`.
         """
         rows = model_rows(structure, dataset)
         if len(rows) < 10:
@@ -185,8 +188,22 @@ class HierarchyUpdater:
             contexts[:, start:stop] = contexts[shuffle_rng.permutation(len(rows)), start:stop]
         if permute_policy:
             policies = policies[shuffle_rng.permutation(len(rows))]
-        gain = self.competence.data_competence(outcomes, policies, contexts, rng)
-        return float(gain), len(rows), n_events
+        judge = self.competence.data_competence if baseline else self.competence.data_skill
+        return float(judge(outcomes, policies, contexts, rng)), len(rows), n_events
+
+    def skill(self, structure: ModelStructure, dataset: Dataset, permute: int | None = None) -> float:
+        """How well policy and contexts together predict the outcome: the judge of a model's contexts.
+
+        The gain over the context-only baseline asks whether the *policy*
+        matters, and so judges creation and policy swaps. Between contexts it
+        favours the wrong one: the context that tells most about the outcome
+        also predicts most of it alone, and that baseline is subtracted. On
+        seed 29's final data ``object2 <- robot[0,1] | object2_offset``
+        predicts the push with skill 0.92 (baseline 0.46, gain 0.46), the
+        stand-in ``| object1_offset[0], obstacle`` with 0.53 (baseline 0.04,
+        gain 0.50); the gain kept the stand-in, which pushes at 0.10.
+        """
+        return self.evaluate(structure, dataset, permute=permute, baseline=False)[0]
 
     @contextmanager
     def _decision(self):
@@ -324,7 +341,7 @@ class HierarchyUpdater:
                 if self.accepts(gain, n_rows, n_events):
                     scored.append((structure, gain, n_rows))
         if scored:
-            scored += self._with_best_context(scored, dataset, hierarchy)
+            scored = self._with_best_context(scored, dataset, hierarchy)
         best = self._without_proxies(self._parsimonious(scored, dataset, hierarchy), scored, dataset, hierarchy)
         if best is not None:
             best = self._direct_instead(best, features, dataset, hierarchy) or best
@@ -343,25 +360,26 @@ class HierarchyUpdater:
         return best
 
     def _with_best_context(self, scored, dataset: Dataset, hierarchy: Hierarchy, top: int = 5):
-        """The best candidate of each of the few best policy spaces, with the one extra context
-        space that helps it most.
+        """``scored`` with the best candidate of each of the few best policy spaces given the one
+        extra context space that helps it most, in its place.
 
         Which policy explains an outcome best depends on what the model looks
         at: with absolute positions as context the robot's motion predicts a
         push poorly, with the object's offset from the robot it predicts it
         well. Judging policies on their best single context, not only on the
         default one, keeps a proxy from winning by the choice of context.
-        In place of the defaults, a model that sees its policy space's value
-        keeps that one: ``r_spots <- object1`` with the other object's offset
-        alone cannot tell where object 1 lies, nor act from it.
+        The context is chosen by :meth:`skill`, the policies are then compared
+        by their gains. In place of the defaults, a model that sees its policy
+        space's value keeps that one: ``r_spots <- object1`` with the other
+        object's offset alone cannot tell where object 1 lies, nor act from it.
         """
         refs = [ContextRef(name) for name in self.stateful_observables(dataset)]
-        extra = []
         per_policy: dict[str, tuple] = {}
         for cand in sorted(scored, key=lambda c: -c[1]):
             per_policy.setdefault(cand[0].policy, cand)  # the best way to use each policy space
-        for structure, gain, _ in list(per_policy.values())[:top]:
-            best = None
+        chosen: dict[ModelStructure, tuple] = {}
+        for structure, _, _ in list(per_policy.values())[:top]:
+            best, needed = None, self.skill(structure, dataset) + self.config.epsilon
             kept = structure.fixed_contexts
             for ref in refs:
                 if ref in structure.contexts:
@@ -371,12 +389,14 @@ class HierarchyUpdater:
                                            structure.with_contexts((*kept, ref)))):
                     if not hierarchy.acyclic_with(cand):
                         continue
-                    g, n_rows, n_events = self.evaluate(cand, dataset)
-                    if g > gain + self.config.epsilon and self.accepts(g, n_rows, n_events) and (best is None or g > best[1]):
-                        best = (cand, g, n_rows)
+                    skill = self.skill(cand, dataset)
+                    if skill > needed and (best is None or skill > best[0]):
+                        g, n_rows, n_events = self.evaluate(cand, dataset)
+                        if self.accepts(g, n_rows, n_events):
+                            best = (skill, (cand, g, n_rows))
             if best is not None:
-                extra.append(best)
-        return extra
+                chosen[structure] = best[1]
+        return [chosen.get(c[0], c) for c in scored]
 
     def is_proxy(self, policy: ModelStructure, other: ModelStructure, dataset: Dataset) -> bool:
         """Does ``policy``'s feature merely restate ``other``'s where the outcome moves?
@@ -642,7 +662,8 @@ class HierarchyUpdater:
         return None
 
     def _widened(self, current: ModelStructure, base: float, dataset: Dataset):
-        """Some dimensions of a context space give way to the whole space when it does about as well.
+        """Some dimensions of a context space give way to the whole space when it does about as well
+        (``base``: the current model's :meth:`skill`).
 
         Once one coordinate of the object's offset is in, the whole offset
         (where to stand to push) overlaps it and could never be added; a push
@@ -652,9 +673,9 @@ class HierarchyUpdater:
         for space in sorted({c.space for c in current.contexts if c.dims is not None}):
             kept = tuple(c for c in current.contexts if c.space != space)
             cand = current.with_contexts((*kept, ContextRef(space)))
-            gain, _, _ = self.evaluate(cand, dataset)
-            if gain >= base - self.config.epsilon / 2 and (best is None or gain > best[1]):
-                best = (cand, gain, "add_context")
+            skill = self.skill(cand, dataset)
+            if skill >= base - self.config.epsilon / 2 and (best is None or skill > best[1]):
+                best = (cand, skill, "add_context")
         return best
 
     def _replaced(self, current: ModelStructure, base: float, dataset: Dataset, hierarchy: Hierarchy,
@@ -665,7 +686,8 @@ class HierarchyUpdater:
         stands in for the right one (object 1 pushed with ``object2_offset[1]``
         and the nearest pillar, test pushes 0.07): adding the right one as a
         third context does not pay, as the neighbour search grows a dimension,
-        and removing the wrong one alone loses. Replacing it must win by ε.
+        and removing the wrong one alone loses. Replacing it must win by ε of
+        :meth:`skill` (``base``: the current model's).
         """
         best = None
         for space in spaces:
@@ -676,9 +698,9 @@ class HierarchyUpdater:
                 cand = current.with_contexts((*kept, ContextRef(space)))
                 if not hierarchy.acyclic_with(cand):
                     continue
-                gain, _, _ = self.evaluate(cand, dataset)
-                if gain > base + self.config.epsilon and (best is None or gain > best[1]):
-                    best = (cand, gain, "replace_context")
+                skill = self.skill(cand, dataset)
+                if skill > base + self.config.epsilon and (best is None or skill > best[1]):
+                    best = (cand, skill, "replace_context")
         return best
 
     def _deeper_margin(self, base: float) -> float:
@@ -697,27 +719,31 @@ class HierarchyUpdater:
                 return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
                                     current.label, base, n_rows)]
         eps = self.config.epsilon
-        best = self._as_change(current, base, dataset) or self._widened(current, base, dataset)
+        best = self._as_change(current, base, dataset)
+        # Contexts are judged by the skill of the whole model, policies by the gain (see skill()).
+        own_skill = self.skill(current, dataset) if best is None else None
+        if best is None:
+            best = self._widened(current, own_skill, dataset)
 
         if best is None and len(current.contexts) < self.config.max_context_spaces + 1:
             # Whole spaces first; single dimensions only of the two whole spaces that helped most
             # (a dimension rarely helps when its whole space does not): ~16 evaluations, not ~30.
             candidates = self._context_candidates(current, dataset)
-            whole_gain: dict[str, float] = {}  # gain with each whole space added
+            whole_gain: dict[str, float] = {}  # skill with each whole space added
 
             def try_adding(ref: ContextRef) -> float | None:
                 nonlocal best
                 cand = current.with_contexts((*current.contexts, ref))
                 if not hierarchy.acyclic_with(cand):
                     return None
-                gain, _, _ = self.evaluate(cand, dataset)
+                skill = self.skill(cand, dataset)
                 # One dimension must beat its whole space by epsilon too: on a few hundred events
-                # the k-NN gain favours fewer dimensions by chance, and a push model that sees one
+                # a k-NN score favours fewer dimensions by chance, and a push model that sees one
                 # coordinate of the object's offset does not know where to stand (test pushes 0.1).
-                needed = max(base, whole_gain.get(ref.space, -np.inf) if ref.dims is not None else -np.inf) + eps
-                if gain > needed and (best is None or gain > best[1]):
-                    best = (cand, gain, "add_context")
-                return gain
+                needed = max(own_skill, whole_gain.get(ref.space, -np.inf) if ref.dims is not None else -np.inf) + eps
+                if skill > needed and (best is None or skill > best[1]):
+                    best = (cand, skill, "add_context")
+                return skill
 
             for ref in candidates:
                 if ref.dims is None and (gain := try_adding(ref)) is not None:
@@ -728,10 +754,11 @@ class HierarchyUpdater:
                 if ref.dims is not None and ref.space in promising:
                     try_adding(ref)
             if best is None:
-                best = self._replaced(current, base, dataset, hierarchy, top_whole)
+                best = self._replaced(current, base=own_skill, dataset=dataset, hierarchy=hierarchy,
+                                      spaces=top_whole)
             if best is not None:
                 cand = best[0]
-                null, _, _ = self.evaluate(cand, dataset, permute=cand.contexts.index(next(
+                null = self.skill(cand, dataset, permute=cand.contexts.index(next(
                     c for c in cand.contexts if c not in current.contexts)))
                 if best[1] - null <= eps:
                     best = None
@@ -740,9 +767,9 @@ class HierarchyUpdater:
                 if ref in current.fixed_contexts:
                     continue
                 cand = current.with_contexts(tuple(c for c in current.contexts if c != ref))
-                gain, _, _ = self.evaluate(cand, dataset)
-                if gain >= base - eps / 2 and (best is None or gain > best[1]):
-                    best = (cand, gain, "remove_context")
+                skill = self.skill(cand, dataset)
+                if skill >= own_skill - eps / 2 and (best is None or skill > best[1]):
+                    best = (cand, skill, "remove_context")
         if best is None and self.config.policies == "controllable":
             same_context: dict[ModelStructure, float] = {}
             # The spaces below the current policy that it screens off (the robot, for the object
@@ -808,5 +835,10 @@ class HierarchyUpdater:
             self._unsettled.discard(outcome)
             self._settled_at[outcome] = (len(dataset), self.changes_of(outcome, dataset))
             return []
-        cand, gain, action = best
-        return [self._adopt(iteration, hierarchy, build, outcome, cand, gain, action, current.label, base, n_rows)]
+        cand, score, action = best
+        if action in ("swap_policy", "predict_change"):
+            return [self._adopt(iteration, hierarchy, build, outcome, cand, score, action, current.label, base, n_rows)]
+        # A context change is logged with the skills that decided it; H keeps the new model's gain.
+        event = self._adopt(iteration, hierarchy, build, outcome, cand, score, action, current.label, own_skill, n_rows)
+        hierarchy.gains[outcome] = self.evaluate(cand, dataset)[0]
+        return [event]

@@ -9,6 +9,11 @@ Two questions, both in normalised units (see ``inverse_model``):
   can the outcome be predicted from the candidate features? Drives the
   hierarchy update (paper Algorithm 1). The baseline is what stops a
   constant or white-noise observable from looking controllable (DESIGN §5).
+* :meth:`CompetenceMeasure.data_skill` — how well features and contexts
+  together predict the outcomes, with no baseline. Judges a model's
+  contexts: the context that tells most about a push also predicts much of
+  it alone, and the gain would subtract exactly that. Optional: the default
+  scores the contexts as features through ``data_competence``.
 """
 
 from __future__ import annotations
@@ -45,3 +50,20 @@ class CompetenceMeasure(ABC):
         in [-1, 1]; near 0 or below means "no control". ``contexts`` may have
         zero columns. Must be deterministic given ``rng``.
         """
+
+    def data_skill(
+        self,
+        outcomes: np.ndarray,
+        features: np.ndarray,
+        contexts: np.ndarray,
+        rng: np.random.Generator,
+    ) -> float:
+        """Skill in [-1, 1] of predicting ``outcomes`` from ``features`` and ``contexts`` together.
+
+        No baseline is subtracted. The default treats the contexts as more
+        features; override it when your measure weighs the two apart. Must be
+        deterministic given ``rng``.
+        """
+        features = np.asarray(features, dtype=float).reshape(len(outcomes), -1)
+        contexts = np.asarray(contexts, dtype=float).reshape(len(outcomes), -1)
+        return self.data_competence(outcomes, np.hstack([features, contexts]), contexts[:, :0], rng)

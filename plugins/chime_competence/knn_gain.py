@@ -80,6 +80,19 @@ class KnnGain(CompetenceMeasure):
         contexts: np.ndarray,
         rng: np.random.Generator,
     ) -> float:
+        return self._skills(outcomes, features, contexts, rng, baseline=True)
+
+    def data_skill(
+        self,
+        outcomes: np.ndarray,
+        features: np.ndarray,
+        contexts: np.ndarray,
+        rng: np.random.Generator,
+    ) -> float:
+        """The skill of features + contexts alone, at the best feature weight (no baseline)."""
+        return self._skills(outcomes, features, contexts, rng, baseline=False)
+
+    def _skills(self, outcomes, features, contexts, rng, baseline: bool) -> float:
         Y = as_columns("outcomes", outcomes)
         F = as_columns("features", features, Y.shape[0])
         C = as_columns("contexts", contexts, Y.shape[0])
@@ -100,5 +113,7 @@ class KnnGain(CompetenceMeasure):
             knn_skill(X, Y, k, rng, jitter, np.concatenate([np.full(F.shape[1], s), np.ones(C.shape[1])]))
             for s in scales
         )
-        baseline = knn_skill(C, Y, k, rng, jitter) if C.shape[1] else 0.0
-        return float(np.clip(full - max(0.0, baseline), -1.0, 1.0))
+        if not baseline:
+            return float(np.clip(full, -1.0, 1.0))
+        context_only = knn_skill(C, Y, k, rng, jitter) if C.shape[1] else 0.0
+        return float(np.clip(full - max(0.0, context_only), -1.0, 1.0))
