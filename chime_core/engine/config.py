@@ -23,7 +23,8 @@ class HierarchyConfig(_Frozen):
     enabled: bool = Field(True, description="Run the adaptive hierarchy update at all.")
     every: int = Field(50, ge=1, description="Iterations between two hierarchy updates.")
     beta: float = Field(0.05, ge=0.0, le=1.0, description="Minimal competence gain to create a model.")
-    epsilon: float = Field(0.02, ge=0.0, le=1.0, description="Minimal gain to add or remove a feature space.")
+    epsilon: float = Field(0.02, ge=0.0, le=1.0, description="Minimal improvement to add or replace a context (in skill) or swap a policy (in gain); "
+        "removing a context may cost up to half of it.")
     policies: Literal["controllable", "primitive"] = Field(
         "controllable",
         description="Which spaces may serve as policies: 'controllable' (primitive or already a model's "

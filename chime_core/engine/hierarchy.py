@@ -6,11 +6,15 @@ Every ``every`` iterations the updater
    policy beats the context-only baseline by at least β (after a cheap
    distance-correlation screen, DESIGN §9);
 2. *refines* one existing model (round robin): adds the context feature
-   that improves its competence by more than ε (and beats a permutation null,
+   that improves its skill by more than ε (and beats a permutation null,
    so that picking the best of many options does not pick noise), or else
    replaces a context by a better one by more than ε, removes a
    context whose loss costs less than ε/2 (the hysteresis band that stops
    flapping), or swaps its policy for a controllable one better by ε.
+
+Two judges: the *gain* over the context-only baseline decides whether a
+policy controls an outcome (creation, swaps); the *skill* of policy and
+contexts together decides what the model looks at (:meth:`HierarchyUpdater.skill`).
 
 Policies come only from controllable spaces — primitive, or already some
 model's outcome — so the hierarchy grows bottom-up, and every change keeps
@@ -48,6 +52,8 @@ class HierarchyEvent:
     outcome: str
     model: str
     previous: str | None
+    # The score that decided it, and the previous model's: the gain over the context-only baseline for
+    # create, swap_policy and predict_change, the skill of the whole model for context changes.
     gain: float
     previous_gain: float | None
     samples: int
