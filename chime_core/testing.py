@@ -903,15 +903,7 @@ def _check_data_competence(c, measure, n, seed, noise_tol, control_min) -> None:
         "a linear function of the features": (features @ a.T + 0.01 * data_rng.standard_normal((n, 2)), none),
     }
     clone = _roundtrip(c, "the competence measure", measure)
-    for label, (outcomes, contexts) in cases.items():
-        what = f"data_competence(outcomes {outcomes.shape}, features {features.shape}, contexts {contexts.shape}) [{label}]"
-
-        def run(m: CompetenceMeasure) -> float:
-            value = _call(c, what, m.data_competence, _readonly(outcomes), _readonly(features), _readonly(contexts),
-                          np.random.default_rng(seed))
-            return _check_scalar(c, what, value, -1.0, 1.0)
-
-        value = run(measure)
+    for label, what, value in _data_scores(c, "data_competence", measure, clone, features, cases, seed):
         if label == "a linear function of the features":
             _require(value >= control_min, c, f"{what} is {value:.3g}; a controllable outcome must score >= {control_min:g}")
         else:
@@ -921,29 +913,31 @@ def _check_data_competence(c, measure, n, seed, noise_tol, control_min) -> None:
                 f"{what} is {value:.3g}; an uncontrollable outcome must score <= {noise_tol:g} (compare with the "
                 "context-only baseline: skill(features + context) - max(0, skill(context)))",
             )
+    # data_skill subtracts no baseline, so the contexts' own share of the prediction counts
+    predicted = ("a linear function of the features", "white noise seen through its own last value")
+    for label, what, value in _data_scores(c, "data_skill", measure, clone, features, cases, seed):
+        if label in predicted:
+            _require(value >= control_min, c, f"{what} is {value:.3g}; an outcome the features and contexts predict "
+                     f"must score >= {control_min:g} (data_skill subtracts no context-only baseline)")
+        else:
+            _require(value <= noise_tol, c, f"{what} is {value:.3g}; an outcome nothing predicts must score <= {noise_tol:g}")
+
+
+def _data_scores(c, name, measure, clone, features, cases, seed):
+    """(label, call description, value in [-1, 1]) of method ``name`` on each case; once the caller has
+    judged the value, the same call is checked to repeat, also on a pickled copy."""
+    for label, (outcomes, contexts) in cases.items():
+        what = f"{name}(outcomes {outcomes.shape}, features {features.shape}, contexts {contexts.shape}) [{label}]"
+
+        def run(m: CompetenceMeasure) -> float:
+            value = _call(c, what, getattr(m, name), _readonly(outcomes), _readonly(features), _readonly(contexts),
+                          np.random.default_rng(seed))
+            return _check_scalar(c, what, value, -1.0, 1.0)
+
+        value = run(measure)
+        yield label, what, value
         _require(run(measure) == value, c, f"{what} differs between two equally seeded calls; use only the rng passed in")
         _require(run(clone) == value, c, f"{what} differs for a pickled copy of the measure")
-    for label, (outcomes, contexts) in cases.items():
-        _check_data_skill(c, measure, clone, label, outcomes, features, contexts, seed, noise_tol, control_min)
-
-
-def _check_data_skill(c, measure, clone, label, outcomes, features, contexts, seed, noise_tol, control_min) -> None:
-    """``data_skill``: no baseline, so the contexts' own share of the prediction counts."""
-    what = f"data_skill(outcomes {outcomes.shape}, features {features.shape}, contexts {contexts.shape}) [{label}]"
-
-    def run(m: CompetenceMeasure) -> float:
-        value = _call(c, what, m.data_skill, _readonly(outcomes), _readonly(features), _readonly(contexts),
-                      np.random.default_rng(seed))
-        return _check_scalar(c, what, value, -1.0, 1.0)
-
-    value = run(measure)
-    if label in ("a linear function of the features", "white noise seen through its own last value"):
-        _require(value >= control_min, c, f"{what} is {value:.3g}; an outcome the features and contexts predict "
-                 f"must score >= {control_min:g} (data_skill subtracts no context-only baseline)")
-    else:
-        _require(value <= noise_tol, c, f"{what} is {value:.3g}; an outcome nothing predicts must score <= {noise_tol:g}")
-    _require(run(measure) == value, c, f"{what} differs between two equally seeded calls; use only the rng passed in")
-    _require(run(clone) == value, c, f"{what} differs for a pickled copy of the measure")
 
 
 # --------------------------------------------------------------------------- registry components

@@ -727,8 +727,9 @@ class HierarchyUpdater:
         eps = self.config.epsilon
         best = self._as_change(current, base, dataset)
         # Contexts are judged by the skill of the whole model, policies by the gain (see skill()).
-        own_skill = self.skill(current, dataset) if best is None else None
+        own_skill = None
         if best is None:
+            own_skill = self.skill(current, dataset)
             best = self._widened(current, own_skill, dataset)
 
         if best is None and len(current.contexts) < self.config.max_context_spaces + 1:

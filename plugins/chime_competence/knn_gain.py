@@ -80,7 +80,7 @@ class KnnGain(CompetenceMeasure):
         contexts: np.ndarray,
         rng: np.random.Generator,
     ) -> float:
-        return self._skills(outcomes, features, contexts, rng, baseline=True)
+        return self._score(outcomes, features, contexts, rng, baseline=True)
 
     def data_skill(
         self,
@@ -90,9 +90,10 @@ class KnnGain(CompetenceMeasure):
         rng: np.random.Generator,
     ) -> float:
         """The skill of features + contexts alone, at the best feature weight (no baseline)."""
-        return self._skills(outcomes, features, contexts, rng, baseline=False)
+        return self._score(outcomes, features, contexts, rng, baseline=False)
 
-    def _skills(self, outcomes, features, contexts, rng, baseline: bool) -> float:
+    def _score(self, outcomes, features, contexts, rng, baseline: bool) -> float:
+        """The k-NN skill of features + contexts at the best feature weight, less the contexts' own if ``baseline``."""
         Y = as_columns("outcomes", outcomes)
         F = as_columns("features", features, Y.shape[0])
         C = as_columns("contexts", contexts, Y.shape[0])
