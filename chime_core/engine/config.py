@@ -35,7 +35,11 @@ class HierarchyConfig(_Frozen):
     evaluation_samples: int = Field(2000, ge=50, description="Iterations used to evaluate a candidate.")
     min_events: int = Field(20, ge=1, description="Minimal iterations where the outcome changed.")
     min_samples: int = Field(
-        50, ge=10, description="Minimal examples before a candidate is judged (chance k-NN gains are large on fewer)."
+        30,
+        ge=10,
+        description="Minimal examples before a candidate is judged (chance k-NN gains are large on fewer; "
+        "chance_scale/sqrt(N) and the policy-shuffle null guard from there on). 30, not 50: the wheels are "
+        "one primitive space in ten, so 50 wheel rows took ~550 babbling iterations.",
     )
     chance_scale: float = Field(
         4.5,

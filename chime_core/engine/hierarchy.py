@@ -134,7 +134,8 @@ class HierarchyUpdater:
         self._settled_at: dict[str, tuple[int, int]] = {}
         self._changes: dict[str, tuple[int, int]] = {}  # per outcome: (rows counted, rows where it changed)
         self._judged_at: dict[str, int] = {}  # rows of D when a model was last refined
-        self._tried_at: dict[str, int] = {}  # rows of D when creating a model for an outcome last failed
+        # (rows of D, rows where the outcome had changed) when creating a model for it last failed
+        self._tried_at: dict[str, tuple[int, int]] = {}
         self._moved: np.ndarray | None = None  # per observable column: has it ever changed?
         # Verdicts that depend on D alone, asked many times per update: kept while D keeps its length.
         self._memo_key: tuple[int, int] | None = None  # (which D, its length) the verdicts are about
@@ -324,17 +325,32 @@ class HierarchyUpdater:
                     passing.setdefault(outcome, []).append(feature)
         events = []
         for outcome, features in sorted(passing.items()):
-            if len(dataset) < 1.1 * self._tried_at.get(outcome, 0) + 50:
-                continue  # it failed on almost the same data: wait for 10 % more
+            if not self._new_evidence(outcome, dataset):
+                continue
             with self._decision():
                 best = self._best_creation(outcome, features, dataset, hierarchy)
             if best is None:
-                self._tried_at[outcome] = len(dataset)
+                self._tried_at[outcome] = (len(dataset), self.changes_of(outcome, dataset))
             else:
                 structure, gain, n_rows = best
                 events.append(self._adopt(iteration, hierarchy, build, outcome, structure, gain, "create",
                                           None, None, n_rows))
         return events
+
+    def _new_evidence(self, outcome: str, dataset: Dataset) -> bool:
+        """Is a failed creation worth trying again: 10 % more rows, or 10 % more changes of the outcome?
+
+        The changes are the evidence of a rare outcome: the reward's creation
+        waits for its 20th change, and waiting for 10 % more rows after the
+        attempt at the 19th held it back ~250 iterations at ~2,300.
+        """
+        changed = self.changes_of(outcome, dataset)
+        if changed < self.config.min_events:
+            return False  # no candidate could pass
+        rows, changes = self._tried_at.get(outcome, (0, -1))
+        if len(dataset) >= 1.1 * rows + 50:
+            return True
+        return changed >= changes + max(1, int(np.ceil(0.1 * changes)))
 
     def _best_creation(self, outcome, features, dataset, hierarchy):
         """(structure, gain, rows) of the model to create for ``outcome``, or None."""
