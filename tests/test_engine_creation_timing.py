@@ -25,16 +25,15 @@ class _Switch:
         layout = SpaceLayout([Space("press", "primitive", (-1,), (1,)), Space("wait", "primitive", (-1,), (1,))],
                              [Space("light", "observable", (0,), (1,))])
         self.data, self.rng, self.light = Dataset(layout), np.random.default_rng(seed), 0.0
-
-    def changes(self) -> int:
-        return int(self.data.changed("light").sum()) if len(self.data) else 0
+        self.changes = 0  # rows where the light changed, counted as they are made
 
     def run_until(self, changes: int) -> None:
-        while self.changes() < changes:
+        while self.changes < changes:
             if self.rng.random() < 0.3:
                 v = self.rng.uniform(-1, 1)
                 after = 1.0 if v > 0.8 else 0.0 if v < -0.8 else self.light
                 self.data.append("press", np.array([v]), np.array([self.light]), np.array([after]))
+                self.changes += after != self.light
                 self.light = after
             else:
                 self.data.append("wait", self.rng.uniform(-1, 1, 1), np.array([self.light]), np.array([self.light]))
