@@ -58,6 +58,36 @@ def test_cross_entropy_rounds_find_turn_then_drive_sequences_random_shooting_mis
     assert np.median(refined) < 0.6 * np.median(plain), (plain, refined)
 
 
+class PushedAhead:
+    """An object just ahead of the robot along +x: a pose change with dx > 0.01 pushes it by that change."""
+
+    def forward(self, policies, contexts):
+        return np.where(policies[:, :1] > 0.01, policies, 0.0)
+
+
+def _guarded_first_steps(guard: bool, seed: int) -> np.ndarray:
+    """The robot's predicted first step when asked to go north-east from facing +x (turn, then drive)."""
+    executor, model = _executor(3, seed)
+    push = SimpleNamespace(inverse=PushedAhead(), outcome="object", context_now=lambda layout, obs: np.empty(0),
+                           structure=ModelStructure("object", "pose", (), policy_dims=(0, 1)))
+    if guard:
+        executor._keep_still.append(push)  # as _reach_context does while exploiting
+    wanted, context, weights = np.array([0.06, 0.06, 0.0]), np.array([0.5]), np.array([1.0, 1.0, 0.0])
+    sequence, _ = executor.best_sequence(model, wanted, context, weights, np.array([0.6, 0.6]))
+    return model.inverse.forward(sequence[:1], context[None])[0]
+
+
+def test_reaching_an_objects_context_drives_round_the_object_instead_of_pushing_it():
+    """Driving straight off toward the pose behind an object can push it away; while the testbench
+    reaches a push model's context, the push model's forward prediction of how far each first
+    command moves the object counts against the command."""
+    free = np.array([_guarded_first_steps(False, seed) for seed in range(8)])
+    guarded = np.array([_guarded_first_steps(True, seed) for seed in range(8)])
+    assert (free[:, 0] > 0.01).mean() >= 0.5, free  # unguarded, most first steps drive into it
+    assert (guarded[:, 0] <= 0.01 + 0.02).all(), guarded  # guarded: at most a nudge (context_tolerance)
+    assert (np.abs(guarded[:, 2]) > 0.05).mean() >= 0.5, guarded  # it turns first instead
+
+
 def test_one_coordinate_of_a_context_gives_way_to_the_whole_space():
     """A push happens only when the robot stands within 15 of the object in both coordinates:
     a model that sees one coordinate of the offset is widened to the whole offset."""

@@ -96,6 +96,8 @@ class Executor:
         self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
         #: Called after each primitive with (space, value, observation after it): recording episodes.
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
+        #: Models whose context is being reached (exploiting only): their outcome should not move yet.
+        self._keep_still: list[LearnedModel] = []
 
     # -- acting ---------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
@@ -270,9 +272,15 @@ class Executor:
                 full[d] = current[j] + gap[j]
                 weights[d] = 1.0
             budget = min(self.config.context_budget, self.budget)
-            # reached when within half the gap worth reaching: a push needs the pose it was made from
-            result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1,
-                                 tolerance=self.config.context_tolerance / 2)
+            if not self.exploring:
+                self._keep_still.append(model)  # going behind the object should not push it away
+            try:
+                # reached when within half the gap worth reaching: a push needs the pose it was made from
+                result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1,
+                                     tolerance=self.config.context_tolerance / 2)
+            finally:
+                if not self.exploring:
+                    self._keep_still.pop()
             spent += result.steps
             if self.jumped or self.budget <= 0:
                 break
@@ -331,8 +339,9 @@ class Executor:
             return np.clip(guess, 0.0, 1.0)
         guess = np.clip(guess, 0.0, 1.0)
         predicted = model.inverse.forward(guess[None], context[None])[0]
-        if np.sqrt((((predicted - wanted) * weights) ** 2).sum()) <= 0.25 * cfg.tolerance:
-            return guess  # the inverse guess already gets there: no need to search
+        close = np.sqrt((((predicted - wanted) * weights) ** 2).sum()) <= 0.25 * cfg.tolerance
+        if close and not np.any(self._disturbance(model, predicted[None])):
+            return guess  # the inverse guess already gets there (and pushes nothing away): no need to search
         sequence, _ = self.best_sequence(model, wanted, context, weights, guess)
         return np.clip(sequence[0], 0.0, 1.0)
 
@@ -367,14 +376,45 @@ class Executor:
         ctx = np.repeat(context[None], m, axis=0)
         best = np.full(m, np.inf)
         for h in range(horizon):
-            total = total + model.inverse.forward(sequences[:, h], ctx)
+            step = model.inverse.forward(sequences[:, h], ctx)
+            total = total + step
             err = (((total - wanted) * weights) ** 2).sum(axis=1) + 1e-4 * h
             best = np.minimum(best, err)
+            if h == 0:
+                disturbance = self._disturbance(model, step)
             if h + 1 < horizon and len(cols):
                 moved = context[cols] + total[:, dims]
                 ctx = ctx.copy()
                 ctx[:, cols] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
-        return best
+        return best + disturbance
+
+    def _guards(self, model: LearnedModel) -> list[LearnedModel]:
+        """The models whose context is being reached and which act through ``model``'s outcome."""
+        return [g for g in self._keep_still if g.structure.policy == model.outcome]
+
+    def _disturbance(self, model: LearnedModel, change: np.ndarray) -> np.ndarray | float:
+        """Per first command, squared: how much farther than ``context_tolerance`` its predicted
+        ``change`` of ``model.outcome`` moves the outcome of a model whose context is being reached,
+        by that model's own forward predictions (exploiting only).
+
+        Reaching ``object1_offset`` (standing behind object 1) drives the robot,
+        and a straight drive from the wrong side runs into the object. On the 40
+        learners of docs/results.md the approach moved the objects, in tests of
+        one reset period, as far as the pushes did, in no useful direction; in
+        tests of 60 primitives it pushed some along a wall for a metre and more.
+        The push model knows when a motion of the robot moves its object: added
+        to the approach's error, it makes the shooting drive round. A nudge
+        below the context gap worth reaching is not counted: standing behind an
+        object touches it.
+        """
+        total: np.ndarray | float = 0.0
+        for guard in self._guards(model):
+            dims = guard.structure.policy_dims
+            policy = change if dims is None else change[:, list(dims)]
+            context = np.repeat(guard.context_now(self.layout, self.obs_unit)[None], len(change), axis=0)
+            moved = np.linalg.norm(guard.inverse.forward(policy, context), axis=1)
+            total = total + np.maximum(moved - self.config.context_tolerance, 0.0) ** 2
+        return total
 
     def _candidates(self, guess: np.ndarray, n: int) -> np.ndarray:
         """First commands to score: the inverse guess, ``n // 2`` around it, the rest uniform."""
