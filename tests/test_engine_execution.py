@@ -65,13 +65,13 @@ class PushedAhead:
         return np.where(policies[:, :1] > 0.01, policies, 0.0)
 
 
-def _guarded_first_steps(guard: bool, seed: int) -> np.ndarray:
+def _guarded_first_steps(guard: bool, seed: int, object_wanted=(0.0, 0.05)) -> np.ndarray:
     """The robot's predicted first step when asked to go north-east from facing +x (turn, then drive)."""
     executor, model = _executor(3, seed)
     push = SimpleNamespace(inverse=PushedAhead(), outcome="object", context_now=lambda layout, obs: np.empty(0),
                            structure=ModelStructure("object", "pose", (), policy_dims=(0, 1)))
     if guard:
-        executor._keep_still.append(push)  # as _reach_context does while exploiting
+        executor._keep_still.append((push, np.array(object_wanted)))  # as _reach_context does while exploiting
     wanted, context, weights = np.array([0.06, 0.06, 0.0]), np.array([0.5]), np.array([1.0, 1.0, 0.0])
     sequence, _ = executor.best_sequence(model, wanted, context, weights, np.array([0.6, 0.6]))
     return model.inverse.forward(sequence[:1], context[None])[0]
@@ -80,12 +80,20 @@ def _guarded_first_steps(guard: bool, seed: int) -> np.ndarray:
 def test_reaching_an_objects_context_drives_round_the_object_instead_of_pushing_it():
     """Driving straight off toward the pose behind an object can push it away; while the testbench
     reaches a push model's context, the push model's forward prediction of how far each first
-    command moves the object counts against the command."""
+    command moves the object, other than the way it is wanted (north here), counts against it."""
     free = np.array([_guarded_first_steps(False, seed) for seed in range(8)])
     guarded = np.array([_guarded_first_steps(True, seed) for seed in range(8)])
     assert (free[:, 0] > 0.01).mean() >= 0.5, free  # unguarded, most first steps drive into it
     assert (guarded[:, 0] <= 0.01 + 0.02).all(), guarded  # guarded: at most a nudge (context_tolerance)
     assert (np.abs(guarded[:, 2]) > 0.05).mean() >= 0.5, guarded  # it turns first instead
+
+
+def test_reaching_an_objects_context_may_push_it_the_way_it_is_wanted():
+    """A bump that moves the object the way the push model is asked to move it is not held against
+    the command: with the object wanted east, the guarded robot drives into it as the free one does."""
+    free = np.array([_guarded_first_steps(False, seed) for seed in range(8)])
+    east = np.array([_guarded_first_steps(True, seed, object_wanted=(0.2, 0.0)) for seed in range(8)])
+    np.testing.assert_allclose(east, free)
 
 
 def test_one_coordinate_of_a_context_gives_way_to_the_whole_space():
@@ -285,7 +293,7 @@ def test_a_model_that_sees_its_policy_space_asks_it_for_where_the_evidence_ended
             return 1
         return plain_act(self, model, wanted, weights, depth)
 
-    executor._reach_context = lambda model, source, depth, skip=None: reached.append(skip) or 0
+    executor._reach_context = lambda model, source, depth, skip=None, wanted_change=None: reached.append(skip) or 0
     executor.act = act.__get__(executor)
     executor.budget = 10
     assert executor.act(reward, np.array([0.5]), np.ones(1), 0) == 1

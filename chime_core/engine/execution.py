@@ -96,8 +96,9 @@ class Executor:
         self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
         #: Called after each primitive with (space, value, observation after it): recording episodes.
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
-        #: Models whose context is being reached (exploiting only): their outcome should not move yet.
-        self._keep_still: list[LearnedModel] = []
+        #: Models whose context is being reached (exploiting only), with the change wanted of their
+        #: outcome: until then it should move that way or not at all.
+        self._keep_still: list[tuple[LearnedModel, np.ndarray]] = []
 
     # -- acting ---------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
@@ -196,7 +197,7 @@ class Executor:
         end = self._evidence_end(model, prediction) if planning else None
         if planning and depth < MAX_DEPTH:
             skip = policy_space if end is not None else None  # asked for where the evidence ended instead
-            spent = self._reach_context(model, prediction.source_context, depth, skip=skip)
+            spent = self._reach_context(model, prediction.source_context, depth, skip=skip, wanted_change=wanted)
             if spent:
                 return spent  # the world moved: re-plan from the new state
         sub = self.hierarchy.models.get(policy_space)
@@ -246,8 +247,10 @@ class Executor:
         return wanted, weights
 
     # -- context planning ---------------------------------------------------------------
-    def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int, skip: str | None = None) -> int:
-        """Bring controllable context features to where the evidence was gathered (all but ``skip``)."""
+    def _reach_context(self, model: LearnedModel, source: np.ndarray, depth: int, skip: str | None = None,
+                       wanted_change: np.ndarray | None = None) -> int:
+        """Bring controllable context features to where the evidence was gathered (all but ``skip``),
+        for ``model`` to make ``wanted_change`` next."""
         spent, offset = 0, 0
         undone = set() if self.exploring else self._undone_contexts(model)
         for ref in model.structure.contexts:
@@ -273,7 +276,7 @@ class Executor:
                 weights[d] = 1.0
             budget = min(self.config.context_budget, self.budget)
             if not self.exploring:
-                self._keep_still.append(model)  # going behind the object should not push it away
+                self._keep_still.append((model, wanted_change))  # going behind the object should not push it away
             try:
                 # reached when within half the gap worth reaching: a push needs the pose it was made from
                 result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1,
@@ -388,32 +391,38 @@ class Executor:
                 ctx[:, cols] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
         return best + disturbance
 
-    def _guards(self, model: LearnedModel) -> list[LearnedModel]:
+    def _guards(self, model: LearnedModel) -> list[tuple[LearnedModel, np.ndarray]]:
         """The models whose context is being reached and which act through ``model``'s outcome."""
-        return [g for g in self._keep_still if g.structure.policy == model.outcome]
+        return [(g, w) for g, w in self._keep_still if g.structure.policy == model.outcome]
 
     def _disturbance(self, model: LearnedModel, change: np.ndarray) -> np.ndarray | float:
         """Per first command, squared: how much farther than ``context_tolerance`` its predicted
-        ``change`` of ``model.outcome`` moves the outcome of a model whose context is being reached,
-        by that model's own forward predictions (exploiting only).
+        ``change`` of ``model.outcome`` moves the outcome of a model whose context is being reached
+        other than the way that model is wanted to move it, by that model's own forward predictions
+        (exploiting only).
 
         Reaching ``object1_offset`` (standing behind object 1) drives the robot,
-        and a straight drive from the wrong side runs into the object. On the 40
-        learners of docs/results.md the approach moved the objects, in tests of
-        one reset period, as far as the pushes did, in no useful direction; in
-        tests of 60 primitives it pushed some along a wall for a metre and more.
-        The push model knows when a motion of the robot moves its object: added
-        to the approach's error, it makes the shooting drive round. A nudge
-        below the context gap worth reaching is not counted: standing behind an
-        object touches it.
+        and a straight drive from the wrong side runs into the object. In tests
+        of one reset period the approach moved the objects about as far as the
+        pushes did, in no useful direction; in tests of 60 primitives it pushed
+        some along a wall for a metre and more (docs/engine.md). The push model
+        knows when a motion of the robot moves its object: added to the
+        approach's error, it makes the shooting drive round. Moving the object
+        the way it is wanted, up to the wanted change, is not counted (a reward
+        test's push toward the spot gains from such a bump), nor is a nudge
+        below the context gap worth reaching: standing behind an object touches it.
         """
         total: np.ndarray | float = 0.0
-        for guard in self._guards(model):
+        for guard, wanted in self._guards(model):
             dims = guard.structure.policy_dims
             policy = change if dims is None else change[:, list(dims)]
             context = np.repeat(guard.context_now(self.layout, self.obs_unit)[None], len(change), axis=0)
-            moved = np.linalg.norm(guard.inverse.forward(policy, context), axis=1)
-            total = total + np.maximum(moved - self.config.context_tolerance, 0.0) ** 2
+            moved = guard.inverse.forward(policy, context)
+            size = float(np.linalg.norm(wanted)) if wanted is not None else 0.0
+            if size > 0.0:
+                way = wanted / size
+                moved = moved - np.clip(moved @ way, 0.0, size)[:, None] * way
+            total = total + np.maximum(np.linalg.norm(moved, axis=1) - self.config.context_tolerance, 0.0) ** 2
         return total
 
     def _candidates(self, guess: np.ndarray, n: int) -> np.ndarray:
