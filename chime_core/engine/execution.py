@@ -403,9 +403,9 @@ class Executor:
 
         Reaching ``object1_offset`` (standing behind object 1) drives the robot,
         and a straight drive from the wrong side runs into the object. In tests
-        of one reset period the approach moved the objects about as far as the
-        pushes did, in no useful direction; in tests of 60 primitives it pushed
-        some along a wall for a metre and more (docs/engine.md). The push model
+        of 60 primitives the approach moved the objects 62 cm per test, 19 cm
+        of it away from the goal, and pushed some along a wall for a metre
+        (``benchmarks/push_budget.py``, docs/engine.md). The push model
         knows when a motion of the robot moves its object: added to the
         approach's error, it makes the shooting drive round. Moving the object
         the way it is wanted, up to the wanted change, is not counted (a reward

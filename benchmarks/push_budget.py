@@ -1,0 +1,137 @@
+"""Where an object test's primitives go: approaching the push pose, or pushing.
+
+    python benchmarks/push_budget.py RUN_DIR [RUN_DIR ...] [--set evaluation.KEY=VALUE ...]
+
+Replays the testbench's object cases (``object1``, ``object2``) of finished
+runs on their kept learners, as ``chime retest`` scores them (same cases,
+same seeds, same protocol; ``--set`` changes the protocol the same way),
+and sorts every primitive of a case by what the executor was doing:
+
+* *approach*: inside a nested pursuit, reaching the context the push
+  model's evidence was gathered in (standing behind the object);
+* *push*: the push model's own step through the robot.
+
+It prints, per run and model, the mean competence and, per test, the
+primitives of each kind, how far the approach moved the object (cm, in
+any direction) and how far it and the pushes brought it toward the goal.
+This is the measurement behind ``docs/engine.md``'s "reaching a context
+without pushing the object away". Ends with::
+
+    object_test_competence: X
+    approach_primitives_per_test: X
+    push_primitives_per_test: X
+    object_moved_while_approaching_cm_per_test: X
+    approach_progress_cm_per_test: X
+    push_progress_cm_per_test: X
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+from pathlib import Path
+
+import chime_core  # noqa: F401  (first: it fixes numpy's SIMD loops before numpy is imported)
+import numpy as np
+
+from chime_core.engine import evaluation as evaluation_module
+from chime_core.engine.execution import Executor
+from chime_core.experiment.checkpoint import load_final_learner
+from chime_core.experiment.retest import check_testbench_overrides
+from chime_core.experiment.runner import one_blas_thread
+from chime_core.registry import load_registry
+from chime_core.spec import load_spec
+
+OBJECTS = ("object1", "object2")
+
+
+class TracingExecutor(Executor):
+    """An executor that notes, for each primitive, whether a nested pursuit (an approach) is under way."""
+
+    #: (approaching, normalised observation before, after: what the command led to, before any reset)
+    log: list[tuple[bool, np.ndarray, np.ndarray]] = []
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._depth = 0
+
+    def pursue(self, *args, **kwargs):
+        self._depth += 1
+        try:
+            return super().pursue(*args, **kwargs)
+        finally:
+            self._depth -= 1
+
+    def execute_primitive(self, name: str, value: np.ndarray) -> None:
+        before = self.obs_unit.copy()
+        super().execute_primitive(name, value)
+        TracingExecutor.log.append((self._depth > 1, before, self.last_after_unit.copy()))
+
+
+def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
+    """One row per object case of ``run``'s final testbench."""
+    spec = load_spec(run / "spec.json", registry, overrides)
+    learner = load_final_learner(run, spec, registry)
+    testbench = learner.build_testbench(spec)
+    models, planner = copy.deepcopy(learner.hierarchy), copy.deepcopy(learner.executor.planner)
+    rows = []
+    for outcome in OBJECTS:
+        if outcome not in models.models:
+            continue
+        columns = testbench.layout.by_name[outcome].columns
+        scale = testbench.layout.by_name[outcome].space.range  # normalised → the room's cm
+        for i, case in enumerate(testbench.cases(outcome)):
+            TracingExecutor.log = []
+            episode = testbench._run_case(case, models, planner, learner.iteration, i)
+            goal = case.goal * scale
+            row = {"run": run.name, "outcome": outcome, "competence": episode.competence,
+                   "approach": 0, "push": 0, "approach_moved": 0.0, "approach_progress": 0.0, "push_progress": 0.0}
+            for approaching, before, after in TracingExecutor.log:
+                kind = "approach" if approaching else "push"
+                row[kind] += 1
+                a, b = before[columns] * scale, after[columns] * scale
+                progress = float(np.linalg.norm(goal - a) - np.linalg.norm(goal - b))
+                row[f"{kind}_progress"] += progress
+                if approaching:
+                    row["approach_moved"] += float(np.linalg.norm(b - a))
+            rows.append(row)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="finished run folders (with learner.pkl)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="an evaluation.* change, as `chime retest --set`")
+    args = parser.parse_args(argv)
+    check_testbench_overrides(args.overrides)
+    registry = load_registry()
+    evaluation_module.Executor = TracingExecutor  # the testbench builds its executors from this name
+    rows = []
+    with one_blas_thread():  # as the runs and `chime retest` score
+        for run in args.runs:
+            found = trace_run(run, registry, args.overrides)
+            for outcome in OBJECTS:
+                mine = [r for r in found if r["outcome"] == outcome]
+                if mine:
+                    print(f"{run.name} {outcome}: competence {np.mean([r['competence'] for r in mine]):.3f}, "
+                          f"approach {np.mean([r['approach'] for r in mine]):.2f} primitives, "
+                          f"push {np.mean([r['push'] for r in mine]):.2f}", flush=True)
+            rows += found
+    if not rows:
+        print("no object model in these runs", file=sys.stderr)
+        return 1
+    mean = lambda key: float(np.mean([r[key] for r in rows]))  # noqa: E731
+    print(f"\n{len(rows)} object tests")
+    print(f"object_test_competence: {mean('competence'):.3f}")
+    print(f"approach_primitives_per_test: {mean('approach'):.2f}")
+    print(f"push_primitives_per_test: {mean('push'):.2f}")
+    print(f"object_moved_while_approaching_cm_per_test: {mean('approach_moved'):.1f}")
+    print(f"approach_progress_cm_per_test: {mean('approach_progress'):.1f}")
+    print(f"push_progress_cm_per_test: {mean('push_progress'):.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
