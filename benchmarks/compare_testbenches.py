@@ -1,13 +1,14 @@
 """Final testbench scores of the same CHIME runs under two test protocols, seed by seed, and a figure.
 
-    python benchmarks/compare_testbenches.py ROOT@NAME | BEFORE:AFTER [...] [--labels A,B] [--figure PNG]
+    python benchmarks/compare_testbenches.py ROOT@NAME | ROOT@FIRST:SECOND | BEFORE:AFTER [...] [--labels A,B] [--figure PNG]
 
 ``ROOT@NAME`` compares each CHIME run of a ``reproduce_paper.py`` output
 folder with its own retest ``NAME`` (``chime retest RUN --name NAME``, or
 ``reproduce_paper.py --retest NAME``): the same learner, scored again under
 other ``evaluation`` settings, e.g. ``runs/reproduce@finish`` (one reset
 period against 20 primitives without a reset in the middle,
-``docs/results.md``). ``BEFORE:AFTER`` is a pair of output folders made with
+``docs/results.md``); ``ROOT@FIRST:SECOND`` compares two retests of each
+run. ``BEFORE:AFTER`` is a pair of output folders made with
 the same seeds and learning but different ``evaluation`` settings; learning
 must be the same in both (the testbench never touches the run), which the
 script checks: each pair must have found the same models at the same
@@ -53,15 +54,19 @@ def _seed_folders(root: Path) -> list[Path]:
 
 
 def _retested(root: str, name: str) -> list[tuple[str, dict, dict]]:
-    """(seed name, the run's own final scores, its retest ``name``'s) for every finished run of ``root``."""
+    """(seed name, the run's own final scores, its retest ``name``'s) for every finished run of ``root``;
+    ``name`` may be ``FIRST:SECOND``, two retests of the run, to compare those instead."""
+    first, sep, second = name.partition(":")
     rows = []
     for run in _seed_folders(Path(root)):
         if not (run / "summary.json").exists():
             continue
         folder = load_run(run)
-        if name in folder.retests and folder.evaluations:
-            rows.append((run.name.removeprefix("chime-"), folder.evaluations[-1]["models"],
-                         folder.retests[name]["evaluation"]["models"]))
+        after = second if sep else first
+        if after not in folder.retests or (sep and first not in folder.retests) or not folder.evaluations:
+            continue
+        before = folder.retests[first]["evaluation"]["models"] if sep else folder.evaluations[-1]["models"]
+        rows.append((run.name.removeprefix("chime-"), before, folder.retests[after]["evaluation"]["models"]))
     return rows
 
 
@@ -76,7 +81,7 @@ def _pairs(args: list[str]) -> list[tuple[str, dict, dict]]:
         before, sep, after = pair.partition(":")
         if not sep:
             sys.exit(f"compare_testbenches: {pair!r} is neither ROOT@NAME (a reproduce_paper.py --out folder and a "
-                     "retest name) nor BEFORE:AFTER (two such folders)")
+                     "retest name, or two: ROOT@FIRST:SECOND) nor BEFORE:AFTER (two such folders)")
         for run in _seed_folders(Path(before)):
             other = Path(after) / run.name
             if not (run / "summary.json").exists() or not (other / "summary.json").exists():
@@ -121,7 +126,7 @@ def _figure(rows, labels: tuple[str, str], path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("pairs", nargs="+", metavar="ROOT@NAME|BEFORE:AFTER")
+    ap.add_argument("pairs", nargs="+", metavar="ROOT@NAME|ROOT@FIRST:SECOND|BEFORE:AFTER")
     ap.add_argument("--labels", default="before,after", help="names of the two protocols, comma-separated")
     ap.add_argument("--figure", default=None, help="PNG to write (e.g. docs/img/results/time_to_finish.png)")
     args = ap.parse_args()
