@@ -383,3 +383,14 @@ def test_the_learner_still_re_enacts_every_context_of_the_evidence():
     _, _, asked = _reward_over_push(explore=True)
     assert len(asked) == 2
     np.testing.assert_allclose(asked[0], [0.3, 0.6], atol=0.05)  # the pusher, with the context noise
+
+
+def test_an_executor_pickled_before_the_approach_guard_unpickles_with_none_active():
+    """Learners kept by older runs (``learner.pkl``) hold executors without ``_keep_still``:
+    ``chime resume`` and ``chime retest`` must still load and use them."""
+    executor, model = _executor(0, 0)
+    state = dict(executor.__dict__)
+    del state["_keep_still"]
+    old = Executor.__new__(Executor)
+    old.__setstate__(state)  # what unpickling does with the state an older Executor left
+    assert old._keep_still == [] and old._guards(model) == [] and old.config == executor.config

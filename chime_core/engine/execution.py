@@ -98,7 +98,11 @@ class Executor:
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
         #: Models whose context is being reached (exploiting only), with the change wanted of their
         #: outcome: until then it should move that way or not at all.
-        self._keep_still: list[tuple[LearnedModel, np.ndarray]] = []
+        self._keep_still: list[tuple[LearnedModel, np.ndarray | None]] = []
+
+    def __setstate__(self, state: dict) -> None:
+        state.setdefault("_keep_still", [])  # a learner pickled before the approach guard existed
+        self.__dict__.update(state)
 
     # -- acting ---------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
@@ -391,7 +395,7 @@ class Executor:
                 ctx[:, cols] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
         return best + disturbance
 
-    def _guards(self, model: LearnedModel) -> list[tuple[LearnedModel, np.ndarray]]:
+    def _guards(self, model: LearnedModel) -> list[tuple[LearnedModel, np.ndarray | None]]:
         """The models whose context is being reached and which act through ``model``'s outcome."""
         return [(g, w) for g, w in self._keep_still if g.structure.policy == model.outcome]
 
