@@ -37,11 +37,10 @@ import numpy as np
 
 from chime_core.engine import evaluation as evaluation_module
 from chime_core.engine.execution import Executor
-from chime_core.experiment.checkpoint import load_final_learner
-from chime_core.experiment.retest import check_testbench_overrides
+from chime_core.errors import ChimeError
+from chime_core.experiment.retest import load_for_retest
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import load_registry
-from chime_core.spec import load_spec
 
 OBJECTS = ("object1", "object2")
 
@@ -71,8 +70,7 @@ class TracingExecutor(Executor):
 
 def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
     """One row per object case of ``run``'s final testbench."""
-    spec = load_spec(run / "spec.json", registry, overrides)
-    learner = load_final_learner(run, spec, registry)
+    spec, learner = load_for_retest(run, registry, overrides)
     testbench = learner.build_testbench(spec)
     models, planner = copy.deepcopy(learner.hierarchy), copy.deepcopy(learner.executor.planner)
     rows = []
@@ -105,13 +103,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="an evaluation.* change, as `chime retest --set`")
     args = parser.parse_args(argv)
-    check_testbench_overrides(args.overrides)
     registry = load_registry()
     evaluation_module.Executor = TracingExecutor  # the testbench builds its executors from this name
     rows = []
     with one_blas_thread():  # as the runs and `chime retest` score
         for run in args.runs:
-            found = trace_run(run, registry, args.overrides)
+            try:
+                found = trace_run(run, registry, args.overrides)
+            except ChimeError as error:
+                print(f"push_budget: {error}", file=sys.stderr)
+                return 2
             for outcome in OBJECTS:
                 mine = [r for r in found if r["outcome"] == outcome]
                 if mine:

@@ -96,8 +96,8 @@ class Executor:
         self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
         #: Called after each primitive with (space, value, observation after it): recording episodes.
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
-        #: Models whose context is being reached (exploiting only), with the change wanted of their
-        #: outcome: until then it should move that way or not at all.
+        #: Models whose context is being reached, with the change wanted of their outcome: until then
+        #: it should move that way or not at all (heeded when exploiting only, see _guards).
         self._keep_still: list[tuple[LearnedModel, np.ndarray | None]] = []
 
     def __setstate__(self, state: dict) -> None:
@@ -279,15 +279,13 @@ class Executor:
                 full[d] = current[j] + gap[j]
                 weights[d] = 1.0
             budget = min(self.config.context_budget, self.budget)
-            if not self.exploring:
-                self._keep_still.append((model, wanted_change))  # going behind the object should not push it away
+            self._keep_still.append((model, wanted_change))  # going behind the object should not push it away
             try:
                 # reached when within half the gap worth reaching: a push needs the pose it was made from
                 result = self.pursue(controller, full, budget=budget, weights=weights, depth=depth + 1,
                                      tolerance=self.config.context_tolerance / 2)
             finally:
-                if not self.exploring:
-                    self._keep_still.pop()
+                self._keep_still.pop()
             spent += result.steps
             if self.jumped or self.budget <= 0:
                 break
@@ -396,7 +394,10 @@ class Executor:
         return best + disturbance
 
     def _guards(self, model: LearnedModel) -> list[tuple[LearnedModel, np.ndarray | None]]:
-        """The models whose context is being reached and which act through ``model``'s outcome."""
+        """The models whose context is being reached and which act through ``model``'s outcome; none
+        while exploring, where bumping into things is data."""
+        if self.exploring:
+            return []
         return [(g, w) for g, w in self._keep_still if g.structure.policy == model.outcome]
 
     def _disturbance(self, model: LearnedModel, change: np.ndarray) -> np.ndarray | float:

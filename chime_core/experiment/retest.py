@@ -24,7 +24,7 @@ from chime_core.experiment.checkpoint import load_final_learner
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import Registry
 
-__all__ = ["RETEST_FOLDER", "check_testbench_overrides", "retest_run"]
+__all__ = ["RETEST_FOLDER", "check_testbench_overrides", "load_for_retest", "retest_run"]
 
 RETEST_FOLDER = "retest"
 
@@ -40,20 +40,33 @@ def check_testbench_overrides(overrides: list[str]) -> None:
             )
 
 
-def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict]:
-    """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it."""
-    from chime_core.spec import load_spec, resolved_spec_dict
+def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]):
+    """The spec of finished run ``run_dir`` with testbench ``overrides``, and its final learner.
+
+    Every check a retest needs, with errors that say what is wrong: a tool that
+    replays the testbench on a kept learner (``benchmarks/push_budget.py``)
+    loads it here too.
+    """
+    from chime_core.spec import load_spec
 
     run_dir = Path(run_dir)
-    if not re.match(NAME_PATTERN, name):
-        raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
     if not (run_dir / "spec.json").exists():
         raise ChimeError(f"{run_dir} is not a run folder: it has no spec.json")
     if not (run_dir / "summary.json").exists():
         raise ChimeError(f"{run_dir} holds no finished run (no summary.json); finish it with `chime resume` first")
     check_testbench_overrides(overrides)
     spec = load_spec(run_dir / "spec.json", registry, overrides)
-    learner = load_final_learner(run_dir, spec, registry)
+    return spec, load_final_learner(run_dir, spec, registry)
+
+
+def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict]:
+    """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it."""
+    from chime_core.spec import resolved_spec_dict
+
+    run_dir = Path(run_dir)
+    if not re.match(NAME_PATTERN, name):
+        raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
+    spec, learner = load_for_retest(run_dir, registry, overrides)
     with one_blas_thread():  # as the run itself scored, so a retest with no override repeats its last record
         record, _ = learner.score(learner.build_testbench(spec))
     result = {
