@@ -394,3 +394,57 @@ def test_an_executor_pickled_before_the_approach_guard_unpickles_with_none_activ
     old = Executor.__new__(Executor)
     old.__setstate__(state)  # what unpickling does with the state an older Executor left
     assert old._keep_still == [] and old._guards(model) == [] and old.config == executor.config
+
+
+class _StraightDrives(Unicycle):
+    """The pose model's evidence for any change: a straight drive made facing north (heading pi/2)."""
+
+    def predict(self, wanted, context):
+        from chime_core.interfaces import Prediction
+
+        return Prediction(policy=np.array([0.8, 0.8]), source_context=np.array([0.75]), distance=0.0)
+
+
+def _pusher(explore: bool = False, **config):
+    """Facing +x, asked by a push model (whose context is in place) to move north, heading left free."""
+    executor, pose = _executor(0, 0)
+    executor.config = ExecutionConfig(**config)
+    executor.exploring = explore
+    pose.inverse = _StraightDrives()
+    pose.context_now = lambda layout, obs: obs[2:3]
+    executor.hierarchy.models["pose"] = pose
+    turns = []
+    executor.pursue = lambda model, target, **kw: turns.append((model, np.asarray(target), kw)) or SimpleNamespace(steps=1)
+    executor.budget = 10
+    return executor, pose, turns
+
+
+def test_before_a_push_the_robot_turns_to_the_heading_its_evidence_drove_in():
+    """A push asks the robot only where to go; reaching that by an arc pushed the object much less
+    than the example's straight drive. The testbench's executor first turns the robot (the free
+    dimension the robot model sees as context) to where that drive was made from."""
+    executor, pose, turns = _pusher()
+    wanted, weights = np.array([0.0, 0.06, 0.0]), np.array([1.0, 1.0, 0.0])
+    assert executor._reach_free_context(pose, wanted, weights, depth=1) == 1
+    model, target, kw = turns[0]
+    assert model is pose
+    np.testing.assert_allclose(target, [0.5, 0.5, 0.75])  # same place, facing north
+    np.testing.assert_allclose(kw["weights"], [0.1, 0.1, 1.0])
+    assert kw["tolerance"] == 0.04
+
+    push = SimpleNamespace(inverse=_Evidence(policy=[0.0, 0.06], source=[0.5, 0.4]), outcome="object",
+                           context_now=lambda layout, obs: obs[:2],  # it sees where the robot stands
+                           structure=ModelStructure("object", "pose", (ContextRef("pose", (0, 1)),), policy_dims=(0, 1)))
+    executor._reach_context = lambda *a, **k: 0  # the push's own context is in place
+    assert executor.act(push, np.array([0.0, 0.05]), np.ones(2), 0) == 1
+    assert len(turns) == 2 and turns[1][0] is pose
+
+
+def test_no_turn_first_while_learning_when_facing_the_way_or_when_off():
+    wanted, weights = np.array([0.0, 0.06, 0.0]), np.array([1.0, 1.0, 0.0])
+    for executor, pose, turns in (_pusher(explore=True), _pusher(free_context_tolerance=None)):
+        assert executor._reach_free_context(pose, wanted, weights, depth=1) == 0 and turns == []
+    executor, pose, turns = _pusher(free_context_tolerance=0.3)  # 0.25 of a turn off: within it
+    assert executor._reach_free_context(pose, wanted, weights, depth=1) == 0 and turns == []
+    executor, pose, turns = _pusher()
+    assert executor._reach_free_context(pose, wanted, np.ones(3), depth=1) == 0  # the caller wants the heading kept

@@ -69,6 +69,14 @@ class ExecutionConfig(_Frozen):
     shooting_elites: int = Field(8, ge=1, description="Best sequences a cross-entropy round is fitted to.")
     context_tolerance: float = Field(0.02, gt=0.0, description="Context gap (normalised) worth reaching first.")
     context_budget: int = Field(8, ge=1, description="Primitives allowed to reach one context.")
+    free_context_tolerance: float | None = Field(
+        0.08,
+        gt=0.0,
+        description="When exploiting (the testbench), the gap (normalised) worth closing first, within half of it, "
+        "in a dimension a model's caller leaves free and the model sees as its own context: the robot turns to "
+        "the heading its evidence drove in before a push, instead of reaching the asked position by an arc that "
+        "pushes the object less. None: never. The learner's executor never does.",
+    )
     context_noise: float = Field(
         0.0,
         ge=0.0,
