@@ -11,6 +11,10 @@ and sorts every primitive of a case by what the executor was doing:
   model's evidence was gathered in (standing behind the object);
 * *push*: the push model's own step through the robot.
 
+A push primitive is an *arc* when the robot moved 5 cm or more in a
+direction more than 0.5 rad off its heading and off its reverse (a
+differential drive pushes best straight; ``Executor._reach_free_context``).
+
 It prints, per run and model, the mean competence and, per test, the
 primitives of each kind, how far the approach moved the object (cm, in
 any direction) and how far it and the pushes brought it toward the goal.
@@ -23,6 +27,8 @@ without pushing the object away". Ends with::
     object_moved_while_approaching_cm_per_test: X
     approach_progress_cm_per_test: X
     push_progress_cm_per_test: X
+    push_progress_cm_per_push_primitive: X
+    push_arcs_fraction: X
 """
 
 from __future__ import annotations
@@ -79,12 +85,14 @@ def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
             continue
         columns = testbench.layout.by_name[outcome].columns
         scale = testbench.layout.by_name[outcome].space.range  # normalised → the room's cm
+        pose = testbench.layout.by_name["robot"]
         for i, case in enumerate(testbench.cases(outcome)):
             TracingExecutor.log = []
             episode = testbench._run_case(case, models, planner, learner.iteration, i)
             goal = case.goal * scale
             row = {"run": run.name, "outcome": outcome, "competence": episode.competence,
-                   "approach": 0, "push": 0, "approach_moved": 0.0, "approach_progress": 0.0, "push_progress": 0.0}
+                   "approach": 0, "push": 0, "approach_moved": 0.0, "approach_progress": 0.0, "push_progress": 0.0,
+                   "arcs": 0}
             for approaching, before, after in TracingExecutor.log:
                 kind = "approach" if approaching else "push"
                 row[kind] += 1
@@ -93,8 +101,20 @@ def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
                 row[f"{kind}_progress"] += progress
                 if approaching:
                     row["approach_moved"] += float(np.linalg.norm(b - a))
+                else:
+                    row["arcs"] += _is_arc(pose.space.lows + before[pose.columns] * pose.space.range,
+                                           pose.space.lows + after[pose.columns] * pose.space.range)
             rows.append(row)
     return rows
+
+
+def _is_arc(before: np.ndarray, after: np.ndarray) -> bool:
+    """Whether the robot (x, y cm, heading rad) moved 5 cm or more neither along its heading nor back."""
+    moved = after[:2] - before[:2]
+    if np.linalg.norm(moved) < 5.0:
+        return False
+    off = abs(np.angle(np.exp(1j * (np.arctan2(moved[1], moved[0]) - before[2]))))
+    return bool(0.5 < off < np.pi - 0.5)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -131,6 +151,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"object_moved_while_approaching_cm_per_test: {mean('approach_moved'):.1f}")
     print(f"approach_progress_cm_per_test: {mean('approach_progress'):.1f}")
     print(f"push_progress_cm_per_test: {mean('push_progress'):.1f}")
+    pushes = max(sum(r["push"] for r in rows), 1)
+    print(f"push_progress_cm_per_push_primitive: {sum(r['push_progress'] for r in rows) / pushes:.1f}")
+    print(f"push_arcs_fraction: {sum(r['arcs'] for r in rows) / pushes:.2f}")
     return 0
 
 
