@@ -1,6 +1,7 @@
 """Final testbench scores of the same CHIME runs under two test protocols, seed by seed, and a figure.
 
-    python benchmarks/compare_testbenches.py ROOT@NAME | ROOT@FIRST:SECOND | BEFORE:AFTER [...] [--labels A,B] [--figure PNG]
+    python benchmarks/compare_testbenches.py ROOT@NAME | ROOT@FIRST:SECOND | BEFORE:AFTER [...] [--labels A,B]
+        [--figure PNG] [--title TEXT]
 
 ``ROOT@NAME`` compares each CHIME run of a ``reproduce_paper.py`` output
 folder with its own retest ``NAME`` (``chime retest RUN --name NAME``, or
@@ -96,7 +97,7 @@ def _pairs(args: list[str]) -> list[tuple[str, dict, dict]]:
     return rows
 
 
-def _figure(rows, labels: tuple[str, str], path: Path) -> None:
+def _figure(rows, labels: tuple[str, str], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -116,7 +117,7 @@ def _figure(rows, labels: tuple[str, str], path: Path) -> None:
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("final testbench competence")
     axes[0].set_ylim(-0.03, 1.03)
-    fig.suptitle("The same learners under two test protocols (dashed: the issue's 0.8)", fontsize=11)
+    fig.suptitle(f"{title} (dashed: the issue's 0.8)", fontsize=11)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
@@ -129,6 +130,8 @@ def main() -> None:
     ap.add_argument("pairs", nargs="+", metavar="ROOT@NAME|ROOT@FIRST:SECOND|BEFORE:AFTER")
     ap.add_argument("--labels", default="before,after", help="names of the two protocols, comma-separated")
     ap.add_argument("--figure", default=None, help="PNG to write (e.g. docs/img/results/time_to_finish.png)")
+    ap.add_argument("--title", default="The same learners under two test protocols",
+                    help="the figure's title (e.g. when the two retests differ by the code that scored them)")
     args = ap.parse_args()
     labels = tuple(args.labels.split(",", 1)) if "," in args.labels else ("before", "after")
     rows = _pairs(args.pairs)
@@ -147,7 +150,7 @@ def main() -> None:
     reward = [b["r_spots"]["competence"] for _, _, b in rows if b.get("r_spots", {}).get("present")]
     if args.figure:
         Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
-        _figure(rows, labels, Path(args.figure))
+        _figure(rows, labels, Path(args.figure), args.title)
         print(f"  figure: {args.figure}")
     print(f"\nreward_tests_at_least_0.9: {sum(c >= 0.9 for c in reward)}/{len(reward)}")
     for outcome in ("object1", "object2"):

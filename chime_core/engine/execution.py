@@ -13,7 +13,11 @@ There is no bound on the length of the resulting sequence.
 *Context planning*: when the evidence behind an inverse prediction was
 gathered in another context (the robot stood behind the object before the
 push), and that context is itself controllable, the context is reached first
-through the models that control it, then the step is retried.
+through the models that control it, then the step is retried. When
+exploiting, the policy space's model then re-enacts its own evidence too:
+a dimension left free by the caller that it sees as context (the robot's
+heading, for a push that asks only where the robot goes) is first brought
+to where that evidence was gathered.
 """
 
 from __future__ import annotations
@@ -303,15 +307,16 @@ class Executor:
 
         A push asks the robot for a change of position and leaves its heading
         free; the robot then reached that change by an arc, which pushes the
-        object much less than the straight drive of the example: 3.5-3.9 cm
-        toward the goal per primitive more than 0.5 rad off the heading, 9.3 cm
-        along it, and 40 % of test pushes were such arcs (seeds 0-3). The robot
-        model's evidence for the change is a straight drive, made facing the way
-        it goes: turning to that heading first is the rest of re-enacting it.
+        object much less than the straight drive of the example: 3.5 cm toward
+        the goal per primitive 0.5-1 rad off the heading, 9.4 cm within 0.2 rad
+        of it, and a fifth of the test push primitives were such arcs (seeds
+        0-3, ``benchmarks/push_budget.py``). The robot model's evidence for the
+        change is a straight drive, made facing the way it goes: turning to
+        that heading first is the rest of re-enacting it.
         """
         tolerance = self.config.free_context_tolerance
-        own = [ref for ref in model.structure.contexts if ref.space == model.outcome]
-        if self.exploring or tolerance is None or not own:
+        sees_itself = any(ref.space == model.outcome for ref in model.structure.contexts)
+        if self.exploring or tolerance is None or not sees_itself:
             return 0
         try:
             prediction = model.inverse.predict(self._query(model, wanted), model.context_now(self.layout, self.obs_unit))
