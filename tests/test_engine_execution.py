@@ -448,3 +448,23 @@ def test_no_turn_first_while_learning_when_facing_the_way_or_when_off():
     assert executor._reach_free_context(pose, wanted, weights, depth=1) == 0 and turns == []
     executor, pose, turns = _pusher()
     assert executor._reach_free_context(pose, wanted, np.ones(3), depth=1) == 0  # the caller wants the heading kept
+
+
+def test_a_heading_turned_past_half_a_turn_is_scored_near_its_goal_not_a_turn_away():
+    """Asked to turn by +179 deg from heading 0 and ending at -179 deg (+181), the pursuit's
+    ``reached`` wraps to -179 deg, a whole turn from the goal; the testbench scores the change
+    taken the shortest way from the goal: 2 deg off a 179 deg turn."""
+    from chime_core.engine.execution import PursuitResult
+
+    layout = SpaceLayout([Space("wheels", "primitive", (-1, -1), (1, 1))],
+                         [Space("pose", "observable", (0, 0, -np.pi), (1, 1, np.pi), periodic=(False, False, True))])
+    start, target, end = np.array([0.5, 0.5, 0.5]), np.array([0.5, 0.5, 0.5 + 179 / 360]), np.array([0.5, 0.5, 0.5 - 179 / 360])
+    goal, reached, remaining = (layout.wrap(v, "pose") for v in (target - start, end - start, target - end))
+    result = PursuitResult(start, end, goal, reached, 3, True, remaining)
+    np.testing.assert_allclose(result.reached, [0.0, 0.0, -179 / 360])
+    np.testing.assert_allclose(result.reached_nearest_goal, [0.0, 0.0, 181 / 360])
+    competence = load_registry().build("competence", "knn_gain", None)
+    assert competence.goal_competence(result.goal, result.reached) == 0.0
+    assert competence.goal_competence(result.goal, result.reached_nearest_goal) > 0.98
+    plain = PursuitResult(start, end, goal, reached, 3, True)  # built without the remaining error
+    np.testing.assert_allclose(plain.reached_nearest_goal, plain.reached)

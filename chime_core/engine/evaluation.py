@@ -229,5 +229,6 @@ class Testbench:
         result = executor.pursue(models.models[case.outcome], case.goal)
         episode.reached = result.success
         episode.interrupted = executor.jumped and executor.budget > 0
-        episode.competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
+        achieved = result.reached_nearest_goal  # a heading turned past +-180 deg is not a whole turn off
+        episode.competence = float(np.clip(self.competence.goal_competence(result.goal, achieved), 0.0, 1.0))
         return episode

@@ -48,6 +48,18 @@ class PursuitResult:
     reached: np.ndarray  # obtained change (normalised)
     steps: int
     success: bool
+    remaining: np.ndarray | None = None  # target - end, the shortest way round on periodic dimensions
+
+    @property
+    def reached_nearest_goal(self) -> np.ndarray:
+        """The obtained change, a whole turn nearer the goal on a periodic dimension where that is nearer.
+
+        A heading asked to turn by +179° and turned by +181° has ``reached``
+        -179°, a whole turn from the goal: scored on ``reached``, a robot test
+        ending 2 cm and 1° from its goal scored 0 (3 of the 20 robot tests of
+        seed 12). ``goal - remaining`` is the same change where nothing wraps.
+        """
+        return self.reached if self.remaining is None else self.goal - self.remaining
 
 
 class ModelStepper:
@@ -168,8 +180,9 @@ class Executor:
         end = self.last_after_unit[self.layout.by_name[name].columns].copy() if self.jumped else self.value_of(name)
         reached = self.layout.wrap(end - start, name)
         goal = self.layout.wrap(target - start, name)
-        ok = bool(np.linalg.norm(self.layout.wrap(target - end, name)[mask]) <= tol)
-        return PursuitResult(start, end, goal, reached, steps, ok)
+        remaining = self.layout.wrap(target - end, name)
+        ok = bool(np.linalg.norm(remaining[mask]) <= tol)
+        return PursuitResult(start, end, goal, reached, steps, ok, remaining)
 
     def _first_step(self, model: LearnedModel, current, target, remaining) -> np.ndarray:
         """The change wanted now: toward the planner's first waypoint.
