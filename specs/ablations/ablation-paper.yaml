@@ -2,7 +2,7 @@
 # planner against straight lines, and Gaussian-process inverse models against
 # k-NN. `chime ablate specs/ablations/ablation-paper.yaml --workers 2`; see docs/ablation.md.
 #
-# 20 runs; 7 min with 2 workers on 2 idle cores at 6eef8d2 (rrt and gp runs take
+# 20 runs; 7 min with 2 workers on 2 idle cores at 22ceadc (rrt and gp runs take
 # 2-3x a k-NN straight-line run). Results: docs/ablation/summary.md.
 name: ablation-paper
 base: ../paper-chime.yaml
