@@ -58,16 +58,17 @@ def _retested(root: str, name: str) -> list[tuple[str, dict, dict]]:
     """(seed name, the run's own final scores, its retest ``name``'s) for every finished run of ``root``;
     ``name`` may be ``FIRST:SECOND``, two retests of the run, to compare those instead."""
     first, sep, second = name.partition(":")
+    before_name, after_name = (first, second) if sep else (None, first)  # None: the run's own last record
     rows = []
     for run in _seed_folders(Path(root)):
         if not (run / "summary.json").exists():
             continue
         folder = load_run(run)
-        after = second if sep else first
-        if after not in folder.retests or (sep and first not in folder.retests) or not folder.evaluations:
+        wanted = [after_name] + ([before_name] if before_name else [])
+        if not folder.evaluations or any(n not in folder.retests for n in wanted):
             continue
-        before = folder.retests[first]["evaluation"]["models"] if sep else folder.evaluations[-1]["models"]
-        rows.append((run.name.removeprefix("chime-"), before, folder.retests[after]["evaluation"]["models"]))
+        before = (folder.retests[before_name]["evaluation"] if before_name else folder.evaluations[-1])["models"]
+        rows.append((run.name.removeprefix("chime-"), before, folder.retests[after_name]["evaluation"]["models"]))
     return rows
 
 

@@ -328,8 +328,9 @@ class Executor:
         that heading first is the rest of re-enacting it.
         """
         tolerance = self.config.free_context_tolerance
-        sees_itself = any(ref.space == model.outcome for ref in model.structure.contexts)
-        if self.exploring or tolerance is None or not sees_itself:
+        cols, dims, _ = self._own_context(model)  # where the context holds the outcome's own value
+        free = weights[dims] < 0.5
+        if self.exploring or tolerance is None or not free.any():
             return 0
         try:
             prediction = model.inverse.predict(self._query(model, wanted), model.context_now(self.layout, self.obs_unit))
@@ -339,17 +340,9 @@ class Executor:
             return 0
         current = self.value_of(model.outcome)
         target, reach = current.copy(), np.full(len(current), 0.1)  # the rest should merely not drift
-        offset = 0
-        for ref in model.structure.contexts:
-            width = ref.width(self.layout)
-            if ref.space == model.outcome:
-                for j, d in enumerate(range(len(current)) if ref.dims is None else ref.dims):
-                    if weights[d] < 0.5:
-                        target[d] = prediction.source_context[offset + j]
-                        reach[d] = 1.0
-            offset += width
-        mask = reach >= 0.5
-        if not mask.any() or np.linalg.norm(self.layout.wrap(target - current, model.outcome)[mask]) <= tolerance:
+        target[dims[free]] = prediction.source_context[cols[free]]
+        reach[dims[free]] = 1.0
+        if np.linalg.norm(self.layout.wrap(target - current, model.outcome)[dims[free]]) <= tolerance:
             return 0
         result = self.pursue(model, target, budget=min(self.config.context_budget, self.budget), weights=reach,
                              depth=depth + 1, tolerance=tolerance / 2)
