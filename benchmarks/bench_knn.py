@@ -6,7 +6,8 @@ each starting size the model is pre-filled, then ``ITERATIONS`` iterations
 are timed one by one; the median is the typical iteration, the mean includes
 the amortised KD-tree rebuilds (and GP refits; the GP is timed in steady
 state, after its first cold hyperparameter fit, ≈ 0.3–0.7 s at 100 points). Also timed: ``forward`` on
-a 64-row batch (random-shooting MPC), one add between calls.
+a 64-row batch (random-shooting MPC), one add between calls, and as the engine's shooting calls it:
+15 batches of 128 rows per add (the mean per call, rebuilds of the KD-tree included).
 
 Run: ``/work/venv/bin/python benchmarks/bench_knn.py``
 """
@@ -67,6 +68,21 @@ def _time_forward(model, rng: np.random.Generator, calls: int, batch: int = 64) 
     return times * 1e6
 
 
+def _time_shooting(model, rng: np.random.Generator, adds: int, calls: int = 15, batch: int = 128) -> np.ndarray:
+    """µs per forward call, rebuilds included, when ``calls`` batches come per add (the engine's shooting)."""
+    policies, outcomes, contexts = _examples(rng, adds)
+    times = np.empty(adds)
+    for i in range(adds):
+        ctx = np.repeat(contexts[i : i + 1], batch, axis=0)
+        queries = rng.uniform(-0.5, 0.5, (calls, batch, P))
+        t0 = time.perf_counter()
+        for q in queries:
+            model.forward(q, ctx)
+        times[i] = (time.perf_counter() - t0) / calls
+        model.add(policies[i : i + 1], outcomes[i : i + 1], contexts[i : i + 1])
+    return times * 1e6
+
+
 def _knn(mode: str, rng: np.random.Generator) -> KnnInverseModel:
     return KnnInverseModel(KnnParams(mode=mode), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng)
 
@@ -97,6 +113,11 @@ def main() -> int:
             print(f"knn {mode:<18}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")
             prefix = "knn_forward64_us" if mode == "local_linear" else "knn_nearest_forward64_us"
             results[f"{prefix}_{label}"] = float(np.median(t))
+    print(f"\nshooting: 15 forward calls on 128-row batches per add ({FORWARD_CALLS} adds), nearest mode")
+    for label, n in SIZES.items():
+        t = _time_shooting(_filled(_knn("nearest", rng), rng, n), rng, FORWARD_CALLS)
+        print(f"knn {'nearest':<18}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")
+        results[f"knn_nearest_shooting128_us_mean_{label}"] = float(t.mean())  # the mean carries the rebuilds
     gp = GpParams()
     print(f"\ngp (max_points {gp.max_points}, refit_every {gp.refit_every}), {GP_ITERATIONS} iterations")
     for label, n in (("1k", 1_000), ("10k", 10_000)):

@@ -12,8 +12,8 @@ once after a reset or a teleport (DESIGN §6), geometry never is.
 
 from __future__ import annotations
 
-import copy
 import math
+import pickle
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -50,6 +50,12 @@ class RoomSnapshot:
 
     params_json: str
     state: _RoomState
+
+
+def _copied(state: _RoomState) -> _RoomState:
+    """A deep copy by a pickle round trip: the same copy as ``copy.deepcopy`` (pymunk spaces copy by
+    pickling), in 0.8 ms instead of 1.8 (the testbench restores a snapshot per test case)."""
+    return pickle.loads(pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
 
 
 class RoomEnvironment(Environment):
@@ -125,14 +131,14 @@ class RoomEnvironment(Environment):
         return obs
 
     def get_state(self) -> RoomSnapshot:
-        return RoomSnapshot(self.params.model_dump_json(), copy.deepcopy(self._state))
+        return RoomSnapshot(self.params.model_dump_json(), _copied(self._state))
 
     def set_state(self, state: RoomSnapshot) -> None:
         if not isinstance(state, RoomSnapshot):
             raise ChimeError(f"room: set_state expects a RoomSnapshot from get_state(), got {type(state).__name__}")
         if state.params_json != self.params.model_dump_json():
             raise ChimeError("room: this snapshot was taken from a room with different parameters")
-        self._state = copy.deepcopy(state.state)  # the snapshot itself stays untouched: restorable again
+        self._state = _copied(state.state)  # the snapshot itself stays untouched: restorable again
 
     # -- optional capabilities (chime_core.interfaces.benchmark) ----------------------------
 

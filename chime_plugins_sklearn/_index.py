@@ -17,6 +17,25 @@ scan ≈ 4 µs + 4 ns per tail row; a 10 % tail would cost ≈ 50 µs per query 
 Batches (random-shooting MPC sends 64–256 rows) would make the brute scan
 quadratic, so for large ``rows × tail`` the tail gets its own small tree,
 cached until the next add.
+
+The √n rule prices a tail by one query per add. The engine's shooting sends
+≈ 15 batches of 128 rows per add, and any tail adds ≈ 60 µs (+ 0.015 µs per
+row × tail row) to such a batch, against 120 µs for the tree alone (3-D,
+5,000 points): its tail costs more than a rebuild (≈ 0.008 µs · n log₂ n,
+0.5 ms there). So the index also counts the *rent* of the queries, what the
+tail adds to them by that cost model, and rebuilds at a query once a build
+is cheaper: when the part of the rent that grows with the tail, paid since
+the last build, reaches the cost of a build (rent until the rent has paid
+for buying; the √n rule's balance, for any number of queries per add), or
+when the queries between the previous two adds rented for more than a
+build (they predict the next ones, and rebuilding at the first of them
+spares all their rent). Measured as the shooting calls it
+(``benchmarks/bench_knn.py``, 4-D keys): 222 instead of 380 µs per 128-row
+forward call at 1,000 examples, 362 instead of 472 at 10,000; the paper
+run's inverse models take 3.4–3.6 ms per iteration instead of 5.0. A testbench's copy, queried without adds, rebuilds
+once. The tree and the brute scan find the same neighbours at the same
+distances, to the last bit (:func:`_distances`), so when the index rebuilds
+never changes an answer.
 """
 
 from __future__ import annotations
@@ -32,6 +51,48 @@ __all__ = ["IncrementalKnnIndex"]
 
 _BRUTE_BATCH_LIMIT = 16_384  # rows × tail above which a batch searches the tail by a tree
 
+# The cost model of the rent (µs, measured on 3-D points, 2 cores; only the ratios matter).
+_BUILD_US_PER_NLOGN = 0.008
+_TAIL_US_ONE, _TAIL_US_ONE_PER_ROW = 10.0, 0.004  # what a tail adds to a single query
+_TAIL_US_BATCH, _TAIL_US_BATCH_PER_PAIR = 60.0, 0.015  # ... and to a batch, per query row × tail row
+_TAIL_US_BATCH_MAX = 250.0  # past _BRUTE_BATCH_LIMIT pairs the tail's own tree caps it
+
+
+def _rent(rows: int, tail: int, fixed: bool = True) -> float:
+    """What a tail of ``tail`` rows adds to a query of ``rows`` rows (µs, the cost model above).
+
+    ``fixed=False``: only the part that grows with the tail, which a rebuild
+    removes for good; the fixed part comes back with the next add.
+    """
+    if tail == 0:
+        return 0.0
+    if rows == 1:
+        return _TAIL_US_ONE * fixed + _TAIL_US_ONE_PER_ROW * tail
+    return min(_TAIL_US_BATCH * fixed + _TAIL_US_BATCH_PER_PAIR * rows * tail, _TAIL_US_BATCH_MAX)
+
+
+def _distances(diff: np.ndarray) -> np.ndarray:
+    """Euclidean norms over the last axis, summed in cKDTree's order: four running sums over blocks of
+    four columns, added left to right, then the remaining columns one by one.
+
+    The brute scan of the tail then gives the tree's distances to the last
+    bit, so which rows the tree covers never changes an answer. (An einsum
+    sums in another order, 1 ulp off in one distance in six from 3 columns.)
+    """
+    sq = diff * diff
+    d = sq.shape[-1]
+    blocks = d // 4 * 4
+    if blocks:
+        acc = sq[..., 0:4]
+        for j in range(4, blocks, 4):
+            acc = acc + sq[..., j : j + 4]
+        total = ((acc[..., 0] + acc[..., 1]) + acc[..., 2]) + acc[..., 3]
+    else:
+        total = np.zeros(sq.shape[:-1])
+    for j in range(blocks, d):
+        total = total + sq[..., j]
+    return np.sqrt(total)
+
 
 def _tree(points: np.ndarray) -> cKDTree:
     # Sliding-midpoint, uncompacted: builds ≈ 2× faster, queries as fast (measured).
@@ -45,12 +106,15 @@ class IncrementalKnnIndex:
         if dim < 1:
             raise ValueError(f"a neighbour index needs at least one dimension, got {dim}")
         self._points = GrowableRows(dim)
-        self._sqnorms = GrowableRows(1)
         self.min_tail = int(min_tail)
         self.tail_factor = float(tail_factor)
         self._tree: cKDTree | None = None
         self._n_tree = 0
         self._tail_tree: tuple[int, cKDTree] | None = None  # (n at build, tree)
+        self._debt = 0.0  # the rent paid since the last build, its part that grows with the tail
+        # The rent of the queries since the last add (at the tail they began with) and of those before it.
+        self._rent, self._last_rent = 0.0, 0.0
+        self._interval_tail: int | None = None  # the tail the first query since the last add saw
 
     def __len__(self) -> int:
         return len(self._points)
@@ -72,7 +136,8 @@ class IncrementalKnnIndex:
     def add(self, points: np.ndarray) -> None:
         """Append ``points`` (shape ``(m, dim)``). O(m) amortised; no rebuild here."""
         self._points.extend(points)
-        self._sqnorms.extend(np.einsum("ij,ij->i", points, points)[:, None])
+        if self._interval_tail is not None:  # the queries since the last add predict the next ones
+            self._last_rent, self._rent, self._interval_tail = self._rent, 0.0, None
 
     def query(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Distances and indices ``(m, min(k, n))`` of the nearest points, nearest first."""
@@ -80,12 +145,12 @@ class IncrementalKnnIndex:
         if n == 0:
             raise ValueError("the neighbour index is empty: add points before querying")
         k = min(int(k), n)
-        self._maybe_rebuild()
-        if queries.shape[0] == 1:
+        m = queries.shape[0]
+        self._maybe_rebuild(m)
+        if m == 1:
             d, i = self._query_one(queries[0], k)
             return d[None], i[None]
         parts_d, parts_i = [], []
-        m = queries.shape[0]
         if self._n_tree:
             kt = min(k, self._n_tree)
             d, i = self._tree.query(queries, k=kt)
@@ -109,7 +174,7 @@ class IncrementalKnnIndex:
         if n == 0:
             raise ValueError("the neighbour index is empty: add points before querying")
         k = min(int(k), n)
-        self._maybe_rebuild()
+        self._maybe_rebuild(1)
         return self._query_one(query, k)
 
     def _query_one(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -123,25 +188,34 @@ class IncrementalKnnIndex:
         if n > self._n_tree:
             tail = self._points.data[self._n_tree :]
             kk = min(k, tail.shape[0])
-            score = self._sqnorms.data[self._n_tree :, 0] - 2.0 * (tail @ query)
-            idx = np.argpartition(score, kk - 1)[:kk] if kk < tail.shape[0] else np.arange(tail.shape[0])
-            diff = tail[idx] - query
-            parts_d.append(np.sqrt(np.einsum("kd,kd->k", diff, diff)))
+            dist = _distances(tail - query)  # exact, so that near-duplicates (jittered ties) rank right
+            idx = np.argpartition(dist, kk - 1)[:kk] if kk < tail.shape[0] else np.arange(tail.shape[0])
+            parts_d.append(dist[idx])
             parts_i.append(idx + self._n_tree)
         dist = np.concatenate(parts_d) if len(parts_d) > 1 else parts_d[0]
         idx = np.concatenate(parts_i) if len(parts_i) > 1 else parts_i[0]
         order = np.argsort(dist, kind="stable")[:k]
         return dist[order], idx[order]
 
-    def _maybe_rebuild(self) -> None:
+    def _maybe_rebuild(self, rows: int) -> None:
+        """Rebuild before a query of ``rows`` rows when the tail outgrew √n or rents for more than a build."""
         n = len(self)
-        if n - self._n_tree > max(self.min_tail, self.tail_factor * math.sqrt(self._n_tree)):
+        tail = n - self._n_tree
+        if self._interval_tail is None:
+            self._interval_tail = tail
+        self._rent += _rent(rows, self._interval_tail)  # what this query would pay had nothing been rebuilt
+        if tail == 0:
+            return
+        self._debt += _rent(rows, tail, fixed=False)
+        if (tail > max(self.min_tail, self.tail_factor * math.sqrt(self._n_tree))
+                or max(self._debt, self._last_rent) >= _BUILD_US_PER_NLOGN * n * math.log2(max(n, 2))):
             self._build(n)
 
     def _build(self, n_tree: int) -> None:
         self._tree = _tree(self._points.data[:n_tree]) if n_tree else None
         self._n_tree = n_tree
         self._tail_tree = None
+        self._debt = 0.0
 
     def _query_tail(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         n = len(self)
@@ -152,34 +226,34 @@ class IncrementalKnnIndex:
                 self._tail_tree = (n, _tree(tail))
             d, i = self._tail_tree[1].query(queries, k=k)
             return np.reshape(d, (m, k)), np.reshape(i, (m, k))
-        # |x|² − 2 x·q ranks like |x − q|² and is one BLAS call; exact distances
-        # are recomputed below for the k rows kept.
-        score = self._sqnorms.data[self._n_tree :, 0][None, :] - 2.0 * (queries @ tail.T)
+        # Exact distances to every tail row (at most _BRUTE_BATCH_LIMIT of them): ranking by
+        # |x|² − 2 x·q instead loses points within ~1e-8 of the query, the jittered ties, to rounding.
+        every = _distances(tail[None, :, :] - queries[:, None, :])
+        rows = np.arange(m)[:, None]
         if k < tail.shape[0]:
-            idx = np.argpartition(score, k - 1, axis=1)[:, :k]
+            idx = np.argpartition(every, k - 1, axis=1)[:, :k]
         else:
             idx = np.broadcast_to(np.arange(tail.shape[0]), (m, tail.shape[0]))
-        diff = tail[idx] - queries[:, None, :]
-        dist = np.sqrt(np.einsum("mkd,mkd->mk", diff, diff))
-        rows = np.arange(m)[:, None]
+        dist = every[rows, idx]
         order = np.argsort(dist, axis=1, kind="stable")
         return dist[rows, order], idx[rows, order]
 
     def __getstate__(self) -> dict:
         return {
             "points": self._points,
-            "sqnorms": self._sqnorms,
             "min_tail": self.min_tail,
             "tail_factor": self.tail_factor,
             "n_tree": self._n_tree,
+            "rent": (self._debt, self._rent, self._last_rent, self._interval_tail),
         }
 
     def __setstate__(self, state: dict) -> None:
         # Trees are not pickled (they would double the size); rebuilding over the
         # same head gives the same answers.
         self._points = state["points"]
-        self._sqnorms = state["sqnorms"]
         self.min_tail = state["min_tail"]
         self.tail_factor = state["tail_factor"]
         self._tail_tree = None
         self._build(state["n_tree"])
+        # a copy rebuilds when the original would (an index pickled before the rent existed starts at none)
+        self._debt, self._rent, self._last_rent, self._interval_tail = state.get("rent", (0.0, 0.0, 0.0, None))

@@ -251,6 +251,88 @@ def test_incremental_index_is_exact_across_rebuilds():
     assert len(rebuilds) > 10  # the test crossed many rebuild boundaries
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3, 4, 5, 7, 8, 9])
+def test_the_tail_and_the_tree_give_the_same_answers_to_the_last_bit(dim):
+    """Where the tree ends never changes an answer: the brute scan sums distances in cKDTree's order."""
+    rng = np.random.default_rng(dim)
+    points = rng.random((700, dim))
+    split = IncrementalKnnIndex(dim)
+    split.add(points[:400])
+    split.query(points[:2], 1)  # builds over the 400
+    split.add(points[400:])
+    split._maybe_rebuild = lambda rows: None  # held: 400 in the tree, 300 in the tail
+    whole = IncrementalKnnIndex(dim)
+    whole.add(points)
+    whole.query(points[:2], 1)
+    assert (split.n_tree, whole.n_tree) == (400, 700)
+    for m in (1, 20, 128):  # the single path, the brute batch, the tail's own tree
+        queries = rng.random((m, dim))
+        for a, b in zip(split.query(queries, 6), whole.query(queries, 6)):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_near_duplicates_of_the_query_are_ranked_exactly():
+    """Jittered ties (objects at rest) lie 1e-9 apart: |x|² − 2x·q cannot rank them, exact distances can."""
+    rng = np.random.default_rng(13)
+    centre = np.array([0.7, 0.4, 0.9])
+    points = centre + rng.normal(0.0, 1e-9, (200, 3))
+    index = IncrementalKnnIndex(3)
+    index.add(points)
+    for m in (1, 50):
+        queries = centre + rng.normal(0.0, 1e-9, (m, 3))
+        dist, idx = index.query(queries, 5)
+        expected_dist, expected_idx = _brute_knn(points, queries, 5)
+        np.testing.assert_array_equal(idx, expected_idx)
+        np.testing.assert_allclose(dist, expected_dist, rtol=1e-6)
+
+
+def test_batched_queries_rebuild_the_tree_long_before_the_tail_outgrows_sqrt_n():
+    """Shooting sends ~15 batches per add: the tail's cost to them soon pays for a rebuild."""
+    rng = np.random.default_rng(11)
+    index = IncrementalKnnIndex(3)
+    index.add(rng.random((2000, 3)))
+    index.query(rng.random((128, 3)), 5)  # builds over all 2,000
+    sqrt_rule = max(index.min_tail, index.tail_factor * np.sqrt(index.n_tree))  # 537 rows
+    longest_tail = 0
+    for _ in range(40):
+        index.add(rng.random((1, 3)))
+        for _ in range(15):
+            queries = rng.random((128, 3))
+            longest_tail = max(longest_tail, len(index) - index.n_tree)
+            dist, idx = index.query(queries, 5)
+        expected_dist, expected_idx = _brute_knn(index.points, queries, 5)
+        np.testing.assert_array_equal(idx, expected_idx)
+        np.testing.assert_allclose(dist, expected_dist, rtol=1e-12, atol=1e-12)
+    assert index.n_tree > 2000  # rebuilt on the way
+    assert longest_tail <= 2 < sqrt_rule
+    single = IncrementalKnnIndex(3)  # one query per add: the sqrt rule alone, as before
+    single.add(rng.random((2000, 3)))
+    single.query_one(rng.random(3), 5)
+    for _ in range(40):
+        single.add(rng.random((1, 3)))
+        single.query_one(rng.random(3), 5)
+    assert single.n_tree == 2000
+
+
+def test_a_copy_of_the_index_rebuilds_when_the_original_does():
+    """The rent travels with a pickle (checkpoints, the testbench's copies): same trees, same answers."""
+    rng = np.random.default_rng(12)
+    index = IncrementalKnnIndex(3)
+    index.add(rng.random((1000, 3)))
+    index.query(rng.random((64, 3)), 5)
+    index.add(rng.random((3, 3)))
+    index.query(rng.random((64, 3)), 5)  # some rent, not yet a rebuild
+    copy_ = pickle.loads(pickle.dumps(index))
+    for _ in range(20):
+        queries = rng.random((64, 3))
+        dist, idx = index.query(queries, 5)
+        copy_dist, copy_idx = copy_.query(queries, 5)
+        assert copy_.n_tree == index.n_tree
+        np.testing.assert_array_equal(copy_dist, dist)
+        np.testing.assert_array_equal(copy_idx, idx)
+    assert index.n_tree == 1003
+
+
 def test_index_answers_fewer_than_k_when_it_holds_fewer_points():
     index = IncrementalKnnIndex(2)
     index.add(np.array([[0.0, 0.0], [1.0, 0.0]]))
