@@ -26,14 +26,16 @@ row × tail row) to such a batch, against 120 µs for the tree alone (3-D,
 tail adds to them by that cost model, and rebuilds at a query once a build
 is cheaper: when the part of the rent that grows with the tail, paid since
 the last build, reaches the cost of a build (rent until the rent has paid
-for buying; the √n rule's balance, for any number of queries per add), or
+for buying: the √n rule's balance, for any number of queries per add), or
 when the queries between the previous two adds rented for more than a
 build (they predict the next ones, and rebuilding at the first of them
-spares all their rent). Measured as the shooting calls it
-(``benchmarks/bench_knn.py``, 4-D keys): 222 instead of 380 µs per 128-row
-forward call at 1,000 examples, 362 instead of 472 at 10,000; the paper
-run's inverse models take 3.4–3.6 ms per iteration instead of 5.0. A testbench's copy, queried without adds, rebuilds
-once. The tree and the brute scan find the same neighbours at the same
+spares all their rent). A testbench's copy, queried without adds, rebuilds
+once. Measured as the shooting calls it (``benchmarks/bench_knn.py``, 4-D
+keys): 222 instead of 380 µs per 128-row forward call at 1,000 examples,
+362 instead of 472 at 10,000; in the paper run the inverse models take
+3.3–3.6 ms per iteration instead of 5.0.
+
+The tree and the brute scan find the same neighbours at the same
 distances, to the last bit (:func:`_distances`), so when the index rebuilds
 never changes an answer.
 """
