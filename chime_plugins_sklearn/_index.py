@@ -4,7 +4,8 @@ A static KD-tree (``scipy.spatial.cKDTree``) indexes the *head* of the data;
 the rows added since the last build (the *tail*) are searched by brute force
 and the two answers are merged, so every query is exact. The tree is rebuilt
 lazily, at query time, once the tail outgrows ``max(min_tail, tail_factor ·
-√n_tree)`` rows.
+√n_tree)`` rows, or once what the tail costs the queries pays for a build
+(the *rent*, below).
 
 Why √n and not a fixed fraction of n: a rebuild costs ≈ n log n and is paid
 once per tail length T of adds, while every query pays ≈ T for the tail, so
@@ -60,7 +61,7 @@ _TAIL_US_BATCH, _TAIL_US_BATCH_PER_PAIR = 60.0, 0.015  # ... and to a batch, per
 _TAIL_US_BATCH_MAX = 250.0  # past _BRUTE_BATCH_LIMIT pairs the tail's own tree caps it
 
 
-def _rent(rows: int, tail: int, fixed: bool = True) -> float:
+def _tail_cost(rows: int, tail: int, fixed: bool = True) -> float:
     """What a tail of ``tail`` rows adds to a query of ``rows`` rows (µs, the cost model above).
 
     ``fixed=False``: only the part that grows with the tail, which a rebuild
@@ -79,7 +80,8 @@ def _distances(diff: np.ndarray) -> np.ndarray:
 
     The brute scan of the tail then gives the tree's distances to the last
     bit, so which rows the tree covers never changes an answer. (An einsum
-    sums in another order, 1 ulp off in one distance in six from 3 columns.)
+    sums in another order: 1 ulp off in about one distance in seven from 3
+    columns.)
     """
     sq = diff * diff
     d = sq.shape[-1]
@@ -205,10 +207,10 @@ class IncrementalKnnIndex:
         tail = n - self._n_tree
         if self._interval_tail is None:
             self._interval_tail = tail
-        self._rent += _rent(rows, self._interval_tail)  # what this query would pay had nothing been rebuilt
+        self._rent += _tail_cost(rows, self._interval_tail)  # what this query would pay had nothing been rebuilt
         if tail == 0:
             return
-        self._debt += _rent(rows, tail, fixed=False)
+        self._debt += _tail_cost(rows, tail, fixed=False)
         if (tail > max(self.min_tail, self.tail_factor * math.sqrt(self._n_tree))
                 or max(self._debt, self._last_rent) >= _BUILD_US_PER_NLOGN * n * math.log2(max(n, 2))):
             self._build(n)
