@@ -5,6 +5,10 @@ from __future__ import annotations
 import csv
 import json
 import re
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from io import StringIO
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +16,7 @@ import pytest
 
 from chime_core.cli import main
 from chime_core.errors import SpecError
+from chime_core.experiment import pool
 from chime_core.experiment.ablation import Job, SeedCount, expand, load_ablation, run_seeds
 from chime_core.experiment.atomic import append_jsonl, write_json_atomic
 from chime_core.experiment.summary import bootstrap_ci, write_summary
@@ -311,3 +316,33 @@ def test_the_shipped_ablation_specs_validate(registry, tmp_path):
         ablation, base, _ = load_ablation(path)
         jobs = expand(ablation, base, registry, tmp_path)
         assert {j.variant for j in jobs} == set(ablation.variants), path
+
+
+def test_the_progress_line_counts_the_runs_in_flight_after_the_pool_is_refilled(tmp_path, monkeypatch):
+    """With two slots and runs left to start, every progress line says two are running."""
+
+    @contextmanager
+    def threads(kind, workers, scheduler=None):
+        with ThreadPoolExecutor(max_workers=workers) as executor:
+            yield executor, workers
+
+    gate = threading.Semaphore(0)
+
+    def fake_run(job, *args):
+        gate.acquire()  # the test lets the runs end one at a time
+        return {"label": job.label, "status": "finished", "wall_s": 0.0, "error": None, "resumed_from": None}
+
+    monkeypatch.setattr(pool, "open_executor", threads)
+    monkeypatch.setattr(pool, "run_job", fake_run)
+    jobs = [Job("v", i, i, str(tmp_path / f"run{i}"), {}) for i in range(5)]
+    stream = StringIO()
+    runner = threading.Thread(target=pool.run_jobs, args=(jobs,), kwargs={"workers": 2, "stream": stream})
+    runner.start()
+    for _ in jobs:
+        gate.release()
+    runner.join(timeout=30)
+    progress = [line for line in stream.getvalue().splitlines() if line.startswith("[")]
+    in_flight = [int(re.search(r"running: (\d+)", line).group(1)) for line in progress]
+    done = [int(re.search(r"\] (\d+)/5", line).group(1)) for line in progress]
+    assert done[-1] == 5 and in_flight[-1] == 0
+    assert all(n == 2 for d, n in zip(done, in_flight) if d <= 3)  # runs 3 and 4 were started to refill

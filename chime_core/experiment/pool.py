@@ -247,6 +247,7 @@ def run_jobs(
     pending = list(reversed(todo))
     args = (registry,) if executor == "serial" else ()
     lost: dict[int, int] = {}  # job -> times its pool broke under it
+    ended = False  # a run ended since the progress line was last drawn
     while pending:  # one pass per pool: a worker killed from outside breaks a process pool for good
         with open_executor(executor, workers, scheduler) as (pool, slots):
             broken = False
@@ -258,6 +259,9 @@ def run_jobs(
                     except BrokenProcessPool:
                         pending.append(number)
                         broken = True
+                if ended and len(results) < len(jobs):  # drawn once the freed slots are refilled
+                    bar.update(len(results), note(), force=True)
+                    ended = False
                 if not running:
                     break
                 done, _ = wait(list(running), return_when=FIRST_COMPLETED)
@@ -283,7 +287,6 @@ def run_jobs(
                         if result.get("resumed_from"):
                             detail += f", resumed from iteration {result['resumed_from']}"
                         _status_line(stream, f"{result['status']:>8s}  {result['label']}  ({detail})")
-                    if len(results) < len(jobs):
-                        bar.update(len(results), note(), force=True)
+                    ended = True
     bar.close(len(results), note())
     return [results[n] for n in range(len(jobs))]
