@@ -41,7 +41,6 @@ from pathlib import Path
 import chime_core  # noqa: F401  (first: it fixes numpy's SIMD loops before numpy is imported)
 import numpy as np
 
-from chime_core.engine import evaluation as evaluation_module
 from chime_core.engine.execution import Executor
 from chime_core.errors import ChimeError
 from chime_core.experiment.retest import load_for_retest
@@ -78,6 +77,7 @@ def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
     """One row per object case of ``run``'s final testbench."""
     spec, learner = load_for_retest(run, registry, overrides)
     testbench = learner.build_testbench(spec)
+    testbench.executor_class = TracingExecutor
     models, planner = copy.deepcopy(learner.hierarchy), copy.deepcopy(learner.executor.planner)
     rows = []
     for outcome in OBJECTS:
@@ -88,7 +88,7 @@ def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
         pose = testbench.layout.by_name["robot"]
         for i, case in enumerate(testbench.cases(outcome)):
             TracingExecutor.log = []
-            episode = testbench._run_case(case, models, planner, learner.iteration, i)
+            episode = testbench.run_case(case, models, planner, learner.iteration, i)
             goal = case.goal * scale
             row = {"run": run.name, "outcome": outcome, "competence": episode.competence,
                    "approach": 0, "push": 0, "approach_moved": 0.0, "approach_progress": 0.0, "push_progress": 0.0,
@@ -124,7 +124,6 @@ def main(argv: list[str] | None = None) -> int:
                         help="an evaluation.* change, as `chime retest --set`")
     args = parser.parse_args(argv)
     registry = load_registry()
-    evaluation_module.Executor = TracingExecutor  # the testbench builds its executors from this name
     rows = []
     with one_blas_thread():  # as the runs and `chime retest` score
         for run in args.runs:

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from pydantic import BaseModel, ConfigDict
 
+from chime_core.engine.execution import Executor
 from chime_core.engine.learner import Learner
 from chime_core.hookspecs import hookimpl
 from chime_core.interfaces import Environment
@@ -238,3 +239,27 @@ def test_change_goals_stay_within_goal_change_of_where_the_outcome_is(registry):
     assert len(asked) > 50
     assert max(float(a.max()) for a in asked) <= 0.1 + 1e-12
     assert learner.hierarchy.models["cart"].recent_competence > 0.3
+
+
+def test_a_testbench_runs_its_cases_with_the_executor_class_it_is_given():
+    """``Testbench.executor_class`` lets a tool trace test cases (push_budget.py): same cases, same scores."""
+    reg = load_registry()
+    if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
+        pytest.skip("room environment not installed")
+    spec = validate_spec({"seed": 3, "iterations": 700, "environment": {"type": "room", "preset": "paper"},
+                          "inverse_model": {"type": "knn", "mode": "nearest"},
+                          "evaluation": {"every": 700, "goals": 3, "step_budget": 6}}, reg)
+    learner = Learner(spec, reg)
+    learner.run()
+    commands = []
+
+    class Counting(Executor):
+        def execute_primitive(self, name, value):
+            commands.append(name)
+            super().execute_primitive(name, value)
+
+    testbench = learner.testbench
+    testbench.executor_class = Counting
+    record, _ = testbench.evaluate(learner.iteration, learner.hierarchy, learner.executor.planner)
+    assert record == learner.evaluations[-1]
+    assert commands and len(commands) <= 6 * 3 * len(testbench.tested(learner.hierarchy))

@@ -84,6 +84,8 @@ class Testbench:
     """Fixed seeded test cases per outcome space, and their execution on copies."""
 
     __test__ = False
+    #: What executes a case: an :class:`Executor` subclass may trace it (``benchmarks/push_budget.py``).
+    executor_class: type[Executor] = Executor
 
     def __init__(
         self,
@@ -186,7 +188,7 @@ class Testbench:
             values, reached, interrupted = [], 0, 0
             cases = self.cases(outcome) if self.start == "reset" else self._make_cases(outcome, current, iteration)
             for i, case in enumerate(cases):
-                episode = self._run_case(case, models, planner, iteration, i)
+                episode = self.run_case(case, models, planner, iteration, i)
                 values.append(episode.competence)
                 reached += episode.reached
                 interrupted += episode.interrupted
@@ -212,12 +214,15 @@ class Testbench:
             stacklevel=3,
         )
 
-    def _run_case(self, case: TestCase, models: Hierarchy, planner: Planner, iteration: int, i: int) -> Episode:
+    def run_case(self, case: TestCase, models: Hierarchy, planner: Planner, iteration: int, i: int) -> Episode:
+        """Execute ``case`` on the testbench's own environment with ``models`` and ``planner`` (copies the caller
+        owns: :meth:`evaluate` makes them) and return its scored episode. The executor's generator is seeded
+        by the run's seed, ``iteration``, the outcome and the case's index ``i``: a case replays exactly."""
         env = self.env
         env.set_state(case.state)
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, iteration, self.layout.by_name[case.outcome].index, i]))
-        executor = Executor(env, self.layout, Dataset(self.layout, capacity=64), models, planner,
-                            self.execution, rng, on_iteration=lambda row: None)
+        executor = self.executor_class(env, self.layout, Dataset(self.layout, capacity=64), models, planner,
+                                       self.execution, rng, on_iteration=lambda row: None)
         space = self.layout.by_name[case.outcome].space
         episode = Episode(case.outcome, space.lows + case.goal * space.range, [executor.obs.copy()], env_state=case.state)
         def record(name: str, value: np.ndarray, after: np.ndarray) -> None:
