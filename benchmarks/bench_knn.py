@@ -55,21 +55,8 @@ def _time_iterations(model, rng: np.random.Generator, iterations: int) -> np.nda
     return times * 1e6
 
 
-def _time_forward(model, rng: np.random.Generator, calls: int, batch: int = 64) -> np.ndarray:
-    policies, outcomes, contexts = _examples(rng, calls)
-    times = np.empty(calls)
-    for i in range(calls):
-        queries = rng.uniform(-0.5, 0.5, (batch, P))
-        ctx = np.repeat(contexts[i : i + 1], batch, axis=0)
-        t0 = time.perf_counter()
-        model.forward(queries, ctx)
-        times[i] = time.perf_counter() - t0
-        model.add(policies[i : i + 1], outcomes[i : i + 1], contexts[i : i + 1])
-    return times * 1e6
-
-
-def _time_shooting(model, rng: np.random.Generator, adds: int, calls: int = 15, batch: int = 128) -> np.ndarray:
-    """µs per forward call, rebuilds included, when ``calls`` batches come per add (the engine's shooting)."""
+def _time_forward(model, rng: np.random.Generator, adds: int, calls: int = 1, batch: int = 64) -> np.ndarray:
+    """µs per ``forward`` call on ``batch`` rows, ``calls`` calls per add, KD-tree rebuilds included."""
     policies, outcomes, contexts = _examples(rng, adds)
     times = np.empty(adds)
     for i in range(adds):
@@ -115,7 +102,7 @@ def main() -> int:
             results[f"{prefix}_{label}"] = float(np.median(t))
     print(f"\nshooting: 15 forward calls on 128-row batches per add ({FORWARD_CALLS} adds), nearest mode")
     for label, n in SIZES.items():
-        t = _time_shooting(_filled(_knn("nearest", rng), rng, n), rng, FORWARD_CALLS)
+        t = _time_forward(_filled(_knn("nearest", rng), rng, n), rng, FORWARD_CALLS, calls=15, batch=128)
         print(f"knn {'nearest':<18}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")
         results[f"knn_nearest_shooting128_us_mean_{label}"] = float(t.mean())  # the mean carries the rebuilds
     gp = GpParams()

@@ -328,9 +328,11 @@ class Executor:
         that heading first is the rest of re-enacting it.
         """
         tolerance = self.config.free_context_tolerance
+        if self.exploring or tolerance is None:
+            return 0  # before any work: the learner's every push step comes through here
         cols, dims, _ = self._own_context(model)  # where the context holds the outcome's own value
         free = weights[dims] < 0.5
-        if self.exploring or tolerance is None or not free.any():
+        if not free.any():
             return 0
         try:
             prediction = model.inverse.predict(self._query(model, wanted), model.context_now(self.layout, self.obs_unit))
