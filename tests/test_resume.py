@@ -69,7 +69,7 @@ def assert_same_run(a: Path, b: Path) -> None:
     """Everything but wall-clock fields is identical."""
     for name in ("metrics.jsonl", "events.jsonl", "evaluation.jsonl"):
         assert _records(a / name) == _records(b / name), name
-    assert [r["iteration"] for r in _records(a / "evaluation.jsonl")] == [0, 150, 300, 400]
+    assert [r["iteration"] for r in _records(a / "evaluation.jsonl")] == [0, *_boundaries(a, (150, 300)), 400]
     sa, sb = json.loads((a / "summary.json").read_text()), json.loads((b / "summary.json").read_text())
     sa.pop("wall_s"), sb.pop("wall_s")
     assert sa == sb
@@ -84,6 +84,13 @@ def assert_same_run(a: Path, b: Path) -> None:
         for p, q in zip(files_a, files_b):
             assert _same(_load(p), _load(q)), p.name
     assert not (a / CHECKPOINT_FILE).exists() and not (b / CHECKPOINT_FILE).exists()  # removed when finished
+
+
+def _boundaries(run_dir: Path, due: tuple[int, ...]) -> list[int]:
+    """The iterations at which what was due at ``due`` happened: the first episode boundary on or
+    after each (a metrics record falls on every one, as do checkpoints and test-bench scores)."""
+    recorded = [r["iteration"] for r in _records(run_dir / "metrics.jsonl")]
+    return [min(i for i in recorded if i >= d) for d in due]
 
 
 def _load(path: Path):
@@ -141,10 +148,12 @@ def test_a_run_killed_after_a_checkpoint_resumes_to_the_same_result(tmp_path, re
 def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, registry, uninterrupted, monkeypatch):
     """Fails after the third checkpoint, with records already written past it.
 
-    The testbench scores iteration 300 right after the checkpoint at 300 (when
-    the next episode opens): a record of the checkpoint's own iteration that
-    the checkpoint does not cover, so rewinding by iteration would keep it twice.
+    The testbench, due at 300, scores right after the checkpoint due at 300
+    (both at the first episode boundary on or after 300, when the next episode
+    opens): a record of the checkpoint's own iteration that the checkpoint
+    does not cover, so rewinding by iteration would keep it twice.
     """
+    due = _boundaries(uninterrupted, (100, 200, 300))
     real_checkpoint, real_append = runner.checkpoint_and_reload, runner.append_jsonl
     checkpoints = []
 
@@ -166,13 +175,16 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
     monkeypatch.setattr(runner, "checkpoint_and_reload", real_checkpoint)
     monkeypatch.setattr(runner, "append_jsonl", real_append)
     checkpoint = load_checkpoint(run_dir)
-    assert checkpoints == [100, 200, 300] and checkpoint.iteration == 300
-    assert _lines(run_dir / "metrics.jsonl") == checkpoint.jsonl_lines["metrics.jsonl"] + 3
+    assert checkpoints == due and checkpoint.iteration == due[2]
+    recorded = [r["iteration"] for r in _records(uninterrupted / "metrics.jsonl")]
+    written_past = [i for i in recorded if due[2] < i <= min(i for i in recorded if i >= 330)]
+    assert len(written_past) >= 2
+    assert _lines(run_dir / "metrics.jsonl") == checkpoint.jsonl_lines["metrics.jsonl"] + len(written_past)
     assert _lines(run_dir / "evaluation.jsonl") == checkpoint.jsonl_lines["evaluation.jsonl"] + 1
-    assert "evaluation/iter_000300_robot.pkl" not in checkpoint.files and (run_dir / "evaluation").exists()
+    assert f"evaluation/iter_{due[2]:06d}_robot.pkl" not in checkpoint.files and (run_dir / "evaluation").exists()
 
     folder, start = runner.resume_run(run_dir, registry, progress=False)
-    assert (folder, start) == (run_dir, 300)
+    assert (folder, start) == (run_dir, due[2])
     assert_same_run(uninterrupted, run_dir)
 
 
@@ -257,3 +269,29 @@ def test_a_real_learner_with_an_unpicklable_part_is_named(registry):
     learner.executor.trajectory_hook = lambda *args: None
     with pytest.raises(ChimeError, match=r"learner\.executor\.trajectory_hook does not pickle"):
         dumps_learner(learner)
+
+
+@pytest.mark.parametrize("pauses", [(), (37, 38, 151, 152, 299)], ids=["one call", "odd pauses"])
+def test_where_a_run_pauses_does_not_change_what_it_learns(tmp_path, registry, uninterrupted, pauses):
+    """The runner pauses every report interval (10 iterations here) to record metrics; a learner
+    run in one ``run()`` call, or paused anywhere else, learns the same dataset, events and scores.
+
+    Pausing used to cut the episode in progress, so a run's path hung on its metrics interval.
+    """
+    from chime_core.engine.learner import Learner
+    from chime_core.spec import load_spec
+
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    learner = Learner(load_spec(tmp_path / "tiny.yaml", registry), registry)
+    for until in pauses:
+        learner.run(until=until)
+        assert learner.iteration >= until
+    learner.run()
+    assert learner.iteration == 400
+    reference = np.load(uninterrupted / "dataset.npz")
+    state = learner.dataset.state_dict()
+    assert sorted(state) == sorted(reference)
+    for key in reference:
+        np.testing.assert_array_equal(state[key], reference[key], err_msg=key)
+    assert [e.as_dict() for e in learner.events] == _records(uninterrupted / "events.jsonl")
+    assert learner.evaluations == _records(uninterrupted / "evaluation.jsonl")

@@ -132,10 +132,15 @@ class Learner:
 
     # -- episodes ---------------------------------------------------------------------------
     def run(self, until: int | None = None) -> None:
-        """Run episodes until ``until`` iterations (default: the spec's budget)."""
-        end = self.spec.iterations if until is None else min(until, self.spec.iterations)
-        while self.iteration < end:
-            self.episode(end)
+        """Run whole episodes until at least ``until`` iterations (default: the spec's budget).
+
+        Only the spec's budget cuts an episode short, so where a caller pauses
+        (to record metrics, to checkpoint) never changes what is learned: a
+        run paused every 50 iterations is the run of one ``run()`` call.
+        """
+        stop = self.spec.iterations if until is None else min(until, self.spec.iterations)
+        while self.iteration < stop:
+            self.episode(self.spec.iterations)
         if self.iteration >= self.spec.iterations and self.testbench is not None:
             if not self.evaluations or self.evaluations[-1]["iteration"] < self.iteration:
                 self.evaluate()
