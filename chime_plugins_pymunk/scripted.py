@@ -75,9 +75,13 @@ def push_commands(env: RoomEnvironment, obj: int, goal: tuple[float, float], max
         else:
             stage = o - u * (contact + 6.0)
             if (pos - o) @ u > -0.5 * contact and np.hypot(*(pos - o)) < contact + 12.0:
-                # on the wrong side and close: step sideways around the object first
-                side = np.array([-u[1], u[0]]) * (1.0 if _cross(u, pos - o) >= 0 else -1.0)
+                # on the wrong side and close: go round the object, first beside it, then beside and
+                # behind it, each leg clear of it (from beside it a straight drive behind it would touch it)
+                lateral = _cross(u, pos - o)
+                side = np.array([-u[1], u[0]]) * (1.0 if lateral >= 0 else -1.0)
                 stage = o + side * (contact + 8.0)
+                if abs(lateral) >= contact + 4.0:
+                    stage = stage - u * (contact + 6.0)
             cmd = drive_to_command(env, obs, stage, heading, tol=2.0)
             if cmd is None:
                 cmd = np.array([0.3, 0.3])

@@ -204,3 +204,15 @@ def test_a_scripted_pusher_gets_both_objects_onto_the_spots():
         assert np.linalg.norm(env.observe()[3 + 2 * obj : 5 + 2 * obj] - spot) < 5.0
     assert env.observe()[11] == 1.0
     assert used < 40
+
+
+def test_the_scripted_pusher_goes_round_an_object_it_stands_in_front_of():
+    # Pushing object 1 south-east, the robot starts east of it, on the side the object must go: it used to
+    # shuttle between a point beside the object and a step forward for ever (0 of the push in 60 primitives).
+    from chime_plugins_pymunk.scripted import push_commands
+
+    env = room(reset_every=0)
+    goal = np.array([102.0, 90.2])
+    used = sum(1 for _ in push_commands(env, 0, tuple(goal), max_steps=20))
+    assert np.linalg.norm(env.observe()[3:5] - goal) < 5.0
+    assert used < 20
