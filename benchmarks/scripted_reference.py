@@ -1,7 +1,7 @@
 """What a hand-written pusher scores on the testbench's object cases: a reference for the learned skill.
 
     python benchmarks/scripted_reference.py [--spec specs/paper-chime.yaml] [--budgets 10,20,60]
-                                            [--tolerance 4.0] [--goals 20]
+                                            [--tolerance 4.0] [--goals 20] [--runs RUN_DIR ...]
 
 The paper spec's testbench asks each object for a push of 20–50 cm from
 fixed start states, within 10 primitives (one reset period of the room),
@@ -9,26 +9,37 @@ and scores the fraction of the asked change achieved. This runs the same
 cases (the same ``evaluation.seed``, the testbench's own room) with the
 room's scripted pusher (``chime_plugins_pymunk/scripted.py``: it knows the
 kinematics, drives behind the object, turns, pushes; no learning) instead
-of a learned hierarchy, with each budget of ``--budgets`` and the room's
-resets switched off for budgets beyond its period, and scores it with the
+of a learned hierarchy, with each budget of ``--budgets`` (the room's resets
+switched off for budgets beyond its period of 10), and scores it with the
 spec's competence measure. It says how much of the learned skill's
-shortfall the budget itself explains. Ends with one line per object and
-budget, e.g. ``scripted_object1_competence_10: 0.71``.
+shortfall the budget itself explains.
+
+``--runs`` also scores finished CHIME runs' learners on the same cases with
+the first budget (``chime retest``'s loading: learning is not repeated)
+and splits each object's cases by whether the scripted pusher scores 0.8
+or more on them within that budget: the cases a good push fits in, and
+the cases it does not. Ends with one line per object and budget, e.g.
+``scripted_object1_competence_10: 0.795``, and with ``--runs`` the learned
+means on both kinds of case.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+from pathlib import Path
 
 import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
 from chime_core.engine.learner import Learner
-from chime_core.registry import load_registry
+from chime_core.experiment.retest import load_for_retest
+from chime_core.registry import Registry, load_registry
 from chime_core.spec import load_spec
 from chime_plugins_pymunk.scripted import push_commands
 
 OBJECTS = ("object1", "object2")
+GOOD = 0.8  # the issue's target, and where a case counts as one a push fits in
 
 
 class _LastObservation:
@@ -47,24 +58,24 @@ class _LastObservation:
         return self.last
 
 
-def score_cases(spec_path: str, budget: int, tolerance: float, goals: int) -> dict[str, list[float]]:
-    """Competence of the scripted pusher on every object case of the spec's testbench, per object."""
-    registry = load_registry()
+def _overrides(budget: int, goals: int) -> list[str]:
     overrides = [f"evaluation.goals={goals}", f"evaluation.step_budget={budget}"]
-    if budget > 10:
-        overrides.append("evaluation.environment={reset_every: 0}")
-    spec = load_spec(spec_path, registry, overrides)
-    learner = Learner(spec, registry)
+    return overrides + (["evaluation.environment={reset_every: 0}"] if budget > 10 else [])
+
+
+def score_scripted(registry: Registry, spec_path: str, budget: int, tolerance: float,
+                   goals: int) -> dict[str, list[float]]:
+    """Competence of the scripted pusher on every object case of the spec's testbench, per object."""
+    learner = Learner(load_spec(spec_path, registry, _overrides(budget, goals)), registry)
     bench, layout = learner.testbench, learner.layout
     env = bench.env
     scores: dict[str, list[float]] = {}
     for outcome in OBJECTS:
         slot = layout.by_name[outcome]
-        space = slot.space
         for case in bench.cases(outcome):
             env.set_state(case.state)
             start = layout.normalise_observation(env.observe())[slot.columns]
-            goal_xy = space.lows + case.goal * space.range
+            goal_xy = slot.space.lows + case.goal * slot.space.range
             recording = _LastObservation(env)
             for _ in push_commands(recording, int(outcome[-1]) - 1, tuple(goal_xy), budget, tolerance):
                 pass  # exhausting the generator executes at most ``budget`` primitives
@@ -74,23 +85,57 @@ def score_cases(spec_path: str, budget: int, tolerance: float, goals: int) -> di
     return scores
 
 
+def score_learned(registry: Registry, run_dir: Path, budget: int, goals: int) -> dict[str, list[float]]:
+    """Competence of a finished run's learner on the same cases, per object (0 without a model)."""
+    spec, learner = load_for_retest(run_dir, registry, _overrides(budget, goals))
+    bench = learner.build_testbench(spec)
+    models, planner = copy.deepcopy(learner.hierarchy), copy.deepcopy(learner.executor.planner)
+    return {outcome: [bench.run_case(case, models, planner, learner.iteration, i).competence
+                      if outcome in models.models else 0.0 for i, case in enumerate(bench.cases(outcome))]
+            for outcome in OBJECTS}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default="specs/paper-chime.yaml")
     ap.add_argument("--budgets", default="10,20,60", help="comma-separated primitives per case")
     ap.add_argument("--tolerance", type=float, default=4.0, help="cm from the goal at which the pusher stops")
     ap.add_argument("--goals", type=int, default=20, help="cases per object (the spec's evaluation.goals: 20)")
+    ap.add_argument("--runs", nargs="*", type=Path, default=[], metavar="RUN_DIR",
+                    help="finished CHIME runs (with learner.pkl) to score on the same cases, first budget")
     args = ap.parse_args()
     budgets = [int(b) for b in args.budgets.split(",")]
-    results = {b: score_cases(args.spec, b, args.tolerance, args.goals) for b in budgets}
+    registry = load_registry()
+    scripted = {b: score_scripted(registry, args.spec, b, args.tolerance, args.goals) for b in budgets}
     for b in budgets:
-        for outcome, values in results[b].items():
-            print(f"{outcome}, {b} primitives: mean {np.mean(values):.3f}, {sum(v >= 0.8 for v in values)} of "
-                  f"{len(values)} cases at 0.8 or more; " + " ".join(f"{v:.2f}" for v in values))
+        for outcome, values in scripted[b].items():
+            print(f"scripted, {outcome}, {b} primitives: mean {np.mean(values):.3f}, {sum(v >= GOOD for v in values)} "
+                  f"of {len(values)} cases at {GOOD} or more; " + " ".join(f"{v:.2f}" for v in values))
+    split: dict[str, dict[str, list[float]]] = {o: {"fits": [], "not": []} for o in OBJECTS}
+    if args.runs:
+        b = budgets[0]
+        print(f"\nlearned, {b} primitives, on the cases the scripted pusher does (fits) and does not do (not) "
+              f"to {GOOD} or more:")
+    for run_dir in args.runs:
+        learned = score_learned(registry, run_dir, budgets[0], args.goals)
+        parts = []
+        for outcome in OBJECTS:
+            fits = [v for v, r in zip(learned[outcome], scripted[budgets[0]][outcome]) if r >= GOOD]
+            rest = [v for v, r in zip(learned[outcome], scripted[budgets[0]][outcome]) if r < GOOD]
+            split[outcome]["fits"] += fits
+            split[outcome]["not"] += rest
+            parts.append(f"{outcome} {np.mean(learned[outcome]):.3f} (fits {np.mean(fits):.3f}, "
+                         f"not {np.mean(rest) if rest else float('nan'):.3f})")
+        print(f"  {run_dir.name}: " + "; ".join(parts))
     print()
     for b in budgets:
-        for outcome, values in results[b].items():
+        for outcome, values in scripted[b].items():
             print(f"scripted_{outcome}_competence_{b}: {np.mean(values):.3f}")
+    for outcome in OBJECTS if args.runs else ():
+        for kind in ("fits", "not"):
+            values = split[outcome][kind]
+            print(f"learned_{outcome}_competence_{budgets[0]}_{kind}: "
+                  f"{np.mean(values) if values else float('nan'):.3f}")
 
 
 if __name__ == "__main__":
