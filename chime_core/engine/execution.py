@@ -257,7 +257,8 @@ class Executor:
         except ValueError:
             return policy_change
         made_norm, wanted_norm = float(np.linalg.norm(made)), float(np.linalg.norm(wanted))
-        if made_norm < 1e-12 or wanted_norm <= made_norm or float(made @ wanted) < _STRETCH_COSINE * made_norm * wanted_norm:
+        aligned = float(made @ wanted) >= _STRETCH_COSINE * made_norm * wanted_norm
+        if made_norm < 1e-12 or wanted_norm <= made_norm or not aligned:
             return policy_change
         return policy_change * min(wanted_norm / made_norm, limit)
 

@@ -1,7 +1,8 @@
 """One run of a spec: build the learner, run it, record everything in a run folder.
 
 The run folder holds ``spec.json`` (the resolved spec), ``metrics.jsonl``
-(one line at the first episode's end on or after each multiple of the report interval), ``events.jsonl`` (every hierarchy change),
+(one line at the end of the first episode on or after each multiple of the
+report interval), ``events.jsonl`` (every hierarchy change),
 ``hierarchy/iter_NNNNNN.json`` (node-link snapshots after each change),
 ``evaluation.jsonl`` and ``evaluation/iter_NNNNNN_<model>.pkl`` (testbench
 scores and one recorded episode per model, every ``evaluation.every``),
@@ -13,7 +14,8 @@ half-written file; ``summary.json`` appears last and marks the run finished.
 
 :func:`resume_run` continues a run from its last checkpoint. Checkpoints are
 taken at report boundaries only (the first one at or after each multiple of
-``checkpoint_every``), which fall between episodes, and the run goes on from the checkpoint's own bytes
+``checkpoint_every``), which fall between episodes, and the run goes on
+from the checkpoint's own bytes
 (:func:`~chime_core.experiment.checkpoint.checkpoint_and_reload`), so a
 resumed run writes the same records as an uninterrupted one.
 """
