@@ -158,7 +158,8 @@ def _seed_table(rows: list[SeedRow], outcomes: tuple[str, ...]) -> list[str]:
     head = ["seed", "objects found at", "reward model (found at)", *outcomes, "reward changes (first)"]
     lines = ["| " + " | ".join(head) + " |", "|---:|---:|---|" + "---:|" * (len(outcomes) + 1)]
     for r in rows:
-        model = f"`{r.reward_model.replace('|', chr(92) + '|')}` ({r.discovered_at})" if r.reward_model else "none"
+        escaped = (r.reward_model or "").replace("|", "\\|")  # a pipe inside a table cell
+        model = f"`{escaped}` ({r.discovered_at})" if r.reward_model else "none"
         if r.reward_model and not r.exact:
             model += " — not exact"
         first = r.reward_changes[0] if r.reward_changes else "—"
