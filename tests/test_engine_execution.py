@@ -261,17 +261,6 @@ class _Evidence:
         return Prediction(policy=self.policy, source_context=self.source, distance=0.0)
 
 
-class _ShortPush(_Evidence):
-    """The one example moved the object by ``made`` (its forward prediction for its own drive)."""
-
-    def __init__(self, policy, source, made):
-        super().__init__(policy, source)
-        self.made = np.asarray(made, float)
-
-    def forward(self, policies, contexts):
-        return np.repeat(self.made[None], len(policies), axis=0)
-
-
 def _reward_executor():
     """A reward that jumps by 0.5 when a thing is pushed onto a spot; the reward model sees the thing's value."""
     layout = SpaceLayout(
@@ -443,8 +432,8 @@ def test_before_a_push_the_robot_turns_to_the_heading_its_evidence_drove_in():
     np.testing.assert_allclose(kw["weights"], [0.1, 0.1, 1.0])
     assert kw["tolerance"] == 0.04
 
-    push = SimpleNamespace(inverse=_ShortPush(policy=[0.0, 0.06], source=[0.5, 0.4], made=[0.0, 0.05]),
-                           outcome="object", context_now=lambda layout, obs: obs[:2],  # it sees where the robot stands
+    push = SimpleNamespace(inverse=_Evidence(policy=[0.0, 0.06], source=[0.5, 0.4]), outcome="object",
+                           context_now=lambda layout, obs: obs[:2],  # it sees where the robot stands
                            structure=ModelStructure("object", "pose", (ContextRef("pose", (0, 1)),), policy_dims=(0, 1)))
     executor._reach_context = lambda *a, **k: 0  # the push's own context is in place
     assert executor.act(push, np.array([0.0, 0.05]), np.ones(2), 0) == 1
@@ -479,32 +468,3 @@ def test_a_heading_turned_past_half_a_turn_is_scored_near_its_goal_not_a_turn_aw
     assert competence.goal_competence(result.goal, result.reached_nearest_goal) > 0.98
     plain = PursuitResult(start, end, goal, reached, 3, True)  # built without the remaining error
     np.testing.assert_allclose(plain.reached_nearest_goal, plain.reached)
-
-
-def _stretching(made, explore: bool = False, **config):
-    """A push whose evidence drove the robot 0.06 north and moved the object by ``made``; what the robot
-    is asked for once the push's context is in place."""
-    executor, pose, _ = _pusher(explore, **config)
-    push = SimpleNamespace(inverse=_ShortPush(policy=[0.0, 0.06], source=[0.5, 0.4], made=made), outcome="object",
-                           context_now=lambda layout, obs: obs[:2],
-                           structure=ModelStructure("object", "pose", (ContextRef("pose", (0, 1)),), policy_dims=(0, 1)))
-    executor._reach_context = lambda *a, **k: 0
-    asked = []
-    executor._reach_free_context = lambda sub, wanted, weights, depth: asked.append(np.asarray(wanted)) or 1
-    executor.act(push, np.array([0.0, 0.05]), np.ones(2), 0)
-    return asked[0]
-
-
-def test_a_push_shorter_than_wanted_the_wanted_way_is_asked_for_longer():
-    """The example's drive of 0.06 moved the object 0.03 north; 0.05 are wanted: the testbench's robot
-    is asked to drive 0.1, at most ``evidence_stretch`` (1.5) times the example's, so 0.09."""
-    np.testing.assert_allclose(_stretching([0.0, 0.03]), [0.0, 0.09, 0.0])
-    np.testing.assert_allclose(_stretching([0.0, 0.04]), [0.0, 0.075, 0.0])  # 1.25 times: the whole push
-
-
-def test_a_push_is_not_stretched_while_learning_when_off_or_when_it_went_another_way_or_far_enough():
-    plain = [0.0, 0.06, 0.0]
-    np.testing.assert_allclose(_stretching([0.0, 0.03], explore=True), plain)  # the learner re-enacts the example
-    np.testing.assert_allclose(_stretching([0.0, 0.03], evidence_stretch=None), plain)
-    np.testing.assert_allclose(_stretching([0.02, 0.03]), plain)  # 34 deg off the wanted way
-    np.testing.assert_allclose(_stretching([0.0, 0.07]), plain)  # it went farther than wanted: not shortened

@@ -77,14 +77,6 @@ class ExecutionConfig(_Frozen):
         "the heading its evidence drove in before a push, instead of reaching the asked position by an arc that "
         "pushes the object less. None: never. The learner's executor never does.",
     )
-    evidence_stretch: float | None = Field(
-        1.5,
-        ge=1.0,
-        description="When exploiting (the testbench), how many times farther a push model may ask its policy "
-        "space to go than its evidence went, when that evidence moved the outcome the wanted way (within 0.9 in "
-        "cosine) but less far than wanted: a push the example made 10 cm long is asked for 15 when 15 are wanted. "
-        "None or 1: never. The learner's executor never does.",
-    )
     context_noise: float = Field(
         0.0,
         ge=0.0,

@@ -38,7 +38,6 @@ from chime_core.interfaces import Environment, Planner
 __all__ = ["Executor", "PursuitResult", "ModelStepper"]
 
 MAX_DEPTH = 4
-_STRETCH_COSINE = 0.9  # evidence this close in direction to the wanted change may be stretched (evidence_stretch)
 
 
 @dataclass(frozen=True)
@@ -229,38 +228,10 @@ class Executor:
         if end is not None:
             wanted_sub = self.layout.wrap(end - self.value_of(policy_space), policy_space)
         if planning and any(ref.space != model.outcome for ref in model.structure.contexts):
-            if end is None:
-                wanted_sub = self._stretched(model, wanted, prediction, wanted_sub)
             spent = self._reach_free_context(sub, wanted_sub, weights_sub, depth + 1)
             if spent:
                 return spent  # turned to where the evidence was made from: re-plan from there
         return self.act(sub, wanted_sub, weights_sub, depth + 1)
-
-    def _stretched(self, model: LearnedModel, wanted: np.ndarray, prediction, policy_change: np.ndarray) -> np.ndarray:
-        """``policy_change`` scaled up, at most ``evidence_stretch`` times, when the evidence moved the
-        outcome the ``wanted`` way but less far (exploiting only).
-
-        The k-NN inverse re-enacts the example nearest to the wanted change,
-        and most examples of a push are short ones: from the right pose, the
-        robot then drove 11 cm and moved the object 6 of the 30 cm asked, and
-        had to come round behind it again. Driving on through an object in
-        contact pushes it on the same way, so the example's drive is asked
-        for as much longer as the push should be. On learners frozen at 5,000
-        iterations (seeds 0-9) the object tests went from 0.587 and 0.582 to
-        0.615 and 0.606, the reward tests from 0.800 to 0.830, at 1.5.
-        """
-        limit = self.config.evidence_stretch
-        if self.exploring or limit is None or limit <= 1.0 or prediction.source_context is None:
-            return policy_change
-        try:
-            made = model.inverse.forward(prediction.policy[None], prediction.source_context[None])[0]
-        except ValueError:
-            return policy_change
-        made_norm, wanted_norm = float(np.linalg.norm(made)), float(np.linalg.norm(wanted))
-        aligned = float(made @ wanted) >= _STRETCH_COSINE * made_norm * wanted_norm
-        if made_norm < 1e-12 or wanted_norm <= made_norm or not aligned:
-            return policy_change
-        return policy_change * min(wanted_norm / made_norm, limit)
 
     def _evidence_end(self, model: LearnedModel, prediction) -> np.ndarray | None:
         """Where the evidence left the policy space, when the model sees that space's value as context.
