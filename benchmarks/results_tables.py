@@ -37,6 +37,7 @@ import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path 
 import numpy as np
 
 from chime_core.engine.layout import SpaceLayout
+from chime_core.errors import ChimeError
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery, parse_label
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
@@ -240,4 +241,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except ChimeError as exc:  # a folder that is not a finished run, a spec this install cannot read
+        sys.exit(f"results_tables: {exc}")

@@ -27,12 +27,14 @@ from __future__ import annotations
 
 import argparse
 import copy
+import sys
 from pathlib import Path
 
 import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
 from chime_core.engine.learner import Learner
+from chime_core.errors import ChimeError
 from chime_core.experiment.retest import load_for_retest
 from chime_core.registry import Registry, load_registry
 from chime_core.spec import load_spec
@@ -139,4 +141,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except ChimeError as exc:  # a folder that is not a finished run, a spec this install cannot read
+        sys.exit(f"scripted_reference: {exc}")
