@@ -140,7 +140,7 @@ class Learner:
         """
         stop = self.spec.iterations if until is None else min(until, self.spec.iterations)
         while self.iteration < stop:
-            self.episode(self.spec.iterations)
+            self.episode()
         if self.iteration >= self.spec.iterations and self.testbench is not None:
             if not self.evaluations or self.evaluations[-1]["iteration"] < self.iteration:
                 self.evaluate()
@@ -165,10 +165,11 @@ class Learner:
             self._next_evaluation = (self.iteration // self.spec.evaluation.every + 1) * self.spec.evaluation.every
             self.evaluate()
 
-    def episode(self, end: int) -> PursuitResult | None:
+    def episode(self) -> PursuitResult | None:
+        """One episode, between the scheduled evaluation and hierarchy update and the spec's budget."""
         self._maybe_evaluate()
         self._update_hierarchy()
-        self.executor.budget = end - self.iteration
+        self.executor.budget = self.spec.iterations - self.iteration
         self.episodes += 1
         models = self.hierarchy.models
         if not models or self.config.p_random >= 1.0 or self.rng.random() < self.config.p_random:
