@@ -36,6 +36,8 @@ them beside the runs' own scores.
 
 Finished run folders and retests are reused (delete ``--out`` to start
 again), so an interrupted reproduction continues where it stopped.
+``benchmarks/results_tables.py OUT [OUT ...]`` prints the tables of
+``docs/results.md`` from the output folders, in sets of ten seeds.
 """
 
 from __future__ import annotations
