@@ -29,16 +29,16 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
+from chime_core.engine.dataset import Dataset
 from chime_core.engine.layout import SpaceLayout
 from chime_core.errors import ChimeError
-from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery, parse_label
+from chime_core.experiment.hierarchy_metrics import compare, first_found, first_full_discovery
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
 from chime_core.report.run_folder import load_run
@@ -64,30 +64,11 @@ class SeedRow:
     retests: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
-def _objects_at(events: Iterable[dict], truth, outcomes: tuple[str, ...]) -> int | None:
-    """The first iteration after whose hierarchy update every edge into ``outcomes`` stood."""
-    current: dict[str, dict] = {}
-    by_iteration: dict[int, list[dict]] = {}
-    for e in events:
-        by_iteration.setdefault(int(e["iteration"]), []).append(e)
-    for iteration in sorted(by_iteration):
-        for e in by_iteration[iteration]:
-            if e.get("model") is None or e.get("action") in ("remove_model", "delete"):
-                current.pop(e["outcome"], None)
-            else:
-                current[e["outcome"]] = parse_label(e["model"])
-        edges = {edge["outcome"]: edge["found"] for edge in compare(current, truth)["edges"]}
-        if all(edges.get(o) for o in outcomes):
-            return iteration
-    return None
-
-
 def _reward_changes(run_dir: Path, layout: SpaceLayout, reward: str) -> list[int]:
-    """Rows of the run's dataset where ``reward`` changed (0-based iterations)."""
-    data = np.load(run_dir / "dataset.npz")
-    columns = layout.by_name[reward].columns
-    delta = data["after"][:, columns] - data["before"][:, columns]
-    return [int(i) for i in np.flatnonzero((np.abs(delta) > 1e-9).any(axis=1))]
+    """Rows of the run's dataset where ``reward`` changed (0-based iterations), as the engine counts them."""
+    dataset = Dataset(layout)
+    dataset.load_state_dict(dict(np.load(run_dir / "dataset.npz")))
+    return [int(i) for i in np.flatnonzero(dataset.changed(reward))]
 
 
 def _seed_of(folder: Path) -> int:
@@ -112,13 +93,13 @@ def read_rows(roots: list[Path], retests: list[str]) -> tuple[list[SeedRow], obj
         run = load_run(folder)
         score = compare(run.summary["models"], truth)
         final = run.evaluations[-1]["models"] if run.evaluations else {}
-        reward_model = run.summary["models"].get(reward)
+        labels = [e["model"] for e in run.events if e["outcome"] == reward]  # the model after each change
         created = [int(e["iteration"]) for e in run.events if e["outcome"] == reward and e.get("action") == "create"]
         row = SeedRow(
             seed=_seed_of(folder), exact=bool(score["exact"]), distractors=score["distractors"],
-            objects_at=_objects_at(run.events, truth, objects),
+            objects_at=first_found(run.events, truth, objects),
             discovered_at=first_full_discovery(run.events, truth),
-            reward_model=_label(reward_model["structure"]) if reward_model else None,
+            reward_model=labels[-1].replace("<-", "←") if reward in run.summary["models"] else None,
             reward_created_at=created[0] if created else None,
             final={o: float(final.get(o, {}).get("competence", 0.0)) for o in truth.outcomes},
             reward_changes=_reward_changes(folder, layout, reward),
@@ -130,15 +111,6 @@ def read_rows(roots: list[Path], retests: list[str]) -> tuple[list[SeedRow], obj
             row.retests[name] = {o: float(models.get(o, {}).get("competence", 0.0)) for o in truth.outcomes}
         rows.append(row)
     return rows, truth, int(spec.learner.hierarchy.min_events)
-
-
-def _label(structure: dict) -> str:
-    """``outcome ← policy[dims] | contexts`` for a summary's structure dict."""
-    dims = structure.get("policy_dims")
-    policy = structure["policy"] + (f"[{','.join(map(str, dims))}]" if dims else "")
-    policy += " (absolute)" if structure.get("absolute") else ""
-    contexts = ", ".join(structure.get("contexts", ()))
-    return f"{structure['outcome']} ← {policy}" + (f" | {contexts}" if contexts else "")
 
 
 def _median(values: list[float]) -> float:

@@ -114,19 +114,21 @@ def main() -> None:
             print(f"scripted, {outcome}, {b} primitives: mean {np.mean(values):.3f}, {sum(v >= GOOD for v in values)} "
                   f"of {len(values)} cases at {GOOD} or more; " + " ".join(f"{v:.2f}" for v in values))
     split: dict[str, dict[str, list[float]]] = {o: {"fits": [], "not": []} for o in OBJECTS}
+    reference = scripted[budgets[0]]  # the learners are scored with the first budget
     if args.runs:
-        b = budgets[0]
-        print(f"\nlearned, {b} primitives, on the cases the scripted pusher does (fits) and does not do (not) "
-              f"to {GOOD} or more:")
+        print(f"\nlearned, {budgets[0]} primitives, on the cases the scripted pusher does (fits) and does not do "
+              f"(not) to {GOOD} or more:")
     for run_dir in args.runs:
         learned = score_learned(registry, run_dir, budgets[0], args.goals)
         parts = []
         for outcome in OBJECTS:
-            fits = [v for v, r in zip(learned[outcome], scripted[budgets[0]][outcome]) if r >= GOOD]
-            rest = [v for v, r in zip(learned[outcome], scripted[budgets[0]][outcome]) if r < GOOD]
-            split[outcome]["fits"] += fits
-            split[outcome]["not"] += rest
-            parts.append(f"{outcome} {np.mean(learned[outcome]):.3f} (fits {np.mean(fits):.3f}, "
+            kinds = {"fits": [], "not": []}
+            for value, ref in zip(learned[outcome], reference[outcome]):
+                kinds["fits" if ref >= GOOD else "not"].append(value)
+            for kind, values in kinds.items():
+                split[outcome][kind] += values
+            rest = kinds["not"]
+            parts.append(f"{outcome} {np.mean(learned[outcome]):.3f} (fits {np.mean(kinds['fits']):.3f}, "
                          f"not {np.mean(rest) if rest else float('nan'):.3f})")
         print(f"  {run_dir.name}: " + "; ".join(parts))
     print()

@@ -16,6 +16,7 @@ from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.errors import ChimeError
 from chime_core.experiment.hierarchy_metrics import (
     compare,
+    first_found,
     first_full_discovery,
     history,
     parse_label,
@@ -171,6 +172,14 @@ def test_history_and_first_full_discovery(truth):
     assert structures_at(EVENTS, 1250)["object1"]["policy"] == "robot"
     gone = [*EVENTS, {"iteration": 1800, "action": "remove_model", "outcome": "r_spots", "model": None}]
     assert "r_spots" not in structures_at(gone) and not history(gone, truth)[-1]["exact"]
+
+
+def test_first_found_dates_a_part_of_the_hierarchy(truth):
+    # object1 through its offset (1000) is a wrong edge; through the robot at 1200, with object2 at 1300
+    assert first_found(EVENTS, truth, ["robot"]) == 600
+    assert first_found(EVENTS, truth, ["robot", "object1"]) == 1200
+    assert first_found(EVENTS, truth, ["robot", "object1", "object2"]) == 1300
+    assert first_found(EVENTS[:4], truth, ["object2"]) is None
 
 
 def test_events_within_one_update_are_judged_together(truth):

@@ -166,7 +166,7 @@ class Learner:
             self.evaluate()
 
     def episode(self) -> PursuitResult | None:
-        """One episode, between the scheduled evaluation and hierarchy update and the spec's budget."""
+        """The evaluation and hierarchy update now due, then one random or goal episode within the spec's budget."""
         self._maybe_evaluate()
         self._update_hierarchy()
         self.executor.budget = self.spec.iterations - self.iteration

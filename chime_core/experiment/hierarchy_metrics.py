@@ -20,12 +20,15 @@ a legitimate extra.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
 from chime_core.interfaces.benchmark import GroundTruth
 
-__all__ = ["compare", "first_full_discovery", "history", "parse_label", "space_of", "structure_dict", "structures_at"]
+__all__ = [
+    "compare", "first_found", "first_full_discovery", "history", "parse_label", "space_of", "structure_dict",
+    "structures_at",
+]
 
 ABSOLUTE_MARK = " (absolute)"  # what a model label adds when its outcome is the value after, not the change
 _SELECTION = re.compile(r"^(?P<space>.+?)(?:\[(?P<dims>[\d,\s]*)\])?$")
@@ -185,21 +188,37 @@ def history(events: Iterable[Any], truth: GroundTruth) -> list[dict[str, Any]]:
     return out
 
 
+def _after_each_update(events: Iterable[Any]) -> Iterator[tuple[int, dict[str, dict[str, Any]]]]:
+    """The hierarchy after each iteration's events, all of them applied together (events in
+    iteration order): a momentary state inside one hierarchy update is never yielded."""
+    current: dict[str, dict[str, Any]] = {}
+    pending: int | None = None
+    for event in events:
+        e = _event_dict(event)
+        if pending is not None and e["iteration"] != pending:
+            yield pending, current
+        _apply(current, e)
+        pending = int(e["iteration"])
+    if pending is not None:
+        yield pending, current
+
+
 def first_full_discovery(events: Iterable[Any], truth: GroundTruth, *, contexts: bool = False) -> int | None:
     """The first iteration after which the hierarchy was exact (``contexts``: with every expected context).
 
     Events of one iteration are applied together before judging, so a
     momentary state inside one hierarchy update does not count.
     """
-    current: dict[str, dict[str, Any]] = {}
-    pending: int | None = None
     key = "exact_contexts" if contexts else "exact"
-    for event in events:
-        e = _event_dict(event)
-        if pending is not None and e["iteration"] != pending and compare(current, truth)[key]:
-            return pending
-        _apply(current, e)
-        pending = int(e["iteration"])
-    if pending is not None and compare(current, truth)[key]:
-        return pending
+    return next((it for it, current in _after_each_update(events) if compare(current, truth)[key]), None)
+
+
+def first_found(events: Iterable[Any], truth: GroundTruth, outcomes: Iterable[str]) -> int | None:
+    """The first iteration after which a true edge into each of ``outcomes`` stood (found as
+    :func:`compare` counts it), whatever else the hierarchy held: when a part of it was discovered."""
+    wanted = set(outcomes)
+    for iteration, current in _after_each_update(events):
+        found = {edge["outcome"] for edge in compare(current, truth)["edges"] if edge["found"]}
+        if wanted <= found:
+            return iteration
     return None
