@@ -168,6 +168,8 @@ def test_local_pool_runs_every_variant_and_records_the_failing_one(local_ablatio
     assert sum(r["status"] == "finished" for r in statuses.values()) == 4
     markdown = (out / "summary" / "summary.md").read_text()
     assert "| crowded | 0 |" in markdown and "too crowded" in markdown
+    pivot = json.loads((out / "summary" / "summary.json").read_text())["pivot"]
+    assert pivot["truth.exact"]["chime"]["n"] == 2  # the room declares its ground truth: every run scored
 
 
 def test_running_again_skips_finished_runs_and_retries_failed_ones(local_ablation, registry, capsys):
@@ -272,6 +274,28 @@ def test_summary_tables_bootstrap_and_plots(tmp_path):
         assert (tmp_path / "summary" / png).read_bytes()[:4] == b"\x89PNG" and f"]({png})" in markdown
     again = write_summary(tmp_path / "again", "fake", jobs, ["a", "b"])
     assert again["markdown"].read_text() == markdown  # deterministic: seeded bootstrap
+
+
+def test_summary_counts_exact_hierarchies_and_dates_their_discovery(tmp_path):
+    found = {"exact": True, "recall": 1.0, "distractors": [], "discovered_at": 2300}
+    jobs = []
+    for i, truth in enumerate([found, {**found, "discovered_at": 2500}, {**found, "exact": False, "recall": 0.75,
+                                                                         "distractors": ["noise_3"], "discovered_at": None}]):
+        job = _fake_run(tmp_path, "a", i, 100 + i, 0.5, 50, evaluation=False)
+        summary = json.loads((Path(job.run_dir) / "summary.json").read_text())
+        write_json_atomic(Path(job.run_dir) / "summary.json", {**summary, "truth": truth})
+        jobs.append(job)
+    jobs.append(_fake_run(tmp_path, "b", 0, 100, 0.5, 50, evaluation=False))  # no ground truth: no truth.* metrics
+    written = write_summary(tmp_path / "summary", "fake", jobs, ["a", "b"], plots=False)
+    pivot = json.loads(written["json"].read_text())["pivot"]
+    assert pivot["truth.exact"]["a"]["mean"] == pytest.approx(2 / 3) and pivot["truth.exact"]["b"]["n"] == 0
+    assert pivot["truth.recall"]["a"]["mean"] == pytest.approx((1 + 1 + 0.75) / 3)
+    assert pivot["truth.distractors"]["a"]["mean"] == pytest.approx(1 / 3)
+    discovered = pivot["truth.discovered_at"]["a"]
+    assert (discovered["n"], discovered["runs"], discovered["mean"]) == (2, 3, 2400)  # the runs that got there
+    markdown = written["markdown"].read_text()
+    assert "| `truth.discovered_at` | 2400 ± 141 [2300, 2500] (2/3) | – (0/1) |" in markdown
+    assert markdown.index("`truth.exact`") < markdown.index("`competence.robot`")
 
 
 def test_bootstrap_interval_is_seeded_and_narrows_with_more_seeds():

@@ -18,6 +18,7 @@ from chime_core.experiment.hierarchy_metrics import (
     compare,
     first_found,
     first_full_discovery,
+    truth_summary,
     history,
     parse_label,
     space_of,
@@ -174,6 +175,18 @@ def test_history_and_first_full_discovery(truth):
     assert "r_spots" not in structures_at(gone) and not history(gone, truth)[-1]["exact"]
 
 
+def test_truth_summary_scores_the_final_hierarchy_and_dates_its_discovery(truth):
+    record = truth_summary(structures_at(EVENTS), EVENTS, truth)
+    assert record["exact"] and not record["exact_contexts"] and record["recall"] == 1.0
+    assert record["discovered_at"] == 1500 and record["discovered_with_contexts_at"] is None
+    assert record["distractors"] == [] and record["missing"] == [] and record["wrong"] == []
+    early = truth_summary(structures_at(EVENTS, 1250), EVENTS[:4], truth)
+    assert not early["exact"] and early["discovered_at"] is None and early["missing"] == ["object2", "r_spots"]
+    on_noise = truth_summary([*EXACT[:3], S("r_spots", "noise_2")], [], truth)
+    assert on_noise["distractors"] == ["noise_2"] and on_noise["wrong"] == [["noise_2", "r_spots"]]
+    json.dumps(record)  # it goes into summary.json as it is
+
+
 def test_first_found_dates_a_part_of_the_hierarchy(truth):
     # object1 through its offset (1000) is a wrong edge; through the robot at 1200, with object2 at 1300
     assert first_found(EVENTS, truth, ["robot"]) == 600
@@ -284,6 +297,9 @@ def test_report_writes_figures_and_summary(run_dir, registry):
         assert f"| {name} ← {model['structure']['policy']}" in text
     assert "tiny-room" in text and "recall" in text and "![" in text
     assert report.comparison is not None and 0.0 <= report.comparison["recall"] <= 1.0
+    recorded = summary["truth"]  # the run scored itself against the room's ground truth when it finished
+    assert recorded["recall"] == report.comparison["recall"] and recorded["exact"] == report.comparison["exact"]
+    assert recorded["discovered_at"] == report.discovery
     assert not list((run_dir / "report").glob(".*.tmp"))  # atomic writes leave no temp files
 
 

@@ -27,7 +27,7 @@ from chime_core.interfaces.benchmark import GroundTruth
 
 __all__ = [
     "compare", "first_found", "first_full_discovery", "history", "parse_label", "space_of", "structure_dict",
-    "structures_at",
+    "structures_at", "truth_summary",
 ]
 
 ABSOLUTE_MARK = " (absolute)"  # what a model label adds when its outcome is the value after, not the change
@@ -222,3 +222,24 @@ def first_found(events: Iterable[Any], truth: GroundTruth, outcomes: Iterable[st
         if wanted <= found:
             return iteration
     return None
+
+
+def truth_summary(structures: Any, events: Iterable[Any], truth: GroundTruth) -> dict[str, Any]:
+    """What a finished run's ``summary.json`` records against its environment's ground truth (``truth``).
+
+    The final hierarchy ``structures`` scored by :func:`compare` (``exact``,
+    ``exact_contexts``, ``recall``, ``precision``, ``context_recall``, the
+    ``distractors`` used, the ``missing`` and ``wrong`` edges) and, from the
+    run's ``events``, ``discovered_at``: the first iteration after which the
+    hierarchy was exact (``None`` if never), with ``discovered_with_contexts_at``
+    its counterpart that also asks for every expected context. An ablation
+    summarises these per variant without building any environment.
+    """
+    events = list(events)
+    final = compare(structures, truth)
+    record = {key: final[key] for key in ("exact", "exact_contexts", "recall", "precision", "context_recall",
+                                          "distractors", "missing")}
+    record["wrong"] = [list(edge) for edge in final["wrong"]]
+    record["discovered_at"] = first_full_discovery(events, truth)
+    record["discovered_with_contexts_at"] = first_full_discovery(events, truth, contexts=True)
+    return record

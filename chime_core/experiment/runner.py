@@ -11,6 +11,9 @@ run finishes), ``dataset.npz``, ``learner.pkl`` (the finished learner, unless
 ``keep_learner`` is false; ``chime retest`` scores it again) and ``summary.json``. Every file is written
 atomically or appended line by line, so an interrupted run never leaves a
 half-written file; ``summary.json`` appears last and marks the run finished.
+Where the environment declares a ground truth, ``summary.json``'s ``truth``
+holds the final hierarchy scored against it and the iteration of first full
+discovery (:func:`~chime_core.experiment.hierarchy_metrics.truth_summary`).
 
 :func:`resume_run` continues a run from its last checkpoint. Checkpoints are
 taken at report boundaries only (the first one at or after each multiple of
@@ -44,7 +47,9 @@ from chime_core.experiment.checkpoint import (
     rewind_run_folder,
     save_final_learner,
 )
+from chime_core.experiment.hierarchy_metrics import truth_summary
 from chime_core.experiment.progress import ProgressLine
+from chime_core.interfaces import ground_truth_of
 from chime_core.registry import Registry
 
 __all__ = ["one_blas_thread", "report_interval", "resume_run", "run_from_spec", "write_npz_atomic"]
@@ -168,11 +173,20 @@ def _run_to_budget(
         "events": [e.as_dict() for e in learner.events],
         "hierarchy": learner.hierarchy.node_link(),
         "evaluation": learner.evaluations[-1] if learner.evaluations else None,
+        "truth": _truth_summary(learner),
         "platform": _platform(),
     }
     write_json_atomic(run_dir / "summary.json", summary)
     (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is finished: the summary replaces it
     return run_dir
+
+
+def _truth_summary(learner: Learner) -> dict[str, Any] | None:
+    """The final hierarchy against the environment's ground truth, when it declares one (benchmarks do)."""
+    truth = ground_truth_of(learner.env)
+    if truth is None:
+        return None
+    return truth_summary(learner.hierarchy.structures(), [e.as_dict() for e in learner.events], truth)
 
 
 def _platform() -> dict[str, str]:

@@ -6,6 +6,12 @@ any time (``chime ablate SPEC --summary-only``) and never depends on the
 process that ran the runs. Metrics of one run:
 
 * ``models``: how many models the hierarchy holds at the end;
+* ``truth.exact``, ``truth.recall``, ``truth.distractors`` and
+  ``truth.discovered_at``, where the environment declares a ground truth
+  (``summary.json``'s ``truth``): 1 if the final hierarchy is exact, else 0
+  (so its mean is the fraction of exact runs); the fraction of true edges
+  found; how many distractor spaces the final models use; the first
+  iteration after which the hierarchy was exact, in the runs that got there;
 * ``competence.<model>``: final recent competence of each model;
 * ``first_create.<model>``: iteration at which a model of that outcome was
   first created (hierarchy events with action ``create``);
@@ -79,6 +85,13 @@ def _first_creations(events: Iterable[dict[str, Any]]) -> dict[str, int]:
 def run_metrics(summary: dict[str, Any], evaluations: Sequence[dict[str, Any]] = ()) -> dict[str, float]:
     """The scalar metrics of one finished run (see the module docstring)."""
     out: dict[str, float] = {"models": float(len(summary["models"]))}
+    truth = summary.get("truth")
+    if truth:
+        out["truth.exact"] = float(bool(truth["exact"]))
+        out["truth.recall"] = float(truth["recall"])
+        out["truth.distractors"] = float(len(truth["distractors"]))
+        if truth.get("discovered_at") is not None:
+            out["truth.discovered_at"] = float(truth["discovered_at"])
     for name, model in sorted(summary["models"].items()):
         out[f"competence.{name}"] = float(model["competence"])
     for name, iteration in sorted(_first_creations(summary.get("events", [])).items()):
@@ -162,7 +175,7 @@ def _rng_for(variant: str, metric: str, seed: int) -> np.random.Generator:
 
 
 def _metric_order(name: str) -> tuple[int, str]:
-    prefixes = ["models", "competence.", "first_create.", "eval_mean", "eval.", "wall_s"]
+    prefixes = ["models", "truth.", "competence.", "first_create.", "eval_mean", "eval.", "wall_s"]
     rank = next((i for i, p in enumerate(prefixes) if name == p or name.startswith(p)), len(prefixes))
     return rank, name
 
@@ -205,7 +218,7 @@ def pivot(
 def _fmt(value: float, metric: str) -> str:
     if math.isnan(value):
         return "–"
-    if metric == "models" or metric.startswith("first_create."):
+    if metric in ("models", "truth.discovered_at") or metric.startswith("first_create."):
         return f"{value:.0f}" if abs(value) >= 100 else f"{value:.1f}"
     if metric == "wall_s":
         return f"{value:.1f}"
@@ -233,8 +246,10 @@ def _markdown(name: str, results: Sequence[RunResult], variants: Sequence[str], 
         "",
         f"Each cell: mean ± standard deviation over seeds, [{LEVEL:.0%} percentile bootstrap interval of the mean "
         f"({RESAMPLES} resamples)] (runs where the metric exists / finished runs). A model a run never created "
-        "has no competence and no creation time in that run. `competence.M`: final recent competence of the model "
-        "of outcome M; `first_create.M`: iteration of its first creation; `eval_*`: last evaluation; "
+        "has no competence and no creation time in that run. `truth.*` (environments with a ground truth): "
+        "`exact` 1 or 0 (the mean is the fraction of exact hierarchies), `recall` of the true edges, `distractors` "
+        "used, `discovered_at` the first iteration after which the hierarchy was exact, in the runs that got "
+        "there. `competence.M`: final recent competence of the model of outcome M; `first_create.M`: iteration of its first creation; `eval_*`: last evaluation; "
         "`wall_s`: run time (s, noisy: runs share the machine).",
         "",
         "| metric | " + " | ".join(variants) + " |",
