@@ -17,6 +17,19 @@ baseline loops run then; on the paper room that cost nothing measurable
 process pool, Dask's local workers) inherit the variable. The same versions of
 numpy, scipy and pymunk are still needed for identical runs.
 
+OpenBLAS, which numpy and scipy bundle, picks its kernels by CPU too
+(Haswell, SkylakeX, Zen, ...), and a BLAS-heavy plugin meets them: a
+Gaussian-process run of the paper room (seed 3757552657) took another path
+from iteration 400 with OpenBLAS's SkylakeX or Prescott kernels than with
+its Haswell ones, on one machine, and the paper ablation's GP runs made with
+SkylakeX kernels came out different under Haswell (its k-NN runs came out
+the same under all three). So, where the CPU has the AVX2 and FMA
+instructions of Haswell (every x86-64 CPU since about 2013) and neither
+``CHIME_NATIVE_SIMD=1`` nor ``OPENBLAS_CORETYPE`` is set, importing
+:mod:`chime_core` first also sets ``OPENBLAS_CORETYPE=Haswell`` before numpy
+loads OpenBLAS. On other CPUs (ARM, older x86) OpenBLAS is left to choose;
+:func:`blas_mode` says what it runs, and the run records it.
+
 If numpy was imported before :mod:`chime_core` with SIMD dispatch on, it is
 too late for this process; :func:`simd_mode` says so, and the run records it.
 """
@@ -24,41 +37,62 @@ too late for this process; :func:`simd_mode` says so, and the run records it.
 from __future__ import annotations
 
 import os
+import platform
 import subprocess
 import sys
 import warnings
 
-__all__ = ["NATIVE_VARIABLE", "NUMPY_VARIABLE", "pin_numpy_simd", "simd_mode"]
+__all__ = ["BLAS_CORE", "BLAS_VARIABLE", "NATIVE_VARIABLE", "NUMPY_VARIABLE", "blas_mode", "pin_numpy_simd",
+           "simd_mode"]
 
 NATIVE_VARIABLE = "CHIME_NATIVE_SIMD"  # "1": leave numpy's CPU dispatch alone (faster elsewhere, not portable)
 NUMPY_VARIABLE = "NPY_DISABLE_CPU_FEATURES"
+BLAS_VARIABLE = "OPENBLAS_CORETYPE"
+BLAS_CORE = "Haswell"  # OpenBLAS's AVX2 + FMA kernels: on every x86-64 CPU that has those instructions
+_X86_64 = ("x86_64", "amd64")
 
 _PROBE = (
     "try:\n"
-    "    from numpy._core._multiarray_umath import __cpu_dispatch__ as d\n"
+    "    from numpy._core._multiarray_umath import __cpu_dispatch__ as d, __cpu_features__ as f\n"
     "except ImportError:\n"
-    "    from numpy.core._multiarray_umath import __cpu_dispatch__ as d\n"
+    "    from numpy.core._multiarray_umath import __cpu_dispatch__ as d, __cpu_features__ as f\n"
     "print(' '.join(d))\n"
+    "print(int(bool(f.get('AVX2') and f.get('FMA3'))))\n"
 )
 
 
-def _dispatch_targets() -> list[str] | None:
-    """The SIMD targets numpy dispatches to on this build (from a child interpreter), or None."""
-    env = {k: v for k, v in os.environ.items() if k != NUMPY_VARIABLE}
+def _probe() -> tuple[list[str], bool] | None:
+    """From a child interpreter: the SIMD targets this numpy build dispatches to, and whether the CPU has
+    AVX2 and FMA (OpenBLAS's Haswell kernels); None if the probe fails."""
+    env = {k: v for k, v in os.environ.items() if k not in (NUMPY_VARIABLE, BLAS_VARIABLE)}
     try:
         out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, env=env, timeout=60)
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.split() if out.returncode == 0 else None
+    lines = out.stdout.splitlines()
+    if out.returncode != 0 or len(lines) != 2:
+        return None
+    return lines[0].split(), lines[1].strip() == "1"
+
+
+def _dispatch_targets() -> list[str] | None:
+    """The SIMD targets numpy dispatches to on this build (from a child interpreter), or None."""
+    probe = _probe()
+    return None if probe is None else probe[0]
 
 
 def pin_numpy_simd() -> None:
-    """Disable numpy's CPU-specific loops for this process and its children, if numpy is not loaded yet."""
-    if os.environ.get(NATIVE_VARIABLE) == "1" or NUMPY_VARIABLE in os.environ:
+    """Disable numpy's CPU-specific loops, and pin OpenBLAS's kernels where the CPU allows, for this process
+    and its children, if numpy is not loaded yet."""
+    if os.environ.get(NATIVE_VARIABLE) == "1":
+        return
+    numpy_free = NUMPY_VARIABLE not in os.environ
+    blas_free = BLAS_VARIABLE not in os.environ and platform.machine().lower() in _X86_64
+    if not (numpy_free or blas_free):
         return
     if "numpy" in sys.modules:
         mode = simd_mode()
-        if mode.startswith("native"):
+        if numpy_free and mode.startswith("native"):
             warnings.warn(
                 f"numpy was imported before chime_core with CPU-specific SIMD loops ({mode}); runs in this "
                 "process are identical only on machines with the same CPU features. Import chime_core first, or set "
@@ -66,9 +100,26 @@ def pin_numpy_simd() -> None:
                 stacklevel=3,
             )
         return
-    targets = _dispatch_targets()
-    if targets is not None:
+    probe = _probe()
+    if probe is None:
+        return
+    targets, haswell = probe
+    if numpy_free:
         os.environ[NUMPY_VARIABLE] = " ".join(targets)
+    if blas_free and haswell:
+        os.environ[BLAS_VARIABLE] = BLAS_CORE
+
+
+def blas_mode() -> str:
+    """The BLAS libraries loaded in this process with the kernels each runs (``'openblas 0.3.30 Haswell'``),
+    from threadpoolctl; ``'unknown'`` without it."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return "unknown"
+    libs = [f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
+            for i in threadpool_info() if i.get("user_api") == "blas"]
+    return "; ".join(libs) if libs else "none loaded"
 
 
 def simd_mode() -> str:

@@ -190,13 +190,14 @@ def _truth_summary(learner: Learner) -> dict[str, Any] | None:
 
 
 def _platform() -> dict[str, str]:
-    """What a run's numbers depend on beyond the spec: the interpreter, numpy and its SIMD code path."""
+    """What a run's numbers depend on beyond the spec: the interpreter, numpy, its SIMD code path, and the
+    BLAS kernels in use."""
     import platform
 
-    from chime_core.portable_simd import simd_mode
+    from chime_core.portable_simd import blas_mode, simd_mode
 
     return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
-            "numpy_simd": simd_mode()}
+            "numpy_simd": simd_mode(), "blas": blas_mode()}
 
 
 def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None, progress: bool = True) -> Path:
