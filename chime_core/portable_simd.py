@@ -117,8 +117,8 @@ def blas_mode() -> str:
         from threadpoolctl import threadpool_info
     except ImportError:
         return "unknown"
-    libs = [f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
-            for i in threadpool_info() if i.get("user_api") == "blas"]
+    libs = sorted(f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
+                  for i in threadpool_info() if i.get("user_api") == "blas")  # sorted: not in load order
     return "; ".join(libs) if libs else "none loaded"
 
 

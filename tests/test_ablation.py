@@ -279,8 +279,8 @@ def test_summary_tables_bootstrap_and_plots(tmp_path):
 def test_summary_counts_exact_hierarchies_and_dates_their_discovery(tmp_path):
     found = {"exact": True, "recall": 1.0, "distractors": [], "discovered_at": 2300}
     jobs = []
-    for i, truth in enumerate([found, {**found, "discovered_at": 2500}, {**found, "exact": False, "recall": 0.75,
-                                                                         "distractors": ["noise_3"], "discovered_at": None}]):
+    missed = {"exact": False, "recall": 0.75, "distractors": ["noise_3"], "discovered_at": None}
+    for i, truth in enumerate([found, {**found, "discovered_at": 2500}, missed]):
         job = _fake_run(tmp_path, "a", i, 100 + i, 0.5, 50, evaluation=False)
         summary = json.loads((Path(job.run_dir) / "summary.json").read_text())
         write_json_atomic(Path(job.run_dir) / "summary.json", {**summary, "truth": truth})

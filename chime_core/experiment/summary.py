@@ -249,8 +249,8 @@ def _markdown(name: str, results: Sequence[RunResult], variants: Sequence[str], 
         "has no competence and no creation time in that run. `truth.*` (environments with a ground truth): "
         "`exact` 1 or 0 (the mean is the fraction of exact hierarchies), `recall` of the true edges, `distractors` "
         "used, `discovered_at` the first iteration after which the hierarchy was exact, in the runs that got "
-        "there. `competence.M`: final recent competence of the model of outcome M; `first_create.M`: iteration of its first creation; `eval_*`: last evaluation; "
-        "`wall_s`: run time (s, noisy: runs share the machine).",
+        "there. `competence.M`: final recent competence of the model of outcome M; `first_create.M`: iteration "
+        "of its first creation; `eval_*`: last evaluation; `wall_s`: run time (s, noisy: runs share the machine).",
         "",
         "| metric | " + " | ".join(variants) + " |",
         "|---|" + "---|" * len(variants),
