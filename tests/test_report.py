@@ -177,6 +177,8 @@ def test_history_and_first_full_discovery(truth):
 
 def test_truth_summary_scores_the_final_hierarchy_and_dates_its_discovery(truth):
     record = truth_summary(structures_at(EVENTS), EVENTS, truth)
+    assert {k: v for k, v in record.items() if not k.startswith("discovered")} == {
+        **compare(structures_at(EVENTS), truth), "wrong": []}
     assert record["exact"] and not record["exact_contexts"] and record["recall"] == 1.0
     assert record["discovered_at"] == 1500 and record["discovered_with_contexts_at"] is None
     assert record["distractors"] == [] and record["missing"] == [] and record["wrong"] == []
@@ -316,8 +318,11 @@ def test_report_command_prints_what_it_wrote(run_dir, registry, tmp_path, capsys
 def test_report_without_registry_still_has_curves_and_graph(run_dir, tmp_path):
     report = build_report(run_dir, None, tmp_path / "bare")
     assert sorted(p.name for p in report.files) == ["competence.png", "hierarchy.png", "summary.md"]
-    assert "no ground truth" in report.notes[0]
-    assert "does not declare a ground-truth" in (tmp_path / "bare" / "summary.md").read_text()
+    assert "no ground truth" in report.notes[0] and "the one the run recorded" in report.notes[1]
+    text = (tmp_path / "bare" / "summary.md").read_text()
+    assert report.comparison == json.loads((run_dir / "summary.json").read_text())["truth"]
+    assert "## Comparison with the ground truth" in text and "does not declare" not in text
+    assert f"recall {report.comparison['recall']:.2f} (true edges found)" in text
 
 
 def test_training_competence_when_there_is_no_evaluation(run_dir, registry, tmp_path):

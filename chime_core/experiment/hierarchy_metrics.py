@@ -227,19 +227,17 @@ def first_found(events: Iterable[Any], truth: GroundTruth, outcomes: Iterable[st
 def truth_summary(structures: Any, events: Iterable[Any], truth: GroundTruth) -> dict[str, Any]:
     """What a finished run's ``summary.json`` records against its environment's ground truth (``truth``).
 
-    The final hierarchy ``structures`` scored by :func:`compare` (``exact``,
-    ``exact_contexts``, ``recall``, ``precision``, ``context_recall``, the
-    ``distractors`` used, the ``missing`` and ``wrong`` edges) and, from the
-    run's ``events``, ``discovered_at``: the first iteration after which the
-    hierarchy was exact (``None`` if never), with ``discovered_with_contexts_at``
-    its counterpart that also asks for every expected context. An ablation
-    summarises these per variant without building any environment.
+    The final hierarchy ``structures`` scored by :func:`compare` (all its keys:
+    ``exact``, ``recall``, the ``distractors`` used, the ``missing`` and
+    ``wrong`` edges, ...) and, from the run's ``events``, ``discovered_at``:
+    the first iteration after which the hierarchy was exact (``None`` if
+    never), with ``discovered_with_contexts_at`` its counterpart that also asks
+    for every expected context. An ablation summarises these per variant, and a
+    report shows them, without building the environment.
     """
     events = list(events)
-    final = compare(structures, truth)
-    record = {key: final[key] for key in ("exact", "exact_contexts", "recall", "precision", "context_recall",
-                                          "distractors", "missing")}
-    record["wrong"] = [list(edge) for edge in final["wrong"]]
+    record = compare(structures, truth)
+    record["wrong"] = [list(edge) for edge in record["wrong"]]  # as JSON gives it back
     record["discovered_at"] = first_full_discovery(events, truth)
     record["discovered_with_contexts_at"] = first_full_discovery(events, truth, contexts=True)
     return record

@@ -38,6 +38,11 @@ class Report:
     discovery: int | None = None
 
 
+#: What the summary's comparison needs of a ``truth`` record (``hierarchy_metrics.truth_summary``).
+_COMPARISON_KEYS = frozenset({"recall", "precision", "context_recall", "exact", "exact_contexts", "missing", "wrong",
+                              "distractors", "extra", "edges", "discovered_at"})
+
+
 def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) -> Any:
     if registry is None:
         notes.append("no plugin registry given: no ground truth and no trajectory")
@@ -98,6 +103,14 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
         report.comparison = compare(run.structures, truth)
         hist = history(run.events, truth)
         report.discovery = first_full_discovery(run.events, truth)
+    elif isinstance(run.summary.get("truth"), dict):  # no environment here: what the run recorded at its end
+        recorded = run.summary["truth"]
+        lacking = sorted(_COMPARISON_KEYS - recorded.keys())
+        if lacking:
+            notes.append(f"summary.json's 'truth' lacks {', '.join(lacking)}: no comparison with the ground truth")
+        else:
+            report.comparison, report.discovery = recorded, recorded["discovered_at"]
+            notes.append("the comparison with the ground truth is the one the run recorded in summary.json")
     figures: dict[str, str] = {}
 
     def save(fig: Any, file: str, caption: str) -> None:
