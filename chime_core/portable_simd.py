@@ -75,12 +75,6 @@ def _probe() -> tuple[list[str], bool] | None:
     return lines[0].split(), lines[1].strip() == "1"
 
 
-def _dispatch_targets() -> list[str] | None:
-    """The SIMD targets numpy dispatches to on this build (from a child interpreter), or None."""
-    probe = _probe()
-    return None if probe is None else probe[0]
-
-
 def pin_numpy_simd() -> None:
     """Disable numpy's CPU-specific loops, and pin OpenBLAS's kernels where the CPU allows, for this process
     and its children, if numpy is not loaded yet."""

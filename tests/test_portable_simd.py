@@ -13,8 +13,8 @@ import pytest
 from chime_core.portable_simd import BLAS_CORE, BLAS_VARIABLE, NATIVE_VARIABLE, NUMPY_VARIABLE, _probe, simd_mode
 
 _DISPATCH = (
-    "from chime_core.portable_simd import simd_mode, _dispatch_targets\n"
-    "print(simd_mode()); print(' '.join(_dispatch_targets() or []))\n"
+    "from chime_core.portable_simd import simd_mode, _probe\n"
+    "print(simd_mode()); print(' '.join((_probe() or ([], False))[0]))\n"
 )
 
 

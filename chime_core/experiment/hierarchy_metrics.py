@@ -27,7 +27,7 @@ from chime_core.interfaces.benchmark import GroundTruth
 
 __all__ = [
     "compare", "first_found", "first_full_discovery", "history", "parse_label", "space_of", "structure_dict",
-    "structures_at", "truth_summary",
+    "structures_at", "truth_summary", "TRUTH_SUMMARY_KEYS",
 ]
 
 ABSOLUTE_MARK = " (absolute)"  # what a model label adds when its outcome is the value after, not the change
@@ -222,6 +222,12 @@ def first_found(events: Iterable[Any], truth: GroundTruth, outcomes: Iterable[st
         if wanted <= found:
             return iteration
     return None
+
+
+#: The keys of a :func:`truth_summary` record: :func:`compare`'s and the two discovery iterations. A reader
+#: of an older or hand-made ``summary.json`` checks for them (``chime report`` without the environment).
+TRUTH_SUMMARY_KEYS = frozenset({"recall", "precision", "context_recall", "distractors", "wrong", "missing", "extra",
+                                "edges", "exact", "exact_contexts", "discovered_at", "discovered_with_contexts_at"})
 
 
 def truth_summary(structures: Any, events: Iterable[Any], truth: GroundTruth) -> dict[str, Any]:

@@ -163,6 +163,7 @@ def _run_to_budget(
     write_npz_atomic(run_dir / "dataset.npz", learner.dataset.state_dict())
     if spec.keep_learner:
         save_final_learner(run_dir, learner)
+    events = [e.as_dict() for e in learner.events]
     summary = {
         "name": spec.name,
         "seed": spec.seed,
@@ -170,10 +171,10 @@ def _run_to_budget(
         "episodes": learner.episodes,
         "wall_s": round(time.perf_counter() - started, 3),
         "models": learner.metrics()["models"],
-        "events": [e.as_dict() for e in learner.events],
+        "events": events,
         "hierarchy": learner.hierarchy.node_link(),
         "evaluation": learner.evaluations[-1] if learner.evaluations else None,
-        "truth": _truth_summary(learner),
+        "truth": _truth_summary(learner, events),
         "platform": _platform(),
     }
     write_json_atomic(run_dir / "summary.json", summary)
@@ -181,12 +182,10 @@ def _run_to_budget(
     return run_dir
 
 
-def _truth_summary(learner: Learner) -> dict[str, Any] | None:
+def _truth_summary(learner: Learner, events: list[dict[str, Any]]) -> dict[str, Any] | None:
     """The final hierarchy against the environment's ground truth, when it declares one (benchmarks do)."""
     truth = ground_truth_of(learner.env)
-    if truth is None:
-        return None
-    return truth_summary(learner.hierarchy.structures(), [e.as_dict() for e in learner.events], truth)
+    return None if truth is None else truth_summary(learner.hierarchy.structures(), events, truth)
 
 
 def _platform() -> dict[str, str]:

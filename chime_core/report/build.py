@@ -14,7 +14,7 @@ from typing import Any
 
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_bytes_atomic, write_text_atomic
-from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery, history
+from chime_core.experiment.hierarchy_metrics import TRUTH_SUMMARY_KEYS, compare, first_full_discovery, history
 from chime_core.interfaces.benchmark import DrawableEnvironment, GroundTruth, ground_truth_of
 from chime_core.registry import Registry
 from chime_core.report.figures import competence_figure, model_order
@@ -36,11 +36,6 @@ class Report:
     notes: list[str] = field(default_factory=list)
     comparison: dict[str, Any] | None = None
     discovery: int | None = None
-
-
-#: What the summary's comparison needs of a ``truth`` record (``hierarchy_metrics.truth_summary``).
-_COMPARISON_KEYS = frozenset({"recall", "precision", "context_recall", "exact", "exact_contexts", "missing", "wrong",
-                              "distractors", "extra", "edges", "discovered_at"})
 
 
 def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) -> Any:
@@ -105,7 +100,7 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
         report.discovery = first_full_discovery(run.events, truth)
     elif isinstance(run.summary.get("truth"), dict):  # no environment here: what the run recorded at its end
         recorded = run.summary["truth"]
-        lacking = sorted(_COMPARISON_KEYS - recorded.keys())
+        lacking = sorted(TRUTH_SUMMARY_KEYS - recorded.keys())
         if lacking:
             notes.append(f"summary.json's 'truth' lacks {', '.join(lacking)}: no comparison with the ground truth")
         else:
