@@ -2,7 +2,8 @@
 
     python benchmarks/reproduce_paper.py [--seeds 10] [--first-seed 0] [--iterations 5000] [--workers 2]
                                          [--out runs/reproduce] [--adaptation-seeds 3] [--figures docs/img/results]
-                                         [--set KEY=VALUE ...] [--retest NAME --retest-set KEY=VALUE ...]
+                                         [--set KEY=VALUE ...] [--room-set KEY=VALUE ...]
+                                         [--retest NAME --retest-set KEY=VALUE ...]
 
 Runs every seed of ``specs/paper-chime.yaml`` and ``specs/paper-sagg-riac.yaml``
 through ``chime run``'s own runner (one run folder each, testbench scored every
@@ -25,6 +26,12 @@ gives a push time to finish: ``--set evaluation.step_budget=20 --set
 "evaluation.environment={reset_every: 0}" --adaptation-seeds 0``. The
 adaptation runs keep the spec as it is (their cases start from the run's
 world, with its resets).
+
+``--room-set KEY=VALUE`` changes the room of every run, the adaptation runs
+included (``environment.KEY``): DESIGN §6 asks the results to hold in a
+rearranged room, e.g. ``--room-set "obstacle_positions=[[55,60],[185,185]]"
+--room-set "spot_positions=[[120,185],[185,60]]"`` (``docs/results.md``, *A
+rearranged room*).
 
 ``--retest NAME --retest-set KEY=VALUE ...`` then scores every finished CHIME
 run's learner again under a changed testbench (``chime retest``: learning is
@@ -155,6 +162,8 @@ def main() -> None:
     ap.add_argument("--figures", default=None, help="folder for adaptation.png (e.g. docs/img/results)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a key of the CHIME and SAGG-RIAC specs (repeatable), as `chime run --set`")
+    ap.add_argument("--room-set", dest="room_overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="change the room of every run, the adaptation runs too (environment.KEY=VALUE)")
     ap.add_argument("--retest", default=None, metavar="NAME",
                     help="then score every CHIME run's learner again under --retest-set (chime retest --name NAME)")
     ap.add_argument("--retest-set", dest="retest_overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -164,16 +173,22 @@ def main() -> None:
         sys.exit("reproduce_paper: --retest-set needs --retest NAME")
 
     registry = load_registry()
-    truth = ground_truth_of(registry.build("environment", "room", load_spec(SPECS["chime"], registry).environment))
+    room = [f"environment.{item}" for item in args.room_overrides]
+    try:
+        room_params = load_spec(SPECS["chime"], registry, room).environment
+        truth = ground_truth_of(registry.build("environment", "room", room_params))
+    except ChimeError as exc:
+        sys.exit(f"reproduce_paper: {exc}")
     out = Path(args.out)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    common = [f"iterations={args.iterations}", *args.overrides]
+    common = [f"iterations={args.iterations}", *room, *args.overrides]
     jobs = [(SPECS[v], [*common, f"seed={s}"], str(out / f"{v}-seed{s}")) for v in SPECS for s in seeds]
     changes = json.dumps([{"at": REMOVED_AT, "action": "remove", "target": "object1"},
                           {"at": ADDED_AT, "action": "add", "target": "object1"}])
     adaptation_iterations = max(args.iterations, ADDED_AT + 2000)
-    jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", f"environment.changes={changes}",
-                               "evaluation.every=250", "evaluation.start=current"], str(out / f"adaptation-seed{s}"))
+    jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", *room,
+                               f"environment.changes={changes}", "evaluation.every=250", "evaluation.start=current"],
+              str(out / f"adaptation-seed{s}"))
              for s in range(args.adaptation_seeds)]
     for spec_path, overrides, folder in jobs:  # a bad --set fails here, with its message, not in a worker
         try:
@@ -191,7 +206,8 @@ def main() -> None:
             for done, folder in enumerate(pool.map(_retest, retests), 1):
                 print(f"[retest {done}/{len(retests)}] {folder}", flush=True)
 
-    print("\nCHIME on the paper room, seed by seed (testbench competence at the end):")
+    where = f"the paper room with {' '.join(args.room_overrides)}" if room else "the paper room"
+    print(f"\nCHIME on {where}, seed by seed (testbench competence at the end):")
     exact, discovery, minima = 0, [], []
     outcomes = truth.outcomes
     for s in seeds:
