@@ -239,3 +239,37 @@ def test_creation_sent_back_from_a_proxy_takes_the_candidate_that_screens_the_re
         assert updater.is_proxy(ModelStructure("reward", "offset", ()), ModelStructure("reward", "robot", ()), data)
         best = updater._best_creation("reward", ["offset", "robot", "object2"], data, hierarchy)
     assert best is not None and best[0].policy == "object2", best[0].label
+
+
+def test_a_model_that_no_longer_passes_hears_every_policy_again_and_predicts_the_change():
+    """Seed 1 of the rearranged room B (docs/results.md) created ``object2 <- wheels (absolute)``
+    at 1,000: from the reset pose the wheels alone say where object 2 goes, and the robot's screen
+    (taken at 800 rows, before object 2 had a model, and never again) was under the threshold. By
+    2,000 its gain was -0.006 and ``object2 <- robot[0,1] | object2_offset`` gained 0.247, but the
+    stale screen kept the robot from being tried, to the end of the run. A model whose gain no
+    longer passes creation's test is judged against every policy; one that passes still trusts the
+    screen. A swap predicts the change: a value after the iteration is for a primitive that may set it."""
+    data = _room_rows()
+    hierarchy, updater = _room_hierarchy()
+    current = ModelStructure("object2", "wheels", (ContextRef("object2"),), absolute=True)
+    assert current.with_policy("robot", (0, 1)).absolute is False
+
+    def refined(own_gain: float) -> list:
+        hierarchy.models["object2"] = SimpleNamespace(structure=current, created_at=1000)
+        updater._screen[("object2", "robot")] = (800, 0.026)  # under screen_threshold (0.03)
+
+        def evaluate(structure, dataset, **kw):  # the current model, the robot, anything else
+            if structure == current:
+                return own_gain, 2000, 66
+            return (0.25 if structure.policy == "robot" else -0.1), 2000, 66
+
+        updater.evaluate = evaluate
+        with updater._decision():
+            return updater._refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
+                structure=s, created_at=created), "object2", hierarchy.models["object2"])
+
+    events = refined(-0.006)
+    assert [e.action for e in events] == ["swap_policy"], events
+    swapped = hierarchy.models["object2"].structure
+    assert swapped.policy == "robot" and not swapped.absolute, swapped.label
+    assert refined(0.3) == []  # passing: the robot's screen still spares its evaluation

@@ -734,7 +734,7 @@ class HierarchyUpdater:
 
     def _refine_model(self, iteration, dataset, hierarchy, build, outcome, model) -> list[HierarchyEvent]:
         current = model.structure
-        base, n_rows, _ = self.evaluate(current, dataset)
+        base, n_rows, n_events = self.evaluate(current, dataset)
         source = self.proxy_source(current, dataset, hierarchy) if self.config.policies == "controllable" else None
         if source is not None and hierarchy.acyclic_with(source):
             gain, rows_s, events_s = self.evaluate(source, dataset)
@@ -810,6 +810,12 @@ class HierarchyUpdater:
                         for dims in self.policy_options(space, dataset)
                         if self.is_proxy(current, current.with_policy(space, dims), dataset)]
 
+            # The screen (a distance correlation taken while the outcome had no model, and not again)
+            # spares evaluations; a model that no longer passes creation's test hears every policy.
+            # Seed 1 of a rearranged room created object2 <- wheels (absolute) at 1,000, when the
+            # robot's screen was 0.026; at 2,000 its gain was -0.006 and the robot's 0.247, untried.
+            trust_screen = self.accepts(base, n_rows, n_events)
+
             def over_restated(option: ModelStructure) -> bool:
                 return any(self.is_direct_over(option, r, dataset, hierarchy) for r in restated)
 
@@ -819,7 +825,7 @@ class HierarchyUpdater:
                 simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
                 deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
                 score = self._screen.get((outcome, feature))
-                if score is not None and score[1] <= self.config.screen_threshold and not (
+                if trust_screen and score is not None and score[1] <= self.config.screen_threshold and not (
                     deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
                 ) and not over_restated(current.with_policy(feature)):
                     continue  # the screen's verdict, unless the data say this space screens the current one off

@@ -95,7 +95,9 @@ class ModelStructure:
         return replace(self, contexts=tuple(sorted(set(contexts), key=lambda c: c.sort_key)))
 
     def with_policy(self, policy: str, dims: tuple[int, ...] | None = None) -> ModelStructure:
-        return replace(self, policy=policy, policy_dims=dims)
+        """The same model acting through another space, predicting the change: the value after the
+        iteration is offered only at creation, for a primitive that may set it (position control)."""
+        return replace(self, policy=policy, policy_dims=dims, absolute=False)
 
     def as_dict(self) -> dict:
         return {
