@@ -812,8 +812,8 @@ class HierarchyUpdater:
 
             # The screen (a distance correlation taken while the outcome had no model, and not again)
             # spares evaluations; a model that no longer passes creation's test hears every policy.
-            # Seed 1 of a rearranged room created object2 <- wheels (absolute) at 1,000, when the
-            # robot's screen was 0.026; at 2,000 its gain was -0.006 and the robot's 0.247, untried.
+            # Seed 1 of the rearranged room B (docs/results.md) kept object2 <- wheels (absolute) from
+            # 1,000 to the end: the robot's screen was 0.026, its gain at 2,000 0.247 (the model's -0.006).
             trust_screen = self.accepts(base, n_rows, n_events)
 
             def over_restated(option: ModelStructure) -> bool:
