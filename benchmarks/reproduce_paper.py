@@ -206,7 +206,7 @@ def main() -> None:
             for done, folder in enumerate(pool.map(_retest, retests), 1):
                 print(f"[retest {done}/{len(retests)}] {folder}", flush=True)
 
-    where = f"the paper room with {' '.join(args.room_overrides)}" if room else "the paper room"
+    where = f"the paper room with {' '.join(args.room_overrides)}" if args.room_overrides else "the paper room"
     print(f"\nCHIME on {where}, seed by seed (testbench competence at the end):")
     exact, discovery, minima = 0, [], []
     outcomes = truth.outcomes

@@ -810,10 +810,8 @@ class HierarchyUpdater:
                         for dims in self.policy_options(space, dataset)
                         if self.is_proxy(current, current.with_policy(space, dims), dataset)]
 
-            # The screen (a distance correlation taken while the outcome had no model, and not again)
-            # spares evaluations; a model that no longer passes creation's test hears every policy.
-            # Seed 1 of the rearranged room B (docs/results.md) kept object2 <- wheels (absolute) from
-            # 1,000 to the end: the robot's screen was 0.026, its gain at 2,000 0.247 (the model's -0.006).
+            # The screen (taken while the outcome had no model, and not again) spares evaluations; a
+            # model that no longer passes creation's test hears every policy (docs/engine.md, swap policy).
             trust_screen = self.accepts(base, n_rows, n_events)
 
             def over_restated(option: ModelStructure) -> bool:
