@@ -273,3 +273,36 @@ def test_a_model_that_no_longer_passes_hears_every_policy_again_and_predicts_the
     swapped = hierarchy.models["object2"].structure
     assert swapped.policy == "robot" and not swapped.absolute, swapped.label
     assert refined(0.3) == []  # passing: the robot's screen still spares its evaluation
+
+
+def test_a_model_that_no_longer_passes_looks_for_another_policy_before_changing_its_contexts():
+    """Seed 8 with the aim-past screen (docs/engine.md, Known limits) created ``r_spots <- robot[1,2]``
+    and swapped it to ``robot[0,1]``. Its gain then fell under creation's test while
+    ``r_spots <- object2 | object2, r_spots`` gained 0.13, but every refinement to the end of the run
+    added or took out a pillar's context instead (each pays a little in skill), and a swap is looked
+    for only when no context change is. A model that no longer passes looks for a policy first; one
+    that passes still settles its contexts first."""
+    data = _room_rows(pushed_right=True)
+    hierarchy, updater = _room_hierarchy()
+    current = ModelStructure("reward", "robot", (ContextRef("reward"),))
+
+    def refined(own_gain: float) -> list:
+        hierarchy.models["reward"] = SimpleNamespace(structure=current, created_at=1000)
+
+        def evaluate(structure, dataset, **kw):
+            if structure == current:
+                return own_gain, 2000, 66
+            return (0.25 if structure.policy == "object2" else -0.1), 2000, 66
+
+        def skill(structure, dataset, permute=None):  # one more context always pays in skill
+            return 0.0 if permute is not None else 0.3 + 0.1 * len(structure.contexts)
+
+        updater.evaluate, updater.skill = evaluate, skill
+        with updater._decision():
+            return updater._refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
+                structure=s, created_at=created), "reward", hierarchy.models["reward"])
+
+    events = refined(0.01)
+    assert [e.action for e in events] == ["swap_policy"], events
+    assert hierarchy.models["reward"].structure.policy == "object2"
+    assert [e.action for e in refined(0.3)] == ["add_context"]  # passing: contexts first, as before

@@ -732,15 +732,8 @@ class HierarchyUpdater:
         about as well as the true parent; noise alone must not promote it."""
         return max(self.config.epsilon, 0.1 * abs(base))
 
-    def _refine_model(self, iteration, dataset, hierarchy, build, outcome, model) -> list[HierarchyEvent]:
-        current = model.structure
-        base, n_rows, n_events = self.evaluate(current, dataset)
-        source = self.proxy_source(current, dataset, hierarchy) if self.config.policies == "controllable" else None
-        if source is not None and hierarchy.acyclic_with(source):
-            gain, rows_s, events_s = self.evaluate(source, dataset)
-            if self.accepts(gain, rows_s, events_s):  # a proxy goes back to the space it restates first
-                return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
-                                    current.label, base, n_rows)]
+    def _context_change(self, current: ModelStructure, base: float, dataset: Dataset, hierarchy: Hierarchy):
+        """The best change of the model's form or contexts (judged by skill), and the model's own skill."""
         eps = self.config.epsilon
         best = self._as_change(current, base, dataset)
         # Contexts are judged by the skill of the whole model, policies by the gain (see skill()).
@@ -794,70 +787,96 @@ class HierarchyUpdater:
                 skill = self.skill(cand, dataset)
                 if skill >= own_skill - eps / 2 and (best is None or skill > best[1]):
                     best = (cand, skill, "remove_context")
-        if best is None and self.config.policies == "controllable":
-            same_context: dict[ModelStructure, float] = {}
-            # The spaces below the current policy that it screens off (the robot, for the object
-            # that moves the reward): a swap must screen them off too. Object 1 may replace object 2,
-            # but object 1's offset, which moves with the robot and so covers both objects' pushes
-            # with a higher gain, may not.
-            screened = [current.with_policy(space) for space in sorted(hierarchy.below(current.policy))
-                        if self.is_direct_over(current, current.with_policy(space), dataset, hierarchy)]
-            # A proxy goes back to a simpler space it restates, or to a direct parent above that space:
-            # seed 9's r_spots <- object1_offset went to the robot for good, though all 25 reward
-            # changes came with object 2 moving, which screens the robot off.
-            restated = [current.with_policy(space, dims) for space in self.controllable(dataset, hierarchy)
-                        if hierarchy.parsimony_key(space) < hierarchy.parsimony_key(current.policy)
-                        for dims in self.policy_options(space, dataset)
-                        if self.is_proxy(current, current.with_policy(space, dims), dataset)]
+        return best, own_skill
 
-            # The screen (taken while the outcome had no model, and not again) spares evaluations; a
-            # model that no longer passes creation's test hears every policy (docs/engine.md, swap policy).
-            trust_screen = self.accepts(base, n_rows, n_events)
+    def _policy_swap(self, current: ModelStructure, base: float, n_rows: int, n_events: int, dataset: Dataset,
+                     hierarchy: Hierarchy):
+        """The best other policy for the model (judged by gain), or None."""
+        outcome, eps, best = current.outcome, self.config.epsilon, None
+        same_context: dict[ModelStructure, float] = {}
+        # The spaces below the current policy that it screens off (the robot, for the object
+        # that moves the reward): a swap must screen them off too. Object 1 may replace object 2,
+        # but object 1's offset, which moves with the robot and so covers both objects' pushes
+        # with a higher gain, may not.
+        screened = [current.with_policy(space) for space in sorted(hierarchy.below(current.policy))
+                    if self.is_direct_over(current, current.with_policy(space), dataset, hierarchy)]
+        # A proxy goes back to a simpler space it restates, or to a direct parent above that space:
+        # seed 9's r_spots <- object1_offset went to the robot for good, though all 25 reward
+        # changes came with object 2 moving, which screens the robot off.
+        restated = [current.with_policy(space, dims) for space in self.controllable(dataset, hierarchy)
+                    if hierarchy.parsimony_key(space) < hierarchy.parsimony_key(current.policy)
+                    for dims in self.policy_options(space, dataset)
+                    if self.is_proxy(current, current.with_policy(space, dims), dataset)]
 
-            def over_restated(option: ModelStructure) -> bool:
-                return any(self.is_direct_over(option, r, dataset, hierarchy) for r in restated)
+        # The screen (taken while the outcome had no model, and not again) spares evaluations; a
+        # model that no longer passes creation's test hears every policy (docs/engine.md, swap policy).
+        trust_screen = self.accepts(base, n_rows, n_events)
 
-            for feature in self.controllable(dataset, hierarchy):
-                if feature == current.outcome:
+        def over_restated(option: ModelStructure) -> bool:
+            return any(self.is_direct_over(option, r, dataset, hierarchy) for r in restated)
+
+        for feature in self.controllable(dataset, hierarchy):
+            if feature == current.outcome:
+                continue
+            simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
+            deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
+            score = self._screen.get((outcome, feature))
+            if trust_screen and score is not None and score[1] <= self.config.screen_threshold and not (
+                deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
+            ) and not over_restated(current.with_policy(feature)):
+                continue  # the screen's verdict, unless the data say this space screens the current one off
+            for dims in self.policy_options(feature, dataset):
+                if (feature, dims) == (current.policy, current.policy_dims):
                     continue
-                simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
-                deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
-                score = self._screen.get((outcome, feature))
-                if trust_screen and score is not None and score[1] <= self.config.screen_threshold and not (
-                    deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
-                ) and not over_restated(current.with_policy(feature)):
-                    continue  # the screen's verdict, unless the data say this space screens the current one off
-                for dims in self.policy_options(feature, dataset):
-                    if (feature, dims) == (current.policy, current.policy_dims):
-                        continue
-                    # Whether a policy restates another depends on the policies alone, not on the
-                    # contexts: judged once per policy option, for all its swap candidates.
-                    option = current.with_policy(feature, dims)
-                    if simpler and self.is_direct_over(current, option, dataset, hierarchy):
-                        continue  # the current policy is the direct parent: never back to the indirect one
-                    direct = deeper and self.is_direct_over(option, current, dataset, hierarchy)
-                    if screened and not all(self.is_direct_over(option, s, dataset, hierarchy) for s in screened):
-                        continue  # the current policy is a direct parent: only another direct one may replace it
-                    if not direct and ((deeper and self.is_proxy(option, current, dataset)) or (
-                        not simpler and self.proxy_source(option, dataset, hierarchy) is not None
-                    )):
-                        continue  # a restatement (of the current policy, or of any space below) never wins
-                    back_to_source = option in restated or over_restated(option)
-                    for cand in self._swap_candidates(current, feature, dims, dataset):
-                        if not hierarchy.acyclic_with(cand):
-                            break
-                        gain, rows_c, events_c = self.evaluate(cand, dataset)
-                        # Judge the policy, not the context it brings along: the current policy
-                        # is also scored with the candidate's contexts.
-                        same = current.with_contexts(cand.contexts)
-                        if same not in same_context:
-                            same_context[same] = base if same == current else self.evaluate(same, dataset)[0]
-                        ref = max(base, same_context[same])
-                        needed = ref - eps / 2 if simpler or direct else ref + (self._deeper_margin(ref) if deeper else eps)
-                        if back_to_source:
-                            needed = -np.inf  # the current policy restates this one: go back to the source
-                        if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
-                            best = (cand, gain, "swap_policy")
+                # Whether a policy restates another depends on the policies alone, not on the
+                # contexts: judged once per policy option, for all its swap candidates.
+                option = current.with_policy(feature, dims)
+                if simpler and self.is_direct_over(current, option, dataset, hierarchy):
+                    continue  # the current policy is the direct parent: never back to the indirect one
+                direct = deeper and self.is_direct_over(option, current, dataset, hierarchy)
+                if screened and not all(self.is_direct_over(option, s, dataset, hierarchy) for s in screened):
+                    continue  # the current policy is a direct parent: only another direct one may replace it
+                if not direct and ((deeper and self.is_proxy(option, current, dataset)) or (
+                    not simpler and self.proxy_source(option, dataset, hierarchy) is not None
+                )):
+                    continue  # a restatement (of the current policy, or of any space below) never wins
+                back_to_source = option in restated or over_restated(option)
+                for cand in self._swap_candidates(current, feature, dims, dataset):
+                    if not hierarchy.acyclic_with(cand):
+                        break
+                    gain, rows_c, events_c = self.evaluate(cand, dataset)
+                    # Judge the policy, not the context it brings along: the current policy
+                    # is also scored with the candidate's contexts.
+                    same = current.with_contexts(cand.contexts)
+                    if same not in same_context:
+                        same_context[same] = base if same == current else self.evaluate(same, dataset)[0]
+                    ref = max(base, same_context[same])
+                    needed = ref - eps / 2 if simpler or direct else ref + (self._deeper_margin(ref) if deeper else eps)
+                    if back_to_source:
+                        needed = -np.inf  # the current policy restates this one: go back to the source
+                    if gain > needed and self.accepts(gain, rows_c, events_c) and (best is None or gain > best[1]):
+                        best = (cand, gain, "swap_policy")
+        return best
+
+    def _refine_model(self, iteration, dataset, hierarchy, build, outcome, model) -> list[HierarchyEvent]:
+        current = model.structure
+        base, n_rows, n_events = self.evaluate(current, dataset)
+        source = self.proxy_source(current, dataset, hierarchy) if self.config.policies == "controllable" else None
+        if source is not None and hierarchy.acyclic_with(source):
+            gain, rows_s, events_s = self.evaluate(source, dataset)
+            if self.accepts(gain, rows_s, events_s):  # a proxy goes back to the space it restates first
+                return [self._adopt(iteration, hierarchy, build, outcome, source, gain, "swap_policy",
+                                    current.label, base, n_rows)]
+        # A model that no longer passes creation's test has a policy problem before a context one:
+        # it looks for another policy first, so changes of context cannot keep pre-empting the swap.
+        controllable = self.config.policies == "controllable"
+        dead = controllable and not self.accepts(base, n_rows, n_events)
+        best = self._policy_swap(current, base, n_rows, n_events, dataset, hierarchy) if dead else None
+        own_skill = None
+        if best is None:
+            best, own_skill = self._context_change(current, base, dataset, hierarchy)
+        if best is None and controllable and not dead:
+            best = self._policy_swap(current, base, n_rows, n_events, dataset, hierarchy)
         hierarchy.gains[outcome] = base
         if best is None:
             self._unsettled.discard(outcome)
