@@ -861,7 +861,8 @@ class HierarchyUpdater:
     def _refine_model(self, iteration, dataset, hierarchy, build, outcome, model) -> list[HierarchyEvent]:
         current = model.structure
         base, n_rows, n_events = self.evaluate(current, dataset)
-        source = self.proxy_source(current, dataset, hierarchy) if self.config.policies == "controllable" else None
+        controllable = self.config.policies == "controllable"
+        source = self.proxy_source(current, dataset, hierarchy) if controllable else None
         if source is not None and hierarchy.acyclic_with(source):
             gain, rows_s, events_s = self.evaluate(source, dataset)
             if self.accepts(gain, rows_s, events_s):  # a proxy goes back to the space it restates first
@@ -869,7 +870,6 @@ class HierarchyUpdater:
                                     current.label, base, n_rows)]
         # A model that no longer passes creation's test has a policy problem before a context one:
         # it looks for another policy first, so changes of context cannot keep pre-empting the swap.
-        controllable = self.config.policies == "controllable"
         dead = controllable and not self.accepts(base, n_rows, n_events)
         best = self._policy_swap(current, base, n_rows, n_events, dataset, hierarchy) if dead else None
         own_skill = None
