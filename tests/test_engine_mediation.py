@@ -241,6 +241,22 @@ def test_creation_sent_back_from_a_proxy_takes_the_candidate_that_screens_the_re
     assert best is not None and best[0].policy == "object2", best[0].label
 
 
+def _refined(updater, hierarchy, data, current, own_gain: float, other_gain, skill=None) -> list:
+    """Refine ``current`` once at 2,000 rows, its own gain given and every other structure's
+    from ``other_gain(structure)`` (and, with ``skill``, every skill from it)."""
+    hierarchy.models[current.outcome] = SimpleNamespace(structure=current, created_at=1000)
+
+    def evaluate(structure, dataset, **kw):
+        return (own_gain if structure == current else other_gain(structure)), 2000, 66
+
+    updater.evaluate = evaluate
+    if skill is not None:
+        updater.skill = skill
+    with updater._decision():
+        return updater._refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
+            structure=s, created_at=created), current.outcome, hierarchy.models[current.outcome])
+
+
 def test_a_model_that_no_longer_passes_hears_every_policy_again_and_predicts_the_change():
     """Seed 1 of the rearranged room B (docs/results.md) created ``object2 <- wheels (absolute)``
     at 1,000: from the reset pose the wheels alone say where object 2 goes, and the robot's screen
@@ -254,19 +270,11 @@ def test_a_model_that_no_longer_passes_hears_every_policy_again_and_predicts_the
     current = ModelStructure("object2", "wheels", (ContextRef("object2"),), absolute=True)
     assert current.with_policy("robot", (0, 1)).absolute is False
 
+    updater._screen[("object2", "robot")] = (800, 0.026)  # under screen_threshold (0.03)
+
     def refined(own_gain: float) -> list:
-        hierarchy.models["object2"] = SimpleNamespace(structure=current, created_at=1000)
-        updater._screen[("object2", "robot")] = (800, 0.026)  # under screen_threshold (0.03)
-
-        def evaluate(structure, dataset, **kw):  # the current model, the robot, anything else
-            if structure == current:
-                return own_gain, 2000, 66
-            return (0.25 if structure.policy == "robot" else -0.1), 2000, 66
-
-        updater.evaluate = evaluate
-        with updater._decision():
-            return updater._refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
-                structure=s, created_at=created), "object2", hierarchy.models["object2"])
+        return _refined(updater, hierarchy, data, current, own_gain,
+                        lambda structure: 0.25 if structure.policy == "robot" else -0.1)
 
     events = refined(-0.006)
     assert [e.action for e in events] == ["swap_policy"], events
@@ -286,21 +294,12 @@ def test_a_model_that_no_longer_passes_looks_for_another_policy_before_changing_
     hierarchy, updater = _room_hierarchy()
     current = ModelStructure("reward", "robot", (ContextRef("reward"),))
 
+    def skill(structure, dataset, permute=None):  # one more context always pays in skill
+        return 0.0 if permute is not None else 0.3 + 0.1 * len(structure.contexts)
+
     def refined(own_gain: float) -> list:
-        hierarchy.models["reward"] = SimpleNamespace(structure=current, created_at=1000)
-
-        def evaluate(structure, dataset, **kw):
-            if structure == current:
-                return own_gain, 2000, 66
-            return (0.25 if structure.policy == "object2" else -0.1), 2000, 66
-
-        def skill(structure, dataset, permute=None):  # one more context always pays in skill
-            return 0.0 if permute is not None else 0.3 + 0.1 * len(structure.contexts)
-
-        updater.evaluate, updater.skill = evaluate, skill
-        with updater._decision():
-            return updater._refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
-                structure=s, created_at=created), "reward", hierarchy.models["reward"])
+        return _refined(updater, hierarchy, data, current, own_gain,
+                        lambda structure: 0.25 if structure.policy == "object2" else -0.1, skill)
 
     events = refined(0.01)
     assert [e.action for e in events] == ["swap_policy"], events

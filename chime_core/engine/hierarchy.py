@@ -789,9 +789,12 @@ class HierarchyUpdater:
                     best = (cand, skill, "remove_context")
         return best, own_skill
 
-    def _policy_swap(self, current: ModelStructure, base: float, n_rows: int, n_events: int, dataset: Dataset,
-                     hierarchy: Hierarchy):
-        """The best other policy for the model (judged by gain), or None."""
+    def _policy_swap(self, current: ModelStructure, base: float, dataset: Dataset, hierarchy: Hierarchy,
+                     trust_screen: bool):
+        """The best other policy for the model (judged by gain), or None. ``trust_screen``: skip the
+        spaces whose creation screen fell under the threshold (taken while the outcome had no model,
+        and not again); a model that no longer passes creation's test hears every policy
+        (docs/engine.md, swap policy)."""
         outcome, eps, best = current.outcome, self.config.epsilon, None
         same_context: dict[ModelStructure, float] = {}
         # The spaces below the current policy that it screens off (the robot, for the object
@@ -807,10 +810,6 @@ class HierarchyUpdater:
                     if hierarchy.parsimony_key(space) < hierarchy.parsimony_key(current.policy)
                     for dims in self.policy_options(space, dataset)
                     if self.is_proxy(current, current.with_policy(space, dims), dataset)]
-
-        # The screen (taken while the outcome had no model, and not again) spares evaluations; a
-        # model that no longer passes creation's test hears every policy (docs/engine.md, swap policy).
-        trust_screen = self.accepts(base, n_rows, n_events)
 
         def over_restated(option: ModelStructure) -> bool:
             return any(self.is_direct_over(option, r, dataset, hierarchy) for r in restated)
@@ -871,12 +870,12 @@ class HierarchyUpdater:
         # A model that no longer passes creation's test has a policy problem before a context one:
         # it looks for another policy first, so changes of context cannot keep pre-empting the swap.
         dead = controllable and not self.accepts(base, n_rows, n_events)
-        best = self._policy_swap(current, base, n_rows, n_events, dataset, hierarchy) if dead else None
+        best = self._policy_swap(current, base, dataset, hierarchy, trust_screen=False) if dead else None
         own_skill = None
         if best is None:
             best, own_skill = self._context_change(current, base, dataset, hierarchy)
         if best is None and controllable and not dead:
-            best = self._policy_swap(current, base, n_rows, n_events, dataset, hierarchy)
+            best = self._policy_swap(current, base, dataset, hierarchy, trust_screen=True)
         hierarchy.gains[outcome] = base
         if best is None:
             self._unsettled.discard(outcome)
