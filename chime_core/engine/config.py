@@ -77,6 +77,16 @@ class ExecutionConfig(_Frozen):
         "the heading its evidence drove in before a push, instead of reaching the asked position by an arc that "
         "pushes the object less. None: never. The learner's executor never does.",
     )
+    chain_horizon: int | None = Field(
+        8,
+        ge=1,
+        description="When exploiting (the testbench), a model acting through a learned space whose model drives "
+        "primitives, and whose other contexts are that space's models' outcomes too (a push: object <- robot | "
+        "object_offset), chooses its primitive by shooting sequences of this many commands through all their "
+        "forward models at once: where the robot goes, what that does to the offset, and so to the object. None: "
+        "never (inverse look-up, context planning, then the robot's own shooting). The learner's executor never does.",
+    )
+    chain_samples: int = Field(256, ge=1, description="Random command sequences a chained shooting draws first.")
     context_noise: float = Field(
         0.0,
         ge=0.0,

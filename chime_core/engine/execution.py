@@ -38,6 +38,9 @@ from chime_core.interfaces import Environment, Planner
 __all__ = ["Executor", "PursuitResult", "ModelStepper"]
 
 MAX_DEPTH = 4
+#: A chained shooting acts when its best sequence is predicted to leave at most this share of the
+#: squared gap (about 0.7 of the distance): below that the models see no push within the horizon.
+CHAIN_GAIN = 0.5
 
 
 @dataclass(frozen=True)
@@ -210,6 +213,13 @@ class Executor:
             unit = self._shoot(model, wanted, context, weights)
             self.execute_primitive(policy_space, self.layout.denormalise_primitive(policy_space, unit))
             return 1
+        chain = self._chain(model)
+        if chain is not None:
+            unit = self._shoot_chain(model, chain, wanted, weights)
+            if unit is not None:  # a sequence the forward models say pushes the object on its way
+                primitive = chain[0].structure.policy
+                self.execute_primitive(primitive, self.layout.denormalise_primitive(primitive, unit))
+                return 1
         try:
             prediction = model.inverse.predict(self._query(model, wanted), context)
         except ValueError:
@@ -373,6 +383,108 @@ class Executor:
         placed &= models.keys()
         return {ref.space for ref in model.structure.contexts
                 if placed & ({ref.space} | self.hierarchy.below(ref.space))}
+
+    # -- shooting through a chain of models (exploiting) ------------------------------------
+    def _chain(self, model: LearnedModel) -> tuple[LearnedModel, list[LearnedModel]] | None:
+        """The model of ``model``'s policy space and the models moving its other contexts, when a
+        chained shooting can act for ``model`` (exploiting, ``chain_horizon`` set); else None.
+
+        It can when the policy space's model drives primitives and every context of ``model``
+        but its own outcome is the outcome of a model on that same policy space: a push,
+        ``object1 <- robot[0,1] | object1_offset``, with ``robot <- wheels | robot[2]`` and
+        ``object1_offset <- robot[0,1]``. Then one rollout predicts the whole push: where the
+        robot goes, how its offset from the object changes, and what that does to the object.
+        """
+        if self.exploring or self.config.chain_horizon is None or model.structure.absolute:
+            return None
+        models, policy = self.hierarchy.models, model.structure.policy
+        driver = models.get(policy)
+        if driver is None or driver.structure.absolute or not self.layout.is_primitive(driver.structure.policy):
+            return None
+        movers = []
+        for ref in model.structure.contexts:
+            if ref.space == model.outcome:
+                continue
+            mover = models.get(ref.space)
+            if mover is None or mover.structure.policy != policy or mover.structure.absolute:
+                return None
+            movers.append(mover)
+        return (driver, movers) if movers else None
+
+    def _shoot_chain(self, model: LearnedModel, chain, wanted: np.ndarray, weights: np.ndarray) -> np.ndarray | None:
+        """The first primitive of the command sequence whose rollout through the chain's forward
+        models brings ``model.outcome`` closest to ``wanted``; None when even the best one is
+        predicted to close less than ``CHAIN_GAIN`` of the squared gap (the models see no push
+        within the horizon: the inverse look-up and context planning take over).
+
+        Re-enacting one example at a time pushed an object 6 cm per example on median: each next
+        example began from another pose, so a test re-approached the object after every push,
+        and 6.4 of its 10 primitives went on approaches (``benchmarks/push_budget.py``). A
+        rollout of approach, turn and push together needs no example of the whole push.
+        Sequences hold up to three commands in turn (drive, turn, push); cross-entropy rounds
+        refine them as in :meth:`best_sequence`.
+        """
+        cfg, rng = self.config, self.rng
+        n, horizon = cfg.chain_samples, cfg.chain_horizon
+        dim = self.layout.by_name[chain[0].structure.policy].space.dim
+        segments = rng.integers(1, 4, n)
+        commands = rng.uniform(0.0, 1.0, (n, 3, dim))
+        cuts = np.sort(rng.integers(1, max(horizon, 2), (n, 2)), axis=1)
+        t = np.arange(horizon)[None]
+        which = np.minimum((t >= cuts[:, :1]).astype(int) + (t >= cuts[:, 1:]).astype(int), segments[:, None] - 1)
+        sequences = commands[np.arange(n)[:, None], which]
+        scores = self._chain_errors(model, chain, sequences, wanted, weights)
+        elites = 2 * cfg.shooting_elites
+        for _ in range(cfg.shooting_refinements):
+            elite = sequences[np.argsort(scores)[:elites]]
+            spread = elite.std(axis=0) + 0.02
+            fresh = np.clip(elite.mean(axis=0) + spread * rng.normal(size=(n, horizon, dim)), 0.0, 1.0)
+            sequences = np.concatenate([sequences, fresh])
+            scores = np.concatenate([scores, self._chain_errors(model, chain, fresh, wanted, weights)])
+        best = int(np.argmin(scores))
+        if scores[best] > CHAIN_GAIN * float(((wanted * weights) ** 2).sum()):
+            return None
+        return np.clip(sequences[best, 0], 0.0, 1.0)
+
+    def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted, weights) -> np.ndarray:
+        """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
+        change of ``model.outcome``, every model of the chain rolled out on the same commands."""
+        driver, movers = chain
+        m, horizon = sequences.shape[:2]
+        obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
+        total = np.zeros((m, len(wanted)))
+        best = np.full(m, np.inf)
+        for h in range(horizon):
+            drive = driver.inverse.forward(sequences[:, h], self._batch_context(driver, obs))
+            step = model.inverse.forward(self._acting(model, drive), self._batch_context(model, obs))
+            moved = [mover.inverse.forward(self._acting(mover, drive), self._batch_context(mover, obs)) for mover in movers]
+            total = total + step
+            best = np.minimum(best, (((total - wanted) * weights) ** 2).sum(axis=1) + 1e-4 * h)
+            self._move(obs, driver.outcome, drive)
+            self._move(obs, model.outcome, step)
+            for mover, change in zip(movers, moved):
+                self._move(obs, mover.outcome, change)
+        return best
+
+    def _batch_context(self, model: LearnedModel, obs: np.ndarray) -> np.ndarray:
+        """``model``'s context in each row of a batch of normalised observations ``(m, columns)``."""
+        parts = []
+        for ref in model.structure.contexts:
+            block = obs[:, self.layout.by_name[ref.space].columns]
+            parts.append(block if ref.dims is None else block[:, list(ref.dims)])
+        return np.concatenate(parts, axis=1) if parts else np.zeros((len(obs), 0))
+
+    @staticmethod
+    def _acting(model: LearnedModel, change: np.ndarray) -> np.ndarray:
+        dims = model.structure.policy_dims
+        return change if dims is None else change[:, list(dims)]
+
+    def _move(self, obs: np.ndarray, space: str, change: np.ndarray) -> None:
+        """Add a predicted change of ``space`` to a batch of observations (wrapped, or kept in the box)."""
+        slot = self.layout.by_name[space]
+        periodic = np.asarray(slot.space.periodic, dtype=bool)
+        moved = obs[:, slot.columns] + change
+        obs[:, slot.columns] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
 
     # -- primitive choice ------------------------------------------------------------------
     def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:
