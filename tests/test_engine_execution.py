@@ -396,6 +396,17 @@ def test_an_executor_pickled_before_the_approach_guard_unpickles_with_none_activ
     assert old._keep_still == [] and old._guards(model) == [] and old.config == executor.config
 
 
+def test_an_executor_pickled_before_a_setting_existed_gets_its_default():
+    """A learner kept before ``chain_learning`` existed must still run (``chime resume``): its executor's
+    config gets the default of every setting it lacks and keeps the ones it has."""
+    executor, _ = _executor(0, 0)
+    config = ExecutionConfig(step_budget=7)
+    del config.__dict__["chain_learning"]  # as unpickling an older ExecutionConfig leaves it
+    old = Executor.__new__(Executor)
+    old.__setstate__({**executor.__dict__, "config": config})  # what unpickling does with the older state
+    assert old.config.step_budget == 7 and old.config.chain_learning is False
+
+
 class _StraightDrives(Unicycle):
     """The pose model's evidence for any change: a straight drive made facing north (heading pi/2)."""
 
@@ -468,3 +479,88 @@ def test_a_heading_turned_past_half_a_turn_is_scored_near_its_goal_not_a_turn_aw
     assert competence.goal_competence(result.goal, result.reached_nearest_goal) > 0.98
     plain = PursuitResult(start, end, goal, reached, 3, True)  # built without the remaining error
     np.testing.assert_allclose(plain.reached_nearest_goal, plain.reached)
+
+
+class _PushedWhenTouching:
+    """An object pushed along +x by as much of the robot's +x drive as is left once the robot touches it:
+    the robot must first close the gap (the offset, object − robot, in x) to 0.03, within 0.03 in y."""
+
+    def forward(self, policies, contexts):
+        gap_x, gap_y = contexts[:, 0] - 0.5, contexts[:, 1] - 0.5  # offset space [-0.5, 0.5]²
+        lined_up = (gap_x > 0.0) & (np.abs(gap_y) < 0.03)
+        dx = np.where(lined_up, np.maximum(policies[:, 0] - np.maximum(gap_x - 0.03, 0.0), 0.0), 0.0)
+        return np.stack([dx, np.zeros_like(dx)], axis=1)
+
+
+class _OffsetFollowsRobot:
+    """The offset from an object changes by minus the robot's motion (the object at rest)."""
+
+    def forward(self, policies, contexts):
+        return -policies
+
+
+def _chained_pusher(gap_x: float, explore: bool = False, pushes: bool = True, **config):
+    """Robot facing +x, the object ``gap_x`` ahead; a push model ``object <- pose[0,1] | offset``."""
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("pose", "observable", (0, 0, -np.pi), (1, 1, np.pi), periodic=(False, False, True)),
+         Space("object", "observable", (0, 0), (1, 1)),
+         Space("offset", "observable", (-0.5, -0.5), (0.5, 0.5))],
+    )
+    robot, thing = np.array([0.3, 0.5, 0.0]), np.array([0.3 + gap_x, 0.5])
+    env = SimpleNamespace(observe=lambda: np.concatenate([robot, thing, thing - robot[:2]]))
+    hierarchy = Hierarchy()
+    pose = SimpleNamespace(inverse=Unicycle(), outcome="pose",
+                           structure=ModelStructure("pose", "wheels", (ContextRef("pose", (2,)),)))
+    offset = SimpleNamespace(inverse=_OffsetFollowsRobot(), outcome="offset",
+                             structure=ModelStructure("offset", "pose", (), policy_dims=(0, 1)))
+    push = SimpleNamespace(inverse=_PushedWhenTouching() if pushes else SimpleNamespace(forward=lambda p, c: 0 * p),
+                           outcome="object",
+                           structure=ModelStructure("object", "pose", (ContextRef("offset"),), policy_dims=(0, 1)))
+    push.context_now = lambda layout, obs: obs[5:7]
+    hierarchy.models.update(pose=pose, offset=offset)
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(**config),
+                        np.random.default_rng(0), on_iteration=lambda row: None, explore=explore)
+    executor.budget = 10
+    return executor, push, pose
+
+
+def test_exploiting_a_push_is_chosen_through_the_robot_offset_and_object_models_at_once():
+    """The object stands 0.12 ahead and is wanted 0.05 further east. No single model says how: the
+    robot model moves the robot, the offset model says how the gap closes, and only the push model,
+    in contact, moves the object. Rolled out together, they drive the robot straight at the object."""
+    executor, push, pose = _chained_pusher(0.12)
+    chain = executor._chain(push)
+    assert chain is not None and chain[0] is pose and [m.outcome for m in chain[1]] == ["offset"]
+    firsts = []
+    for seed in range(5):
+        executor.rng = np.random.default_rng(seed)
+        command = executor._shoot_chain(push, chain, np.array([0.05, 0.0]), np.ones(2))
+        assert command is not None
+        firsts.append(pose.inverse.forward(command[None], np.array([[0.5]]))[0])
+    firsts = np.array(firsts)
+    assert (firsts[:, 0] > 0.03).all(), firsts  # it drives toward the object
+    assert (np.abs(firsts[:, 2]) < 0.1).all(), firsts  # without turning away from it
+
+
+def test_a_chained_push_acts_through_the_primitive_and_gives_way_when_no_push_is_in_sight():
+    executor, push, pose = _chained_pusher(0.12)
+    executed = []
+    executor.execute_primitive = lambda name, value: executed.append((name, np.asarray(value)))
+    assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1
+    assert executed and executed[0][0] == "wheels"
+
+    # a push model that never sees the object move: no sequence closes the gap, the chain gives way
+    executor, push, _ = _chained_pusher(0.12, pushes=False)
+    assert executor._shoot_chain(push, executor._chain(push), np.array([0.05, 0.0]), np.ones(2)) is None
+
+
+def test_the_learner_chains_only_with_chain_learning_and_nothing_does_without_chain_horizon():
+    for executor, push, _ in (_chained_pusher(0.12, explore=True), _chained_pusher(0.12, chain_horizon=None),
+                              _chained_pusher(0.12, explore=True, chain_learning=True, chain_horizon=None)):
+        assert executor._chain(push) is None
+    executor, push, _ = _chained_pusher(0.12, explore=True, chain_learning=True)
+    assert executor._chain(push) is not None
+    executor, push, _ = _chained_pusher(0.12)
+    del executor.hierarchy.models["offset"]  # a context no model on the robot moves: nothing to roll it out with
+    assert executor._chain(push) is None

@@ -84,9 +84,19 @@ class ExecutionConfig(_Frozen):
         "primitives, and whose other contexts are that space's models' outcomes too (a push: object <- robot | "
         "object_offset), chooses its primitive by shooting sequences of this many commands through all their "
         "forward models at once: where the robot goes, what that does to the offset, and so to the object. None: "
-        "never (inverse look-up, context planning, then the robot's own shooting). The learner's executor never does.",
+        "never (inverse look-up, context planning, then the robot's own shooting). The learner's executor does "
+        "only with chain_learning.",
     )
     chain_samples: int = Field(256, ge=1, description="Random command sequences a chained shooting draws first.")
+    chain_refinements: int = Field(
+        3, ge=0, description="Cross-entropy rounds of a chained shooting, each as many sequences again around the "
+        "2 x shooting_elites best so far (always all of them: its rollouts are optimistic).",
+    )
+    chain_learning: bool = Field(
+        False,
+        description="The learner's executor chains too (chain_horizon must be set): its pushes then come from "
+        "rollouts through the models instead of from re-enacting one example at a time.",
+    )
     context_noise: float = Field(
         0.0,
         ge=0.0,

@@ -121,6 +121,10 @@ class Executor:
 
     def __setstate__(self, state: dict) -> None:
         state.setdefault("_keep_still", [])  # a learner pickled before the approach guard existed
+        config = state.get("config")
+        if isinstance(config, ExecutionConfig) and not set(ExecutionConfig.model_fields) <= set(config.__dict__):
+            # pickled before some setting existed: the settings it has, the defaults for the others
+            state["config"] = ExecutionConfig(**{k: v for k, v in config.__dict__.items() if k in ExecutionConfig.model_fields})
         self.__dict__.update(state)
 
     # -- acting ---------------------------------------------------------------------
@@ -387,7 +391,8 @@ class Executor:
     # -- shooting through a chain of models (exploiting) ------------------------------------
     def _chain(self, model: LearnedModel) -> tuple[LearnedModel, list[LearnedModel]] | None:
         """The model of ``model``'s policy space and the models moving its other contexts, when a
-        chained shooting can act for ``model`` (exploiting, ``chain_horizon`` set); else None.
+        chained shooting can act for ``model`` (``chain_horizon`` set; exploiting, or learning with
+        ``chain_learning``); else None.
 
         It can when the policy space's model drives primitives and every context of ``model``
         but its own outcome is the outcome of a model on that same policy space: a push,
@@ -395,7 +400,8 @@ class Executor:
         ``object1_offset <- robot[0,1]``. Then one rollout predicts the whole push: where the
         robot goes, how its offset from the object changes, and what that does to the object.
         """
-        if self.exploring or self.config.chain_horizon is None or model.structure.absolute:
+        cfg = self.config
+        if cfg.chain_horizon is None or (self.exploring and not cfg.chain_learning) or model.structure.absolute:
             return None
         models, policy = self.hierarchy.models, model.structure.policy
         driver = models.get(policy)
@@ -435,7 +441,7 @@ class Executor:
         sequences = commands[np.arange(n)[:, None], which]
         scores = self._chain_errors(model, chain, sequences, wanted, weights)
         elites = 2 * cfg.shooting_elites
-        for _ in range(cfg.shooting_refinements):
+        for _ in range(cfg.chain_refinements):
             elite = sequences[np.argsort(scores)[:elites]]
             spread = elite.std(axis=0) + 0.02
             fresh = np.clip(elite.mean(axis=0) + spread * rng.normal(size=(n, horizon, dim)), 0.0, 1.0)
