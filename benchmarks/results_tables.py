@@ -1,6 +1,6 @@
 """The tables of ``docs/results.md`` from finished ``reproduce_paper.py`` output folders, as markdown.
 
-    python benchmarks/results_tables.py ROOT [ROOT ...] [--sets 10] [--retests finish,patient]
+    python benchmarks/results_tables.py ROOT [ROOT ...] [--sets 10] [--retests finish,patient] [--scores NAME]
 
 Reads every CHIME run (``ROOT/chime-seedN``) of the given folders, in seed
 order, and prints, in sets of ``--sets`` seeds, each set's headline figures
@@ -9,7 +9,10 @@ object1 and object2), the final reward model and when the whole hierarchy
 was first exact, the final testbench competence of every ground-truth
 model, and how often the reward changed in the run's dataset (with the
 first such row). With ``--retests``, a row per seed of the run's own final
-scores beside its retests (``chime retest RUN --name NAME``). Then the
+scores beside its retests (``chime retest RUN --name NAME``). With
+``--scores NAME`` the final scores are the retest ``NAME`` instead: runs made
+without the testbench (``--set evaluation.every=0``), scored afterwards with
+``chime retest``. Then the
 figures over all seeds, ending with::
 
     seeds: N
@@ -75,8 +78,11 @@ def _seed_of(folder: Path) -> int:
     return int(folder.name.removeprefix("chime-seed"))
 
 
-def read_rows(roots: list[Path], retests: list[str]) -> tuple[list[SeedRow], object, int]:
-    """One row per CHIME run under ``roots``; the ground truth; the spec's ``min_events``."""
+def read_rows(roots: list[Path], retests: list[str], scores: str | None = None) -> tuple[list[SeedRow], object, int]:
+    """One row per CHIME run under ``roots``; the ground truth; the spec's ``min_events``.
+
+    The final scores are the run's last testbench evaluation, or with ``scores`` its retest of that
+    name (a run made without the testbench, ``evaluation.every=0``, and scored with ``chime retest``)."""
     folders = sorted((f for root in roots for f in root.glob("chime-seed*") if (f / "summary.json").exists()),
                      key=_seed_of)
     if not folders:
@@ -92,7 +98,12 @@ def read_rows(roots: list[Path], retests: list[str]) -> tuple[list[SeedRow], obj
     for folder in folders:
         run = load_run(folder)
         score = compare(run.summary["models"], truth)
-        final = run.evaluations[-1]["models"] if run.evaluations else {}
+        if scores is not None:
+            if scores not in run.retests:
+                sys.exit(f"results_tables: {folder} has no retest {scores!r} (chime retest {folder} --name {scores})")
+            final = run.retests[scores]["evaluation"]["models"]
+        else:
+            final = run.evaluations[-1]["models"] if run.evaluations else {}
         labels = [e["model"] for e in run.events if e["outcome"] == reward]  # the model after each change
         created = [int(e["iteration"]) for e in run.events if e["outcome"] == reward and e.get("action") == "create"]
         row = SeedRow(
@@ -169,9 +180,11 @@ def main() -> None:
     ap.add_argument("roots", nargs="+", type=Path, metavar="ROOT", help="reproduce_paper.py output folders")
     ap.add_argument("--sets", type=int, default=10, help="seeds per set (a table and headline each)")
     ap.add_argument("--retests", default="", help="comma-separated retest names to set beside the run's own scores")
+    ap.add_argument("--scores", default=None, metavar="NAME",
+                    help="take each run's final scores from its retest NAME (runs made without the testbench)")
     args = ap.parse_args()
     retests = [n for n in args.retests.split(",") if n]
-    rows, truth, min_events = read_rows(args.roots, retests)
+    rows, truth, min_events = read_rows(args.roots, retests, args.scores)
     outcomes = tuple(truth.outcomes)
 
     for start in range(0, len(rows), args.sets):

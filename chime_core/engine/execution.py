@@ -433,6 +433,7 @@ class Executor:
         cfg, rng = self.config, self.rng
         n, horizon = cfg.chain_samples, cfg.chain_horizon
         dim = self.layout.by_name[chain[0].structure.policy].space.dim
+        # each sequence: 1-3 commands (segments), each held from its cut on (which: the command per step)
         segments = rng.integers(1, 4, n)
         commands = rng.uniform(0.0, 1.0, (n, 3, dim))
         cuts = np.sort(rng.integers(1, max(horizon, 2), (n, 2)), axis=1)
@@ -474,10 +475,7 @@ class Executor:
 
     def _batch_context(self, model: LearnedModel, obs: np.ndarray) -> np.ndarray:
         """``model``'s context in each row of a batch of normalised observations ``(m, columns)``."""
-        parts = []
-        for ref in model.structure.contexts:
-            block = obs[:, self.layout.by_name[ref.space].columns]
-            parts.append(block if ref.dims is None else block[:, list(ref.dims)])
+        parts = [ref.current(self.layout, obs) for ref in model.structure.contexts]
         return np.concatenate(parts, axis=1) if parts else np.zeros((len(obs), 0))
 
     @staticmethod
@@ -487,10 +485,8 @@ class Executor:
 
     def _move(self, obs: np.ndarray, space: str, change: np.ndarray) -> None:
         """Add a predicted change of ``space`` to a batch of observations (wrapped, or kept in the box)."""
-        slot = self.layout.by_name[space]
-        periodic = np.asarray(slot.space.periodic, dtype=bool)
-        moved = obs[:, slot.columns] + change
-        obs[:, slot.columns] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
+        columns = self.layout.by_name[space].columns
+        obs[:, columns] = self.layout.wrap_value(obs[:, columns] + change, space, clip=True)
 
     # -- primitive choice ------------------------------------------------------------------
     def _shoot(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray) -> np.ndarray:

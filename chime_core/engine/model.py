@@ -44,8 +44,9 @@ class ContextRef:
         return v if self.dims is None else v[:, list(self.dims)]
 
     def current(self, layout: SpaceLayout, obs_unit: np.ndarray) -> np.ndarray:
-        v = obs_unit[layout.by_name[self.space].columns]
-        return v if self.dims is None else v[list(self.dims)]
+        """Its value in one normalised observation, or per row of a batch ``(m, columns)``."""
+        v = obs_unit[..., layout.by_name[self.space].columns]
+        return v if self.dims is None else v[..., list(self.dims)]
 
 
 @dataclass(frozen=True)
