@@ -26,5 +26,10 @@ learner:
   execution:
     step_budget: 10
     context_noise: 0.01  # about 5 cm around the pose a push was made from: pushes go new ways (docs/engine.md)
+    chain_learning: true  # pushes chosen through the robot, offset and object models together (docs/engine.md)
+    chain_samples: 64     # a lighter search while learning: runs take 3x a run without it, not 9x
+    chain_horizon: 6
+    chain_refinements: 2
 evaluation:
   every: 500
+  execution: {chain_samples: 256, chain_horizon: 8, chain_refinements: 3}  # the testbench's full search
