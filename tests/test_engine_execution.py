@@ -1,4 +1,4 @@
-"""Execution and refinement details: cross-entropy shooting, widening a context, asking for where the evidence ended."""
+"""Execution and refinement details: cross-entropy shooting, chained pushes, widening a context, asking for where the evidence ended."""
 
 from types import SimpleNamespace
 

@@ -427,8 +427,10 @@ class Executor:
         example began from another pose, so a test re-approached the object after every push,
         and 6.4 of its 10 primitives went on approaches (``benchmarks/push_budget.py``). A
         rollout of approach, turn and push together needs no example of the whole push.
-        Sequences hold up to three commands in turn (drive, turn, push); cross-entropy rounds
-        refine them as in :meth:`best_sequence`.
+        Sequences hold up to three commands in turn (drive, turn, push); ``chain_refinements``
+        cross-entropy rounds refine them as :meth:`best_sequence`'s do, but always all of them:
+        the rollouts are optimistic, and stopping once one came within a quarter of the tolerance
+        scored 0.632 instead of 0.678 on the object tests of seeds 0-3.
         """
         cfg, rng = self.config, self.rng
         n, horizon = cfg.chain_samples, cfg.chain_horizon
