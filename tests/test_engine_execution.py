@@ -517,7 +517,9 @@ def _chained_pusher(gap_x: float, explore: bool = False, pushes: bool = True, **
     push = SimpleNamespace(inverse=_PushedWhenTouching() if pushes else SimpleNamespace(forward=lambda p, c: 0 * p),
                            outcome="object",
                            structure=ModelStructure("object", "pose", (ContextRef("offset"),), policy_dims=(0, 1)))
-    push.context_now = lambda layout, obs: obs[5:7]
+    push.context_now = lambda layout, obs: obs[..., 5:7]  # one observation or a batch of rollouts
+    pose.context_now = lambda layout, obs: obs[..., 2:3]
+    offset.context_now = lambda layout, obs: obs[..., :0]
     hierarchy.models.update(pose=pose, offset=offset)
     executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(**config),
                         np.random.default_rng(0), on_iteration=lambda row: None, explore=explore)

@@ -442,14 +442,9 @@ class Executor:
         t = np.arange(horizon)[None]
         which = np.minimum((t >= cuts[:, :1]).astype(int) + (t >= cuts[:, 1:]).astype(int), segments[:, None] - 1)
         sequences = commands[np.arange(n)[:, None], which]
-        scores = self._chain_errors(model, chain, sequences, wanted, weights)
-        elites = 2 * cfg.shooting_elites
-        for _ in range(cfg.chain_refinements):
-            elite = sequences[np.argsort(scores)[:elites]]
-            spread = elite.std(axis=0) + 0.02
-            fresh = np.clip(elite.mean(axis=0) + spread * rng.normal(size=(n, horizon, dim)), 0.0, 1.0)
-            sequences = np.concatenate([sequences, fresh])
-            scores = np.concatenate([scores, self._chain_errors(model, chain, fresh, wanted, weights)])
+        sequences, scores = self._cross_entropy(
+            sequences, lambda batch: self._chain_errors(model, chain, batch, wanted, weights),
+            cfg.chain_refinements, 2 * cfg.shooting_elites)
         best = int(np.argmin(scores))
         if scores[best] > CHAIN_GAIN * float(((wanted * weights) ** 2).sum()):
             return None
@@ -464,9 +459,9 @@ class Executor:
         total = np.zeros((m, len(wanted)))
         best = np.full(m, np.inf)
         for h in range(horizon):
-            drive = driver.inverse.forward(sequences[:, h], self._batch_context(driver, obs))
-            step = model.inverse.forward(self._acting(model, drive), self._batch_context(model, obs))
-            moved = [mover.inverse.forward(self._acting(mover, drive), self._batch_context(mover, obs)) for mover in movers]
+            drive = driver.inverse.forward(sequences[:, h], driver.context_now(self.layout, obs))
+            step = model.inverse.forward(self._acting(model, drive), model.context_now(self.layout, obs))
+            moved = [mover.inverse.forward(self._acting(mover, drive), mover.context_now(self.layout, obs)) for mover in movers]
             total = total + step
             best = np.minimum(best, (((total - wanted) * weights) ** 2).sum(axis=1) + 1e-4 * h)
             self._move(obs, driver.outcome, drive)
@@ -474,11 +469,6 @@ class Executor:
             for mover, change in zip(movers, moved):
                 self._move(obs, mover.outcome, change)
         return best
-
-    def _batch_context(self, model: LearnedModel, obs: np.ndarray) -> np.ndarray:
-        """``model``'s context in each row of a batch of normalised observations ``(m, columns)``."""
-        parts = [ref.current(self.layout, obs) for ref in model.structure.contexts]
-        return np.concatenate(parts, axis=1) if parts else np.zeros((len(obs), 0))
 
     @staticmethod
     def _acting(model: LearnedModel, change: np.ndarray) -> np.ndarray:
@@ -535,18 +525,27 @@ class Executor:
         switch = np.arange(m) % 2 == 1  # half switch to a second command after the first
         sequences[switch, 1:] = self.rng.uniform(0.0, 1.0, (int(switch.sum()), 1, dim))
         own = self._own_context(model)
-        scores = self._rollout_errors(model, sequences, context, wanted, weights, own)
-        good_enough = (0.25 * cfg.tolerance) ** 2
-        for _ in range(cfg.shooting_refinements):
-            if scores.min() <= good_enough:
-                break
-            elite = sequences[np.argsort(scores)[: cfg.shooting_elites]]
-            spread = elite.std(axis=0) + 0.02  # a floor keeps a round from collapsing on one sequence
-            fresh = np.clip(elite.mean(axis=0) + spread * self.rng.normal(size=(m, horizon, dim)), 0.0, 1.0)
-            sequences = np.concatenate([sequences, fresh])
-            scores = np.concatenate([scores, self._rollout_errors(model, fresh, context, wanted, weights, own)])
+        sequences, scores = self._cross_entropy(
+            sequences, lambda batch: self._rollout_errors(model, batch, context, wanted, weights, own),
+            cfg.shooting_refinements, cfg.shooting_elites, good_enough=(0.25 * cfg.tolerance) ** 2)
         best = int(np.argmin(scores))
         return sequences[best], float(scores[best])
+
+    def _cross_entropy(self, sequences: np.ndarray, errors: Callable[[np.ndarray], np.ndarray], rounds: int,
+                       elites: int, good_enough: float = -np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """Sequences ``(m, horizon, dim)`` and their ``errors``, with ``rounds`` cross-entropy rounds
+        added: each draws ``m`` more around the ``elites`` best so far, until one is ``good_enough``."""
+        scores = errors(sequences)
+        m = len(sequences)
+        for _ in range(rounds):
+            if scores.min() <= good_enough:
+                break
+            elite = sequences[np.argsort(scores)[:elites]]
+            spread = elite.std(axis=0) + 0.02  # a floor keeps a round from collapsing on one sequence
+            fresh = np.clip(elite.mean(axis=0) + spread * self.rng.normal(size=(m, *sequences.shape[1:])), 0.0, 1.0)
+            sequences = np.concatenate([sequences, fresh])
+            scores = np.concatenate([scores, errors(fresh)])
+        return sequences, scores
 
     def _rollout_errors(self, model, sequences, context, wanted, weights, own) -> np.ndarray:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted error of a prefix's summed change."""

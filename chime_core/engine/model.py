@@ -179,9 +179,10 @@ class LearnedModel:
         self.max_step = step if self.max_step is None else np.maximum(self.max_step, step)
 
     def context_now(self, layout: SpaceLayout, obs_unit: np.ndarray) -> np.ndarray:
+        """The context in one normalised observation, or per row of a batch ``(m, columns)``."""
         if not self.structure.contexts:
-            return np.empty(0)
-        return np.concatenate([c.current(layout, obs_unit) for c in self.structure.contexts])
+            return np.empty(obs_unit.shape[:-1] + (0,))
+        return np.concatenate([c.current(layout, obs_unit) for c in self.structure.contexts], axis=-1)
 
     @property
     def recent_competence(self) -> float:
