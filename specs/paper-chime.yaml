@@ -32,4 +32,7 @@ learner:
     chain_refinements: 2
 evaluation:
   every: 500
-  execution: {chain_samples: 256, chain_horizon: 8, chain_refinements: 3}  # the testbench's full search
+  step_budget: 20                # two reset periods: in one, even a hand-written pusher scores 0.80 and 0.70
+  environment: {reset_every: 0}  # no reset in the middle of a test (the testbench's own room only)
+  execution:                     # the testbench's full search, pursued to 5 cm, never re-approaching
+    {chain_samples: 256, chain_horizon: 8, chain_refinements: 3, tolerance: 0.02, chain_fallback: false}

@@ -97,6 +97,13 @@ class ExecutionConfig(_Frozen):
         description="The learner's executor chains too (chain_horizon must be set): its pushes then come from "
         "rollouts through the models instead of from re-enacting one example at a time.",
     )
+    chain_fallback: bool = Field(
+        True,
+        description="When exploiting, what a chained shooting that sees no push closing the gap gives way to: "
+        "True, the inverse look-up and context planning (a re-approach to an example's pose, which can knock an "
+        "object just pushed near its goal away again); False, a second search twice as far, and if that sees "
+        "none either, the end of the pursuit where it got. The learner's executor always falls back.",
+    )
     context_noise: float = Field(
         0.0,
         ge=0.0,

@@ -220,6 +220,10 @@ class Executor:
         chain = self._chain(model)
         if chain is not None:
             unit = self._shoot_chain(model, chain, wanted, weights)
+            if unit is None and not (self.exploring or self.config.chain_fallback):
+                unit = self._shoot_chain(model, chain, wanted, weights, horizon=2 * self.config.chain_horizon)
+                if unit is None:
+                    return 0  # no push in sight even twice as far: the pursuit ends where it got
             if unit is not None:  # a sequence the forward models say pushes the object on its way
                 primitive = chain[0].structure.policy
                 self.execute_primitive(primitive, self.layout.denormalise_primitive(primitive, unit))
@@ -417,7 +421,8 @@ class Executor:
             movers.append(mover)
         return (driver, movers) if movers else None
 
-    def _shoot_chain(self, model: LearnedModel, chain, wanted: np.ndarray, weights: np.ndarray) -> np.ndarray | None:
+    def _shoot_chain(self, model: LearnedModel, chain, wanted: np.ndarray, weights: np.ndarray,
+                     horizon: int | None = None) -> np.ndarray | None:
         """The first primitive of the command sequence whose rollout through the chain's forward
         models brings ``model.outcome`` closest to ``wanted``; None when even the best one is
         predicted to close less than ``CHAIN_GAIN`` of the squared gap (the models see no push
@@ -430,10 +435,11 @@ class Executor:
         Sequences hold up to three commands in turn (drive, turn, push); ``chain_refinements``
         cross-entropy rounds refine them as :meth:`best_sequence`'s do, but always all of them:
         the rollouts are optimistic, and stopping once one came within a quarter of the tolerance
-        scored 0.632 instead of 0.678 on the object tests of seeds 0-3.
+        scored 0.632 instead of 0.678 on the object tests of seeds 0-3. ``horizon`` overrides
+        ``chain_horizon`` (the longer look of a test before it gives up, see ``chain_fallback``).
         """
         cfg, rng = self.config, self.rng
-        n, horizon = cfg.chain_samples, cfg.chain_horizon
+        n, horizon = cfg.chain_samples, cfg.chain_horizon if horizon is None else horizon
         dim = self.layout.by_name[chain[0].structure.policy].space.dim
         # each sequence: 1-3 commands (segments), each held from its cut on (which: the command per step)
         segments = rng.integers(1, 4, n)
