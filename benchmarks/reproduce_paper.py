@@ -24,8 +24,10 @@ adaptation figures; and ends with the headline lines::
 ``--set`` changes the CHIME and SAGG-RIAC specs alike, e.g. a testbench that
 gives a push time to finish: ``--set evaluation.step_budget=20 --set
 "evaluation.environment={reset_every: 0}" --adaptation-seeds 0``. The
-adaptation runs keep the spec as it is (their cases start from the run's
-world, with its resets).
+adaptation runs keep the spec as it is but for its tests: their cases start
+from the run's world, with its resets, so they have one reset period
+(``evaluation.step_budget=10``) and the run's room (no
+``evaluation.environment``).
 
 ``--room-set KEY=VALUE`` changes the room of every run, the adaptation runs
 included (``environment.KEY``): DESIGN §6 asks the results to hold in a
@@ -66,6 +68,9 @@ from chime_core.spec import load_spec
 
 SPECS = {"chime": "specs/paper-chime.yaml", "sagg_riac": "specs/paper-sagg-riac.yaml"}
 REMOVED_AT, ADDED_AT = 3000, 3500  # adaptation: object 1 leaves the room, then comes back
+# A case from the run's world starts wherever the run is in its reset period and keeps the run's room:
+# the adaptation's tests have one period, not the spec's two without a reset.
+ADAPTATION_TESTS = ["evaluation.step_budget=10", "evaluation.environment={}"]
 LEARNED = 0.2  # testbench competence from which a model counts as learned (CHIME's objects: 0.3-0.5)
 
 
@@ -187,7 +192,8 @@ def main() -> None:
                           {"at": ADDED_AT, "action": "add", "target": "object1"}])
     adaptation_iterations = max(args.iterations, ADDED_AT + 2000)
     jobs += [(SPECS["chime"], [f"iterations={adaptation_iterations}", f"seed={s}", *room,
-                               f"environment.changes={changes}", "evaluation.every=250", "evaluation.start=current"],
+                               f"environment.changes={changes}", "evaluation.every=250", "evaluation.start=current",
+                               *ADAPTATION_TESTS],
               str(out / f"adaptation-seed{s}"))
              for s in range(args.adaptation_seeds)]
     for spec_path, overrides, folder in jobs:  # a bad --set fails here, with its message, not in a worker

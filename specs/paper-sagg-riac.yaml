@@ -26,5 +26,8 @@ learner:
   execution:
     step_budget: 10
     context_planning: false
-evaluation:
+evaluation:                      # the tests of specs/paper-chime.yaml (it has no chained pushes to search)
   every: 500
+  step_budget: 20
+  environment: {reset_every: 0}
+  execution: {tolerance: 0.02}

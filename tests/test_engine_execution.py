@@ -557,6 +557,39 @@ def test_a_chained_push_acts_through_the_primitive_and_gives_way_when_no_push_is
     assert executor._shoot_chain(push, executor._chain(push), np.array([0.05, 0.0]), np.ones(2)) is None
 
 
+def _asks_inverse(push) -> list:
+    """Make ``push``'s inverse look-up (the fallback's first step) record that it was asked, and fail."""
+    asked = []
+
+    def predict(query, context):
+        asked.append(query)
+        raise ValueError("no examples")
+    push.inverse.predict = predict
+    return asked
+
+
+def test_without_fallback_a_test_that_sees_no_push_looks_twice_as_far_and_then_ends():
+    """``chain_fallback: false``: no re-approach through the inverse look-up (which knocked objects pushed
+    near their goal away again); a second search of twice the horizon, then the pursuit ends."""
+    executor, push, _ = _chained_pusher(0.12, pushes=False, chain_fallback=False)
+    asked, horizons, executed = _asks_inverse(push), [], []
+    shoot = executor._shoot_chain
+    executor._shoot_chain = lambda *args, horizon=None: horizons.append(horizon) or shoot(*args, horizon=horizon)
+    executor.execute_primitive = lambda name, value: executed.append(name)
+    assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0
+    assert horizons == [None, 16] and executed == [] and asked == []
+
+    executor, push, _ = _chained_pusher(0.12, chain_fallback=False)  # a push in sight: acted on at once
+    executor.execute_primitive = lambda name, value: executed.append(name)
+    assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1 and executed == ["wheels"]
+
+    # with the fallback (the default), and in the learner whatever the setting, the inverse look-up is asked
+    for config in ({}, {"explore": True, "chain_learning": True, "chain_fallback": False}):
+        executor, push, _ = _chained_pusher(0.12, pushes=False, **config)
+        asked = _asks_inverse(push)
+        assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0 and len(asked) == 1
+
+
 def test_the_learner_chains_only_with_chain_learning_and_nothing_does_without_chain_horizon():
     for executor, push, _ in (_chained_pusher(0.12, explore=True), _chained_pusher(0.12, chain_horizon=None),
                               _chained_pusher(0.12, explore=True, chain_learning=True, chain_horizon=None)):

@@ -97,6 +97,14 @@ class ExecutionConfig(_Frozen):
         description="The learner's executor chains too (chain_horizon must be set): its pushes then come from "
         "rollouts through the models instead of from re-enacting one example at a time.",
     )
+    chain_step_cost: float | None = Field(
+        None,
+        ge=0.0,
+        description="Cost of each command of a chained rollout's prefix, as a fraction of the squared gap to "
+        "close: shorter pushes win ties. None: 1e-4 per command whatever the gap (the learners of docs/results.md), "
+        "which within about 8 cm of a goal outweighs half the squared gap after a few commands, so that no "
+        "slow fine push is ever accepted there.",
+    )
     chain_fallback: bool = Field(
         True,
         description="When exploiting, what a chained shooting that sees no push closing the gap gives way to: "

@@ -458,9 +458,12 @@ class Executor:
 
     def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted, weights) -> np.ndarray:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
-        change of ``model.outcome``, every model of the chain rolled out on the same commands."""
+        change of ``model.outcome``, every model of the chain rolled out on the same commands, plus a cost
+        per command of the prefix (``chain_step_cost``: shorter pushes win ties)."""
         driver, movers = chain
         m, horizon = sequences.shape[:2]
+        relative = self.config.chain_step_cost
+        step_cost = 1e-4 if relative is None else relative * float(((wanted * weights) ** 2).sum())
         obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
         total = np.zeros((m, len(wanted)))
         best = np.full(m, np.inf)
@@ -469,7 +472,7 @@ class Executor:
             step = model.inverse.forward(self._acting(model, drive), model.context_now(self.layout, obs))
             moved = [mover.inverse.forward(self._acting(mover, drive), mover.context_now(self.layout, obs)) for mover in movers]
             total = total + step
-            best = np.minimum(best, (((total - wanted) * weights) ** 2).sum(axis=1) + 1e-4 * h)
+            best = np.minimum(best, (((total - wanted) * weights) ** 2).sum(axis=1) + step_cost * h)
             self._move(obs, driver.outcome, drive)
             self._move(obs, model.outcome, step)
             for mover, change in zip(movers, moved):
