@@ -557,6 +557,21 @@ def test_a_chained_push_acts_through_the_primitive_and_gives_way_when_no_push_is
     assert executor._shoot_chain(push, executor._chain(push), np.array([0.05, 0.0]), np.ones(2)) is None
 
 
+def test_a_step_cost_relative_to_the_gap_lets_a_small_push_far_off_be_accepted():
+    """The object 0.25 ahead, wanted 0.02 further: three commands at least to get there and push. An
+    absolute cost of 1e-4 per command reaches half the squared gap (2e-4) by the third, so the chain sees
+    no push; a cost of a hundredth of the squared gap per command leaves the rollout's error to judge."""
+    for seed in range(4):
+        executor, push, pose = _chained_pusher(0.25)
+        executor.rng = np.random.default_rng(seed)
+        assert executor._shoot_chain(push, executor._chain(push), np.array([0.02, 0.0]), np.ones(2)) is None
+        executor, push, pose = _chained_pusher(0.25, chain_step_cost=0.01)
+        executor.rng = np.random.default_rng(seed)
+        command = executor._shoot_chain(push, executor._chain(push), np.array([0.02, 0.0]), np.ones(2))
+        assert command is not None
+        assert pose.inverse.forward(command[None], np.array([[0.5]]))[0, 0] > 0.05  # driving at the object
+
+
 def _asks_inverse(push) -> list:
     """Make ``push``'s inverse look-up (the fallback's first step) record that it was asked, and fail."""
     asked = []
