@@ -352,6 +352,22 @@ def test_summary_says_when_test_cases_were_cut_short(run_dir, registry, tmp_path
            f"was spent: {name} 3 of 5" in text
 
 
+def test_the_trajectory_is_drawn_in_the_testbench_s_own_room(run_dir, registry, tmp_path):
+    """Episodes start from states of the testbench's room (``evaluation.environment`` applied, here no
+    periodic reset), which the run's own room (a reset every 10 steps) refuses to be set to."""
+    import shutil
+
+    copy = tmp_path / "own-room"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("report"))
+    spec = json.loads((copy / "spec.json").read_text())
+    spec["environment"]["reset_every"] = 10
+    spec["evaluation"]["environment"] = {"reset_every": 0}
+    (copy / "spec.json").write_text(json.dumps(spec))
+    report = build_report(copy, registry)
+    assert (copy / "report" / "trajectory.png").exists(), report.notes
+    assert not any("trajectory" in note for note in report.notes), report.notes
+
+
 def test_a_broken_episode_costs_only_the_trajectory(run_dir, registry, tmp_path):
     import shutil
 

@@ -122,7 +122,7 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
          "hierarchy.png", "Discovered hierarchy (cf. the paper's Fig. 4, top)")
     if env is not None:
         try:
-            _trajectory(run, env, save, notes)
+            _trajectory(run, rebuild_environment(run, registry, tests=True), save, notes)
         except ChimeError as exc:  # a torn episode file costs this figure only
             notes.append(f"no trajectory figure: {exc}")
     text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes)

@@ -27,12 +27,15 @@ __all__ = ["pick_episodes", "rebuild_environment", "trajectory_figure"]
 _MAX_LOADS = 40  # episodes opened while looking for a reached one
 
 
-def rebuild_environment(run: RunFolder, registry: Registry) -> Any:
-    """The run's environment, built again from ``spec.json`` through the registry."""
+def rebuild_environment(run: RunFolder, registry: Registry, tests: bool = False) -> Any:
+    """The run's environment, built again from ``spec.json`` through the registry; with ``tests``, the
+    testbench's own instance (``evaluation.environment`` applied, e.g. no periodic reset), where the
+    episodes' start states were taken."""
     section = run.spec.get("environment")
     if not isinstance(section, dict) or "type" not in section:
         raise ChimeError(f"{run.path / 'spec.json'} has no environment section with a type")
-    return registry.build("environment", section["type"], section)
+    overrides = (run.spec.get("evaluation") or {}).get("environment") or {} if tests else {}
+    return registry.build("environment", section["type"], {**section, **overrides})
 
 
 def pick_episodes(run: RunFolder) -> list[tuple[Path, dict[str, Any]]]:
