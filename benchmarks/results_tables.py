@@ -196,7 +196,8 @@ def main() -> None:
         print("\n".join(_retest_table(rows, outcomes, retests)) + "\n")
 
     print("### Over all seeds\n")
-    print("\n".join(_protocol_lines("one reset period (the run's own)", [r.final for r in rows], outcomes)))
+    own = f"retest {args.scores}" if args.scores else "the run's own testbench"
+    print("\n".join(_protocol_lines(f"final scores ({own})", [r.final for r in rows], outcomes)))
     for name in retests:
         print("\n".join(_protocol_lines(name, [r.retests[name] for r in rows], outcomes)))
     found = [r.discovered_at for r in rows if r.discovered_at is not None]
