@@ -34,7 +34,9 @@ def rebuild_environment(run: RunFolder, registry: Registry, tests: bool = False)
     section = run.spec.get("environment")
     if not isinstance(section, dict) or "type" not in section:
         raise ChimeError(f"{run.path / 'spec.json'} has no environment section with a type")
-    overrides = (run.spec.get("evaluation") or {}).get("environment") or {} if tests else {}
+    overrides = {}
+    if tests:
+        overrides = (run.spec.get("evaluation") or {}).get("environment") or {}
     return registry.build("environment", section["type"], {**section, **overrides})
 
 
