@@ -22,7 +22,7 @@ from chime_core.report.graph import SpaceInfo, hierarchy_figure
 from chime_core.report.markdown import summary_markdown
 from chime_core.report.run_folder import RunFolder, load_run
 from chime_core.report.style import model_colours, png_bytes
-from chime_core.report.trajectory import pick_episodes, rebuild_environment, trajectory_figure
+from chime_core.report.trajectory import pick_episodes, rebuild_environment, testbench_environment, trajectory_figure
 
 __all__ = ["Report", "build_report"]
 
@@ -122,7 +122,7 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
          "hierarchy.png", "Discovered hierarchy (cf. the paper's Fig. 4, top)")
     if env is not None:
         try:
-            _trajectory(run, rebuild_environment(run, registry, tests=True), save, notes)
+            _trajectory(run, testbench_environment(run, registry, env), save, notes)
         except ChimeError as exc:  # a torn episode file costs this figure only
             notes.append(f"no trajectory figure: {exc}")
     text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes)

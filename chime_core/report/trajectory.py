@@ -22,22 +22,25 @@ from chime_core.registry import Registry
 from chime_core.report.run_folder import RunFolder
 from chime_core.report.style import new_figure
 
-__all__ = ["pick_episodes", "rebuild_environment", "trajectory_figure"]
+__all__ = ["pick_episodes", "rebuild_environment", "testbench_environment", "trajectory_figure"]
 
 _MAX_LOADS = 40  # episodes opened while looking for a reached one
 
 
-def rebuild_environment(run: RunFolder, registry: Registry, tests: bool = False) -> Any:
-    """The run's environment, built again from ``spec.json`` through the registry; with ``tests``, the
-    testbench's own instance (``evaluation.environment`` applied, e.g. no periodic reset), where the
-    episodes' start states were taken."""
+def rebuild_environment(run: RunFolder, registry: Registry, overrides: dict[str, Any] | None = None) -> Any:
+    """The run's environment, built again from ``spec.json`` through the registry, with ``overrides`` of
+    its parameters applied."""
     section = run.spec.get("environment")
     if not isinstance(section, dict) or "type" not in section:
         raise ChimeError(f"{run.path / 'spec.json'} has no environment section with a type")
-    overrides = {}
-    if tests:
-        overrides = (run.spec.get("evaluation") or {}).get("environment") or {}
-    return registry.build("environment", section["type"], {**section, **overrides})
+    return registry.build("environment", section["type"], {**section, **(overrides or {})})
+
+
+def testbench_environment(run: RunFolder, registry: Registry, env: Any) -> Any:
+    """Where the testbench's episodes were taken: ``env`` (the run's own, rebuilt) unless
+    ``evaluation.environment`` changes it (e.g. no periodic reset), then the testbench's own instance."""
+    overrides = (run.spec.get("evaluation") or {}).get("environment")
+    return rebuild_environment(run, registry, overrides) if overrides else env
 
 
 def pick_episodes(run: RunFolder) -> list[tuple[Path, dict[str, Any]]]:
