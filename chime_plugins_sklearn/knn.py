@@ -14,7 +14,8 @@ explauto's ``nearest_neighbor`` / ``lwlr`` models, made incremental:
   margin — one Jacobian step from the nearest example, as in SAGG-RIAC.
 * forward ``(policy, context) → outcome``: inverse-distance weighted mean of
   the ``forward_k`` nearest examples, or LWLR at the query in
-  ``local_linear`` mode, vectorised over batches (random-shooting MPC).
+  ``local_linear`` mode, vectorised over batches (random-shooting MPC);
+  ``forward_spread`` adds how much those neighbours disagree.
 
 ``source_context`` is always the context of the nearest example, the
 evidence the answer rests on; the engine compares it with the current
@@ -198,6 +199,14 @@ class KnnInverseModel(InverseModel):
     # -- forward --------------------------------------------------------------
 
     def forward(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
+        return self._forward(policies, contexts, spread=False)[0]
+
+    def forward_spread(self, policies: np.ndarray, contexts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forward predictions and the neighbours' disagreement: the weighted variance of their outcomes
+        about the prediction (about the local linear fit, in ``local_linear`` mode)."""
+        return self._forward(policies, contexts, spread=True)
+
+    def _forward(self, policies: np.ndarray, contexts: np.ndarray, spread: bool) -> tuple[np.ndarray, np.ndarray | None]:
         self._require_data("forward")
         policies = as_rows("policies", policies, self.policy_dim)
         contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
@@ -206,14 +215,25 @@ class KnnInverseModel(InverseModel):
             dist, nb = self._forward_index.query(keys, self.params.forward_k)
             weights = 1.0 / np.maximum(dist, 1e-12)
             weights /= weights.sum(axis=1, keepdims=True)
-            return np.einsum("mk,mko->mo", weights, self._outcomes.data[nb])
-        dist, nb = self._forward_index.query(keys, self._fit_size(self.params.forward_k))
-        inputs = np.concatenate(
-            [self._policies.data[nb] - policies[:, None, :], self._contexts.data[nb] - contexts[:, None, :]], axis=2
-        )
-        neigh_y = self._outcomes.data[nb]
-        value, _ = local_linear_fit(inputs, neigh_y, kernel_weights(dist), self.params.ridge)
-        return _clip_to_neighbours(value, neigh_y, self.params.margin)
+            neigh_y = self._outcomes.data[nb]
+            value = np.einsum("mk,mko->mo", weights, neigh_y)
+            fitted = value[:, None, :]
+        else:
+            dist, nb = self._forward_index.query(keys, self._fit_size(self.params.forward_k))
+            inputs = np.concatenate(
+                [self._policies.data[nb] - policies[:, None, :], self._contexts.data[nb] - contexts[:, None, :]], axis=2
+            )
+            neigh_y = self._outcomes.data[nb]
+            weights = kernel_weights(dist)
+            value, slopes = local_linear_fit(inputs, neigh_y, weights, self.params.ridge)
+            value = _clip_to_neighbours(value, neigh_y, self.params.margin)
+            if spread:
+                fitted = value[:, None, :] + np.einsum("mkd,mdo->mko", inputs, slopes)
+                weights = weights / weights.sum(axis=1, keepdims=True)
+        if not spread:
+            return value, None
+        variance = np.einsum("mk,mk->m", weights, ((neigh_y - fitted) ** 2).sum(axis=2))
+        return value, variance
 
     # -- helpers --------------------------------------------------------------
 

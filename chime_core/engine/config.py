@@ -105,6 +105,13 @@ class ExecutionConfig(_Frozen):
         "which within about 8 cm of a goal outweighs half the squared gap after a few commands, so that no "
         "slow fine push is ever accepted there.",
     )
+    chain_spread: float = Field(
+        0.0,
+        ge=0.0,
+        description="Weight of the outcome model's forward spread (InverseModel.forward_spread) in a chained "
+        "rollout's error, summed over its commands: 1 scores a rollout by its expected squared error, so a push "
+        "the evidence is split on (a full push or none) loses to one it agrees on. 0: the mean alone.",
+    )
     chain_fallback: bool = Field(
         True,
         description="When exploiting, what a chained shooting that sees no push closing the gap gives way to: "

@@ -458,21 +458,29 @@ class Executor:
 
     def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted, weights) -> np.ndarray:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
-        change of ``model.outcome``, every model of the chain rolled out on the same commands, plus a cost
+        change of ``model.outcome``, every model of the chain rolled out on the same commands, plus
+        ``chain_spread`` times the outcome model's summed forward variance over the prefix, plus a cost
         per command of the prefix (``chain_step_cost``: shorter pushes win ties)."""
         driver, movers = chain
         m, horizon = sequences.shape[:2]
-        relative = self.config.chain_step_cost
-        step_cost = 1e-4 if relative is None else relative * float(((wanted * weights) ** 2).sum())
+        cfg = self.config
+        step_cost = 1e-4 if cfg.chain_step_cost is None else cfg.chain_step_cost * float(((wanted * weights) ** 2).sum())
         obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
         total = np.zeros((m, len(wanted)))
+        unsure = np.zeros(m)  # the outcome model's summed forward variance (chain_spread)
         best = np.full(m, np.inf)
         for h in range(horizon):
             drive = driver.inverse.forward(sequences[:, h], driver.context_now(self.layout, obs))
-            step = model.inverse.forward(self._acting(model, drive), model.context_now(self.layout, obs))
+            acting, context = self._acting(model, drive), model.context_now(self.layout, obs)
+            if cfg.chain_spread > 0.0:
+                step, variance = model.inverse.forward_spread(acting, context)
+                unsure = unsure + variance
+            else:
+                step = model.inverse.forward(acting, context)
             moved = [mover.inverse.forward(self._acting(mover, drive), mover.context_now(self.layout, obs)) for mover in movers]
             total = total + step
-            best = np.minimum(best, (((total - wanted) * weights) ** 2).sum(axis=1) + step_cost * h)
+            error = (((total - wanted) * weights) ** 2).sum(axis=1) + cfg.chain_spread * unsure
+            best = np.minimum(best, error + step_cost * h)
             self._move(obs, driver.outcome, drive)
             self._move(obs, model.outcome, step)
             for mover, change in zip(movers, moved):

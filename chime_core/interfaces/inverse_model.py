@@ -68,6 +68,20 @@ class InverseModel(ABC):
     def forward(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         """Predicted outcomes ``(n, o)`` of policies ``(n, p)`` in contexts ``(n, c)``."""
 
+    def forward_spread(self, policies: np.ndarray, contexts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward`'s predictions and how unsure each is: its variance ``(n,)``, summed over the
+        outcome dimensions, in squared normalised units.
+
+        A search that scores rollouts by their expected squared error (the
+        engine's ``chain_spread``) adds it to the squared error of the mean:
+        where the evidence disagrees, between a full push and none, the mean
+        predicts a small push that the world may not make. Optional: this
+        default claims certainty (zeros), which leaves such a search as it
+        would be without it.
+        """
+        predictions = self.forward(policies, contexts)
+        return predictions, np.zeros(len(predictions))
+
     @property
     @abstractmethod
     def n_samples(self) -> int:
