@@ -40,6 +40,7 @@ import warnings
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from scipy.linalg import solve_triangular
 from scipy.optimize import minimize
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
@@ -146,6 +147,20 @@ class GpInverseModel(InverseModel):
         contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
         self._refit_if_due()
         return self._mean(np.concatenate([policies, contexts], axis=1))
+
+    def forward_spread(self, policies: np.ndarray, contexts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The GP mean and its predictive variance (with the fitted noise), summed over the outcome
+        dimensions in normalised units: the outcomes share one kernel, each scaled by its spread."""
+        self._require_data("forward")
+        policies = as_rows("policies", policies, self.policy_dim)
+        contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
+        self._refit_if_due()
+        inputs = np.concatenate([policies, contexts], axis=1)
+        k = self._cross_kernel(inputs)
+        v = solve_triangular(self._gp.L_, k.T, lower=True, check_finite=False)
+        noise = float(self._gp.kernel_.k2.noise_level)
+        standardised = np.maximum(self._amplitude + noise - np.einsum("nm,nm->m", v, v), 0.0)
+        return self._y_mean + self._y_scale * (k @ self._alpha), standardised * float((self._y_scale**2).sum())
 
     def _refit_if_due(self) -> None:
         n = self.n_samples

@@ -452,15 +452,22 @@ class Executor:
             sequences, lambda batch: self._chain_errors(model, chain, batch, wanted, weights),
             cfg.chain_refinements, 2 * cfg.shooting_elites)
         best = int(np.argmin(scores))
-        if scores[best] > CHAIN_GAIN * float(((wanted * weights) ** 2).sum()):
-            return None
-        return np.clip(sequences[best, 0], 0.0, 1.0)
+        gap = float(((wanted * weights) ** 2).sum())
+        if cfg.chain_spread > 0.0:
+            # the mean must still see a push, and the expected error beat standing still (the squared gap)
+            _, mean_error = self._chain_errors(model, chain, sequences[best : best + 1], wanted, weights, with_mean=True)
+            acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
+        else:
+            acts = scores[best] <= CHAIN_GAIN * gap
+        return np.clip(sequences[best, 0], 0.0, 1.0) if acts else None
 
-    def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted, weights) -> np.ndarray:
+    def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted, weights,
+                      with_mean: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
         change of ``model.outcome``, every model of the chain rolled out on the same commands, plus
         ``chain_spread`` times the outcome model's summed forward variance over the prefix, plus a cost
-        per command of the prefix (``chain_step_cost``: shorter pushes win ties)."""
+        per command of the prefix (``chain_step_cost``: shorter pushes win ties). ``with_mean``: also the
+        squared error of that prefix's mean prediction alone."""
         driver, movers = chain
         m, horizon = sequences.shape[:2]
         cfg = self.config
@@ -468,7 +475,7 @@ class Executor:
         obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
         total = np.zeros((m, len(wanted)))
         unsure = np.zeros(m)  # the outcome model's summed forward variance (chain_spread)
-        best = np.full(m, np.inf)
+        best, best_mean = np.full(m, np.inf), np.full(m, np.inf)
         for h in range(horizon):
             drive = driver.inverse.forward(sequences[:, h], driver.context_now(self.layout, obs))
             acting, context = self._acting(model, drive), model.context_now(self.layout, obs)
@@ -479,13 +486,15 @@ class Executor:
                 step = model.inverse.forward(acting, context)
             moved = [mover.inverse.forward(self._acting(mover, drive), mover.context_now(self.layout, obs)) for mover in movers]
             total = total + step
-            error = (((total - wanted) * weights) ** 2).sum(axis=1) + cfg.chain_spread * unsure
-            best = np.minimum(best, error + step_cost * h)
+            mean_error = (((total - wanted) * weights) ** 2).sum(axis=1)
+            score = mean_error + cfg.chain_spread * unsure + step_cost * h
+            better = score < best
+            best, best_mean = np.where(better, score, best), np.where(better, mean_error, best_mean)
             self._move(obs, driver.outcome, drive)
             self._move(obs, model.outcome, step)
             for mover, change in zip(movers, moved):
                 self._move(obs, mover.outcome, change)
-        return best
+        return (best, best_mean) if with_mean else best
 
     @staticmethod
     def _acting(model: LearnedModel, change: np.ndarray) -> np.ndarray:
