@@ -504,6 +504,20 @@ def _forward(c: str, model: InverseModel, policies: np.ndarray, contexts: np.nda
     return _check_vector(c, what, out, (len(policies), o))
 
 
+def _forward_spread(c: str, model: InverseModel, policies: np.ndarray, contexts: np.ndarray, o: int) -> None:
+    """``forward_spread`` returns ``forward``'s predictions and a finite variance >= 0 per row."""
+    what = f"forward_spread(policies {policies.shape}, contexts {contexts.shape})"
+    out = _call(c, what, model.forward_spread, _readonly(policies), _readonly(contexts))
+    _require(isinstance(out, tuple) and len(out) == 2, c, f"{what} returned {type(out).__name__}, expected a "
+             "tuple (predictions (n, outcome_dim), variances (n,))")
+    mean = _check_vector(c, f"{what}[0]", out[0], (len(policies), o))
+    variance = _check_vector(c, f"{what}[1]", out[1], (len(policies),))
+    forward = _forward(c, model, policies, contexts, o)
+    _require(np.allclose(mean, forward, rtol=1e-9, atol=1e-12), c, f"{what}'s predictions differ from forward()'s "
+             f"(max diff {np.max(np.abs(mean - forward)):.3g}); they must be the same predictions")
+    _require(bool(np.all(variance >= 0.0)), c, f"{what} returned a negative variance ({variance.min():.3g})")
+
+
 _N_INVERSE = 16  # inverse probes: a GP inverts by optimisation, so keep the check fast
 
 
@@ -530,7 +544,8 @@ def check_inverse_model(
     (what the registry passes at run time). Checked: ``predict`` raises
     ``ValueError`` while empty; ``add`` counts examples; ``predict`` returns a
     :class:`Prediction` whose policy has shape ``(policy_dim,)``; ``forward``
-    returns ``(n, outcome_dim)``; a context of dimension 0 works; two models
+    returns ``(n, outcome_dim)``, and ``forward_spread`` the same predictions
+    with a variance ``>= 0`` per row; a context of dimension 0 works; two models
     with equally seeded generators and the same data behave identically, and
     so does a pickled copy, also after more data; on ``outcome = A·policy +
     B·context`` in normalised units the forward error shrinks from 20 to
@@ -581,6 +596,7 @@ def _feed(c: str, model: InverseModel, data, probe, dims):
     _forward(c, model, probe[0][:1], probe[2][:1], dims[1])
     _add(c, model, tuple(a[20:] for a in data))
     large = _behaviour(c, model, probe, dims)
+    _forward_spread(c, model, probe[0], probe[2], dims[1])
     return model, small, large
 
 

@@ -383,9 +383,21 @@ class NoContextAllowed(LinearInverse):
         super().__init__(policy_dim, outcome_dim, context_dim, rng)
 
 
+class SpreadOfOtherPredictions(LinearInverse):
+    def forward_spread(self, policies, contexts):
+        return self.forward(policies, contexts) + 0.1, np.zeros(len(policies))
+
+
+class NegativeSpread(LinearInverse):
+    def forward_spread(self, policies, contexts):
+        return self.forward(policies, contexts), -np.ones(len(policies))
+
+
 @pytest.mark.parametrize(
     "model_class, message",
     [
+        (SpreadOfOtherPredictions, r"forward_spread\(.*predictions differ from forward\(\)'s"),
+        (NegativeSpread, r"forward_spread\(.*returned a negative variance"),
         (WrongPolicyShape, r"predict\(goal \(2,\), context \(1,\)\)\.policy returned shape \(3,\), expected \(2,\)"),
         (FlatForward, r"forward\(policies \(50, 2\), contexts \(50, 1\)\) returned shape \(100,\), expected \(50, 2\)"),
         (SilentWhenEmpty, r"empty model returned a prediction; it must raise ValueError"),

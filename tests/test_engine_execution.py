@@ -572,6 +572,32 @@ def test_a_step_cost_relative_to_the_gap_lets_a_small_push_far_off_be_accepted()
         assert pose.inverse.forward(command[None], np.array([[0.5]]))[0, 0] > 0.05  # driving at the object
 
 
+class _UnsurePush(_PushedWhenTouching):
+    """The same pushes, but in contact the evidence disagrees by 0.1 either way (variance 0.01)."""
+
+    def __init__(self, unsure: bool = True):
+        self.unsure = unsure
+
+    def forward_spread(self, policies, contexts):
+        change = self.forward(policies, contexts)
+        return change, np.where((change[:, 0] > 0) & self.unsure, 0.01, 0.0)
+
+
+def test_with_chain_spread_a_push_the_evidence_is_split_on_is_not_made_and_a_sure_one_is_unchanged():
+    """Wanted: 0.05. A push whose outcome the evidence leaves 0.1 either way has an expected squared error
+    of at least 0.01, more than standing still (0.05² = 0.0025): the testbench leaves the object where it
+    is. Where the evidence agrees, the spread changes nothing (the same command from the same generator)."""
+    for seed in range(3):
+        commands = {}
+        for name, unsure, spread in (("mean", True, 0.0), ("unsure", True, 1.0), ("sure", False, 1.0)):
+            executor, push, _ = _chained_pusher(0.12, chain_spread=spread)
+            push.inverse = _UnsurePush(unsure)
+            executor.rng = np.random.default_rng(seed)
+            commands[name] = executor._shoot_chain(push, executor._chain(push), np.array([0.05, 0.0]), np.ones(2))
+        assert commands["mean"] is not None and commands["unsure"] is None
+        np.testing.assert_array_equal(commands["sure"], commands["mean"])
+
+
 def _asks_inverse(push) -> list:
     """Make ``push``'s inverse look-up (the fallback's first step) record that it was asked, and fail."""
     asked = []

@@ -162,6 +162,37 @@ def test_gp_forward_mean_and_gradient_match_sklearn():
     np.testing.assert_allclose(analytic, central, rtol=1e-5)
 
 
+@pytest.mark.parametrize("make", [
+    pytest.param(lambda: _knn(1, 1, 1, mode="nearest"), id="knn-nearest"),
+    pytest.param(lambda: _knn(1, 1, 1), id="knn-local_linear"),
+])  # a stationary GP fits the jump as noise, the same everywhere: its spread is checked against sklearn below
+def test_forward_spread_is_the_forward_prediction_and_large_where_the_evidence_splits(make):
+    """outcome = policy where context > 0, else nothing (a push in contact or none): at context 0 the
+    neighbours split between the two, and the spread says so; well inside either side it is small."""
+    rng = np.random.default_rng(9)
+    policies, contexts = rng.uniform(0, 1, (300, 1)), rng.uniform(-1, 1, (300, 1))
+    model = make()
+    model.add(policies, policies * (contexts > 0), contexts)
+    queries = np.full((3, 1), 0.8)
+    where = np.array([[-0.7], [0.0], [0.7]])
+    mean, variance = model.forward_spread(queries, where)
+    np.testing.assert_array_equal(mean, model.forward(queries, where))
+    assert variance.shape == (3,) and (variance >= 0).all()
+    assert variance[1] > 10 * max(variance[0], variance[2], 1e-6), variance  # split: about (0.8 / 2)^2
+
+
+def test_gp_forward_spread_is_sklearns_predictive_variance():
+    rng = np.random.default_rng(4)
+    model = _gp(2, 2, context_dim=1)
+    policies, contexts = rng.uniform(-1, 1, (80, 2)), rng.uniform(-1, 1, (80, 1))
+    model.add(policies, smooth_map(policies) + 0.2 * contexts, contexts)
+    queries = np.concatenate([rng.uniform(-1, 1, (20, 2)), rng.uniform(-1, 1, (20, 1))], axis=1)
+    _, variance = model.forward_spread(queries[:, :2], queries[:, 2:])
+    _, std = model._gp.predict(queries, return_std=True)
+    std = std if std.ndim == 1 else std[:, 0]  # the outcomes share one kernel
+    np.testing.assert_allclose(variance, std**2 * (model._y_scale**2).sum(), rtol=1e-6, atol=1e-12)
+
+
 def test_gp_active_set_stays_bounded():
     rng = np.random.default_rng(5)
     model = _gp(2, 2, max_points=60, refit_every=10, hyper_points=30)
