@@ -34,6 +34,6 @@ evaluation:
   every: 500
   step_budget: 20                # two reset periods: in one, even a hand-written pusher scores 0.80 and 0.70
   environment: {reset_every: 0}  # no reset in the middle of a test (the testbench's own room only)
-  execution:                     # the testbench's full search, pursued to 5 cm, never re-approaching
+  execution:                     # the testbench's full search, pursued to 5 cm, never re-approaching,
     {chain_samples: 256, chain_horizon: 8, chain_refinements: 3, tolerance: 0.02, chain_fallback: false,
-     chain_step_cost: 0.01}
+     chain_step_cost: 0.01, chain_spread: 1}  # and no push the evidence is split on (docs/engine.md)

@@ -110,7 +110,9 @@ class ExecutionConfig(_Frozen):
         ge=0.0,
         description="Weight of the outcome model's forward spread (InverseModel.forward_spread) in a chained "
         "rollout's error, summed over its commands: 1 scores a rollout by its expected squared error, so a push "
-        "the evidence is split on (a full push or none) loses to one it agrees on. 0: the mean alone.",
+        "the evidence is split on (a full push or none) loses to one it agrees on. Above 0, a test acts when the "
+        "mean still sees a push (CHAIN_GAIN) and the expected error is below the squared gap (standing still). "
+        "0: the mean alone.",
     )
     chain_fallback: bool = Field(
         True,

@@ -437,6 +437,13 @@ class Executor:
         the rollouts are optimistic, and stopping once one came within a quarter of the tolerance
         scored 0.632 instead of 0.678 on the object tests of seeds 0-3. ``horizon`` overrides
         ``chain_horizon`` (the longer look of a test before it gives up, see ``chain_fallback``).
+
+        With ``chain_spread``, sequences score by their expected squared error, the outcome model's
+        forward variance added: near contact, k-NN neighbours split between a full push and none,
+        their mean predicts a small push, and the world made the full one, sending objects pushed
+        to within 5-9 cm of their goals 20-50 cm away. The best sequence then acts only when its
+        mean still sees a push and its expected error beats standing still (the squared gap): a
+        push that is likely to overshoot is not made.
         """
         cfg, rng = self.config, self.rng
         n, horizon = cfg.chain_samples, cfg.chain_horizon if horizon is None else horizon
