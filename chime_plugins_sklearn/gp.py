@@ -160,7 +160,7 @@ class GpInverseModel(InverseModel):
         v = solve_triangular(self._gp.L_, k.T, lower=True, check_finite=False)
         noise = float(self._gp.kernel_.k2.noise_level)
         standardised = np.maximum(self._amplitude + noise - np.einsum("nm,nm->m", v, v), 0.0)
-        return self._y_mean + self._y_scale * (k @ self._alpha), standardised * float((self._y_scale**2).sum())
+        return self._mean(inputs, k), standardised * float((self._y_scale**2).sum())
 
     def _refit_if_due(self) -> None:
         n = self.n_samples
@@ -198,9 +198,10 @@ class GpInverseModel(InverseModel):
         self._train = np.array(gp.X_train_)
         self._alpha = np.reshape(gp.alpha_, (inputs.shape[0], self.outcome_dim))
 
-    def _mean(self, inputs: np.ndarray) -> np.ndarray:
-        """GP posterior mean ``(m, o)`` at ``inputs`` ``(m, p + c)`` (same as ``gp.predict``)."""
-        k = self._cross_kernel(inputs)
+    def _mean(self, inputs: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
+        """GP posterior mean ``(m, o)`` at ``inputs`` ``(m, p + c)`` (same as ``gp.predict``); ``k``: their
+        cross-kernel with the training inputs, when the caller has it already."""
+        k = self._cross_kernel(inputs) if k is None else k
         return self._y_mean + self._y_scale * (k @ self._alpha)
 
     def _cross_kernel(self, inputs: np.ndarray) -> np.ndarray:
