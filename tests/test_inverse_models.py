@@ -142,12 +142,17 @@ def test_gp_does_at_least_as_well_as_knn_with_few_points():
     assert reach["gp"] < 0.01
 
 
-def test_gp_forward_mean_and_gradient_match_sklearn():
+def _gp_on_a_smooth_map() -> tuple[GpInverseModel, np.ndarray]:
+    """A GP fitted on 80 examples of a smooth map with a context, and 20 queries ``[policy, context]``."""
     rng = np.random.default_rng(4)
     model = _gp(2, 2, context_dim=1)
     policies, contexts = rng.uniform(-1, 1, (80, 2)), rng.uniform(-1, 1, (80, 1))
     model.add(policies, smooth_map(policies) + 0.2 * contexts, contexts)
-    queries = np.concatenate([rng.uniform(-1, 1, (20, 2)), rng.uniform(-1, 1, (20, 1))], axis=1)
+    return model, np.concatenate([rng.uniform(-1, 1, (20, 2)), rng.uniform(-1, 1, (20, 1))], axis=1)
+
+
+def test_gp_forward_mean_and_gradient_match_sklearn():
+    model, queries = _gp_on_a_smooth_map()
     ours = model.forward(queries[:, :2], queries[:, 2:])
     theirs = model._gp.predict(queries) * model._y_scale + model._y_mean
     np.testing.assert_allclose(ours, theirs, atol=1e-8)
@@ -182,11 +187,7 @@ def test_forward_spread_is_the_forward_prediction_and_large_where_the_evidence_s
 
 
 def test_gp_forward_spread_is_sklearns_predictive_variance():
-    rng = np.random.default_rng(4)
-    model = _gp(2, 2, context_dim=1)
-    policies, contexts = rng.uniform(-1, 1, (80, 2)), rng.uniform(-1, 1, (80, 1))
-    model.add(policies, smooth_map(policies) + 0.2 * contexts, contexts)
-    queries = np.concatenate([rng.uniform(-1, 1, (20, 2)), rng.uniform(-1, 1, (20, 1))], axis=1)
+    model, queries = _gp_on_a_smooth_map()
     _, variance = model.forward_spread(queries[:, :2], queries[:, 2:])
     _, std = model._gp.predict(queries, return_std=True)
     std = std if std.ndim == 1 else std[:, 0]  # the outcomes share one kernel
