@@ -472,7 +472,8 @@ class Executor:
                       with_mean: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
         change of ``model.outcome``, every model of the chain rolled out on the same commands, plus
-        ``chain_spread`` times the outcome model's summed forward variance over the prefix, plus a cost
+        ``chain_spread`` times the outcome model's forward variance summed over the prefix (and over the
+        outcome's dimensions, whatever their ``weights``: the interface gives one variance per row), plus a cost
         per command of the prefix (``chain_step_cost``: shorter pushes win ties). ``with_mean``: also the
         squared error of that prefix's mean prediction alone."""
         driver, movers = chain
