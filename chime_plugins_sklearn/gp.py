@@ -142,25 +142,25 @@ class GpInverseModel(InverseModel):
     # -- forward GP -----------------------------------------------------------
 
     def forward(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
-        self._require_data("forward")
-        policies = as_rows("policies", policies, self.policy_dim)
-        contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
-        self._refit_if_due()
-        return self._mean(np.concatenate([policies, contexts], axis=1))
+        return self._mean(self._forward_inputs(policies, contexts))
 
     def forward_spread(self, policies: np.ndarray, contexts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The GP mean and its predictive variance (with the fitted noise), summed over the outcome
         dimensions in normalised units: the outcomes share one kernel, each scaled by its spread."""
-        self._require_data("forward")
-        policies = as_rows("policies", policies, self.policy_dim)
-        contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
-        self._refit_if_due()
-        inputs = np.concatenate([policies, contexts], axis=1)
+        inputs = self._forward_inputs(policies, contexts)
         k = self._cross_kernel(inputs)
         v = solve_triangular(self._gp.L_, k.T, lower=True, check_finite=False)
         noise = float(self._gp.kernel_.k2.noise_level)
         standardised = np.maximum(self._amplitude + noise - np.einsum("nm,nm->m", v, v), 0.0)
         return self._mean(inputs, k), standardised * float((self._y_scale**2).sum())
+
+    def _forward_inputs(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
+        """Checked ``[policy, context]`` rows for a forward question, the GP refitted first if it is due."""
+        self._require_data("forward")
+        policies = as_rows("policies", policies, self.policy_dim)
+        contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
+        self._refit_if_due()
+        return np.concatenate([policies, contexts], axis=1)
 
     def _refit_if_due(self) -> None:
         n = self.n_samples

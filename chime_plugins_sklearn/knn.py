@@ -207,6 +207,7 @@ class KnnInverseModel(InverseModel):
         return self._forward(policies, contexts, spread=True)
 
     def _forward(self, policies: np.ndarray, contexts: np.ndarray, spread: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Predictions, and with ``spread`` the neighbours' weighted variance about them (else None)."""
         self._require_data("forward")
         policies = as_rows("policies", policies, self.policy_dim)
         contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
@@ -217,23 +218,19 @@ class KnnInverseModel(InverseModel):
             weights /= weights.sum(axis=1, keepdims=True)
             neigh_y = self._outcomes.data[nb]
             value = np.einsum("mk,mko->mo", weights, neigh_y)
-            fitted = value[:, None, :]
-        else:
-            dist, nb = self._forward_index.query(keys, self._fit_size(self.params.forward_k))
-            inputs = np.concatenate(
-                [self._policies.data[nb] - policies[:, None, :], self._contexts.data[nb] - contexts[:, None, :]], axis=2
-            )
-            neigh_y = self._outcomes.data[nb]
-            weights = kernel_weights(dist)
-            value, slopes = local_linear_fit(inputs, neigh_y, weights, self.params.ridge)
-            value = _clip_to_neighbours(value, neigh_y, self.params.margin)
-            if spread:
-                fitted = value[:, None, :] + np.einsum("mkd,mdo->mko", inputs, slopes)
-                weights = weights / weights.sum(axis=1, keepdims=True)
+            return value, _weighted_variance(weights, neigh_y - value[:, None, :]) if spread else None
+        dist, nb = self._forward_index.query(keys, self._fit_size(self.params.forward_k))
+        inputs = np.concatenate(
+            [self._policies.data[nb] - policies[:, None, :], self._contexts.data[nb] - contexts[:, None, :]], axis=2
+        )
+        neigh_y = self._outcomes.data[nb]
+        weights = kernel_weights(dist)
+        value, slopes = local_linear_fit(inputs, neigh_y, weights, self.params.ridge)
+        value = _clip_to_neighbours(value, neigh_y, self.params.margin)
         if not spread:
             return value, None
-        variance = np.einsum("mk,mk->m", weights, ((neigh_y - fitted) ** 2).sum(axis=2))
-        return value, variance
+        fitted = value[:, None, :] + np.einsum("mkd,mdo->mko", inputs, slopes)
+        return value, _weighted_variance(weights / weights.sum(axis=1, keepdims=True), neigh_y - fitted)
 
     # -- helpers --------------------------------------------------------------
 
@@ -267,6 +264,12 @@ def _clip_to_neighbours(values: np.ndarray, neighbours: np.ndarray, margin: floa
     hi = neighbours.max(axis=-2)
     pad = margin * (hi - lo)
     return np.clip(values, lo - pad, hi + pad)
+
+
+def _weighted_variance(weights: np.ndarray, residuals: np.ndarray) -> np.ndarray:
+    """Per row ``(m,)``: the ``weights`` ``(m, k)``-weighted mean of the squared ``residuals`` ``(m, k, o)``,
+    summed over the outcome dimensions."""
+    return np.einsum("mk,mk->m", weights, (residuals**2).sum(axis=2))
 
 
 def _read_only(view: np.ndarray) -> np.ndarray:

@@ -456,26 +456,26 @@ class Executor:
         which = np.minimum((t >= cuts[:, :1]).astype(int) + (t >= cuts[:, 1:]).astype(int), segments[:, None] - 1)
         sequences = commands[np.arange(n)[:, None], which]
         sequences, scores = self._cross_entropy(
-            sequences, lambda batch: self._chain_errors(model, chain, batch, wanted, weights),
+            sequences, lambda batch: self._chain_errors(model, chain, batch, wanted, weights)[0],
             cfg.chain_refinements, 2 * cfg.shooting_elites)
         best = int(np.argmin(scores))
         gap = float(((wanted * weights) ** 2).sum())
         if cfg.chain_spread > 0.0:
             # the mean must still see a push, and the expected error beat standing still (the squared gap)
-            _, mean_error = self._chain_errors(model, chain, sequences[best : best + 1], wanted, weights, with_mean=True)
+            _, mean_error = self._chain_errors(model, chain, sequences[best : best + 1], wanted, weights)
             acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
         else:
             acts = scores[best] <= CHAIN_GAIN * gap
         return np.clip(sequences[best, 0], 0.0, 1.0) if acts else None
 
-    def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted, weights,
-                      with_mean: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def _chain_errors(self, model: LearnedModel, chain, sequences: np.ndarray, wanted,
+                      weights) -> tuple[np.ndarray, np.ndarray]:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
         change of ``model.outcome``, every model of the chain rolled out on the same commands, plus
         ``chain_spread`` times the outcome model's forward variance summed over the prefix (and over the
         outcome's dimensions, whatever their ``weights``: the interface gives one variance per row), plus a cost
-        per command of the prefix (``chain_step_cost``: shorter pushes win ties). ``with_mean``: also the
-        squared error of that prefix's mean prediction alone."""
+        per command of the prefix (``chain_step_cost``: shorter pushes win ties); and the squared error of
+        that prefix's mean prediction alone."""
         driver, movers = chain
         m, horizon = sequences.shape[:2]
         cfg = self.config
@@ -502,7 +502,7 @@ class Executor:
             self._move(obs, model.outcome, step)
             for mover, change in zip(movers, moved):
                 self._move(obs, mover.outcome, change)
-        return (best, best_mean) if with_mean else best
+        return best, best_mean
 
     @staticmethod
     def _acting(model: LearnedModel, change: np.ndarray) -> np.ndarray:
