@@ -35,6 +35,7 @@ import numpy as np
 
 from chime_arm.environment import JOINT_LIMIT, hand_position
 from chime_core.engine.learner import Learner
+from chime_core.experiment.compose import build_learner
 from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
@@ -47,7 +48,7 @@ EXPLAUTO_MS_3 = 0.46
 
 def run(spec, registry) -> tuple[Learner, float]:
     """The learner after its full budget, and the wall time per iteration (ms)."""
-    learner = Learner(spec, registry)
+    learner = build_learner(spec, registry)
     started = time.perf_counter()
     learner.run()
     return learner, (time.perf_counter() - started) / max(learner.iteration, 1) * 1e3

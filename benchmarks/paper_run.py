@@ -15,7 +15,7 @@ import argparse
 import time
 from collections import defaultdict
 
-from chime_core.engine.learner import Learner
+from chime_core.experiment.compose import build_learner
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
@@ -46,7 +46,7 @@ def main() -> None:
     for seed in range(args.seeds):
         spec = load_spec(args.spec, registry, [f"iterations={args.iterations}", f"seed={seed}"])
         totals: dict[str, float] = defaultdict(float)
-        learner = Learner(spec, registry)
+        learner = build_learner(spec, registry)
         truth = ground_truth_of(learner.env)
         timed(learner.testbench, ["evaluate"], "evaluation", totals) if learner.testbench else None
         timed(learner.env, ["step", "observe"], "environment", totals)

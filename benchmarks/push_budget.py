@@ -41,6 +41,7 @@ from pathlib import Path
 import chime_core  # noqa: F401  (first: it fixes numpy's SIMD loops before numpy is imported)
 import numpy as np
 
+from chime_core.experiment.compose import build_testbench
 from chime_core.engine.execution import Executor
 from chime_core.errors import ChimeError
 from chime_core.experiment.retest import load_for_retest
@@ -76,7 +77,7 @@ class TracingExecutor(Executor):
 def trace_run(run: Path, registry, overrides: list[str]) -> list[dict]:
     """One row per object case of ``run``'s final testbench."""
     spec, learner = load_for_retest(run, registry, overrides)
-    testbench = learner.build_testbench(spec)
+    testbench = build_testbench(spec, registry, learner.layout, learner.competence)
     testbench.executor_class = TracingExecutor
     models, planner = copy.deepcopy(learner.hierarchy), copy.deepcopy(learner.executor.planner)
     rows = []

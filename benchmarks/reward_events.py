@@ -24,6 +24,7 @@ import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path 
 import numpy as np
 
 from chime_core.engine.learner import Learner
+from chime_core.experiment.compose import build_learner
 from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
@@ -34,8 +35,8 @@ class ObjectFocus(Learner):
     """Counts the competence of every goal episode per model; with ``share`` > 0 it is the oracle
     of ``--object-share``: an object model in that share of goal episodes."""
 
-    def __init__(self, spec, registry, share: float):
-        super().__init__(spec, registry)
+    def __init__(self, *args, share: float, **kwargs):
+        super().__init__(*args, **kwargs)
         self.share = share
         self.spent: dict[str, list[float]] = {}
 
@@ -55,7 +56,7 @@ def run(job: tuple[str, int, int, float, list[str]]) -> dict:
     spec_path, seed, iterations, share, overrides = job
     registry = load_registry()
     spec = load_spec(spec_path, registry, [f"seed={seed}", f"iterations={iterations}", *overrides])
-    learner = ObjectFocus(spec, registry, share)
+    learner = build_learner(spec, registry, ObjectFocus, share=share)
     learner.run()
     data = learner.dataset.state_dict()
     before, after = data["before"], data["after"]

@@ -33,7 +33,7 @@ from pathlib import Path
 import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
 import numpy as np
 
-from chime_core.engine.learner import Learner
+from chime_core.experiment.compose import build_learner, build_testbench
 from chime_core.errors import ChimeError
 from chime_core.experiment.retest import load_for_retest
 from chime_core.registry import Registry, load_registry
@@ -68,7 +68,7 @@ def _overrides(budget: int, goals: int) -> list[str]:
 def score_scripted(registry: Registry, spec_path: str, budget: int, tolerance: float,
                    goals: int) -> dict[str, list[float]]:
     """Competence of the scripted pusher on every object case of the spec's testbench, per object."""
-    learner = Learner(load_spec(spec_path, registry, _overrides(budget, goals)), registry)
+    learner = build_learner(load_spec(spec_path, registry, _overrides(budget, goals)), registry)
     bench, layout = learner.testbench, learner.layout
     env = bench.env
     scores: dict[str, list[float]] = {}
@@ -90,7 +90,7 @@ def score_scripted(registry: Registry, spec_path: str, budget: int, tolerance: f
 def score_learned(registry: Registry, run_dir: Path, budget: int, goals: int) -> dict[str, list[float]]:
     """Competence of a finished run's learner on the same cases, per object (0 without a model)."""
     spec, learner = load_for_retest(run_dir, registry, _overrides(budget, goals))
-    bench = learner.build_testbench(spec)
+    bench = build_testbench(spec, registry, learner.layout, learner.competence)
     models, planner = copy.deepcopy(learner.hierarchy), copy.deepcopy(learner.executor.planner)
     return {outcome: [bench.run_case(case, models, planner, learner.iteration, i).competence
                       if outcome in models.models else 0.0 for i, case in enumerate(bench.cases(outcome))]

@@ -13,7 +13,7 @@ import pytest
 from pydantic import BaseModel, ConfigDict
 
 from chime_core.engine.execution import Executor
-from chime_core.engine.learner import Learner
+from chime_core.experiment.compose import build_learner
 from chime_core.hookspecs import hookimpl
 from chime_core.interfaces import Environment
 from chime_core.registry import load_registry
@@ -106,7 +106,7 @@ def test_chain_is_found_bottom_up_and_distractors_ignored(registry):
          "learner": {"hierarchy": {"every": 25}}},
         registry,
     )
-    learner = Learner(spec, registry)
+    learner = build_learner(spec, registry)
     learner.run()
     models = {k: m.structure for k, m in learner.hierarchy.models.items()}
     assert set(models) == {"cart", "lamp"}, models
@@ -125,12 +125,12 @@ SCRIPT = textwrap.dedent(
     import json, sys
     from chime_core.registry import load_registry
     from chime_core.spec import validate_spec
-    from chime_core.engine.learner import Learner
+    from chime_core.experiment.compose import build_learner
     reg = load_registry()
     spec = validate_spec({"seed": 11, "iterations": 300,
                           "environment": {"type": "room", "preset": "paper", "reset_every": 25},
                           "learner": {"hierarchy": {"every": 50}}}, reg)
-    learner = Learner(spec, reg)
+    learner = build_learner(spec, reg)
     learner.run()
     print(json.dumps({"events": [e.as_dict() for e in learner.events], "metrics": learner.metrics(),
                       "delta_sum": float(learner.dataset.column("delta_unit").sum())}))
@@ -163,7 +163,7 @@ def test_testbench_evaluation_never_changes_the_run(start):
     }
     runs = {}
     for every in (0, 200):
-        learner = Learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start, "step_budget": 10}}, reg), reg)
+        learner = build_learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start, "step_budget": 10}}, reg), reg)
         learner.run()
         runs[every] = learner
     off, on = runs[0], runs[200]
@@ -189,7 +189,7 @@ def test_a_test_budget_longer_than_the_reset_period_is_reported_or_given_room():
     runs = {}
     for name, extra in (("cut", {}), ("free", {"environment": {"reset_every": 0}})):
         spec = validate_spec({**base, "evaluation": {"every": 400, "goals": 4, "step_budget": 20, **extra}}, reg)
-        learner = Learner(spec, reg)
+        learner = build_learner(spec, reg)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             learner.run()
@@ -208,7 +208,7 @@ def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_
     for world in ("chain", "servo"):
         spec = validate_spec({"seed": 5, "iterations": 600, "environment": {"type": world},
                               "learner": {"hierarchy": {"every": 25}}, "evaluation": {"every": 0}}, registry)
-        learner = Learner(spec, registry)
+        learner = build_learner(spec, registry)
         learner.run()
         found[world] = learner.hierarchy.models["cart"]
     assert not found["chain"].structure.absolute
@@ -225,7 +225,7 @@ def test_change_goals_stay_within_goal_change_of_where_the_outcome_is(registry):
     spec = validate_spec({"seed": 2, "iterations": 800, "environment": {"type": "chain"},
                           "learner": {"goals": "change", "goal_change": 0.1, "p_random": 0.1,
                                       "hierarchy": {"every": 25}}, "evaluation": {"every": 0}}, registry)
-    learner = Learner(spec, registry)
+    learner = build_learner(spec, registry)
     asked = []
     practise = learner._practise
 
@@ -249,7 +249,7 @@ def test_a_testbench_runs_its_cases_with_the_executor_class_it_is_given():
     spec = validate_spec({"seed": 3, "iterations": 700, "environment": {"type": "room", "preset": "paper"},
                           "inverse_model": {"type": "knn", "mode": "nearest"},
                           "evaluation": {"every": 700, "goals": 3, "step_budget": 6}}, reg)
-    learner = Learner(spec, reg)
+    learner = build_learner(spec, reg)
     learner.run()
     commands = []
 

@@ -237,11 +237,11 @@ class _FakeLearner:
 def test_unpicklable_state_is_named_and_callbacks_are_detached_then_restored():
     learner = _FakeLearner()
     with pytest.raises(ChimeError, match=r"cannot checkpoint the run: learner\.executor\.hook does not pickle"):
-        dumps_learner(learner)
+        dumps_learner(learner, learner.spec, None)
     assert callable(learner.on_event) and learner.on_anything_else is print  # restored after the failure
     learner.executor.hook = None
     other_spec = _Spec()
-    restored = loads_learner(dumps_learner(learner), other_spec, None)
+    restored = loads_learner(dumps_learner(learner, learner.spec, None), other_spec, None)
     assert restored.on_event is None and restored.on_anything_else is None and restored.iteration == 7
     assert restored.spec is other_spec  # the spec is not in the pickle: the resuming process supplies it
     with detached_callbacks(learner) as saved:
@@ -260,15 +260,15 @@ def test_checkpoint_every_zero_takes_no_checkpoint(tmp_path, registry, monkeypat
 
 
 def test_a_real_learner_with_an_unpicklable_part_is_named(registry):
-    from chime_core.engine.learner import Learner
+    from chime_core.experiment.compose import build_learner
     from chime_core.spec import validate_spec
 
     spec = validate_spec({"iterations": 10, "environment": {"type": "room"}, "evaluation": {"every": 0}}, registry)
-    learner = Learner(spec, registry)
-    loads_learner(dumps_learner(learner), spec, registry)  # the spec's run-time models and the registry are fine
+    learner = build_learner(spec, registry)
+    loads_learner(dumps_learner(learner, spec, registry), spec, registry)  # the spec's run-time models and the registry are fine
     learner.executor.trajectory_hook = lambda *args: None
     with pytest.raises(ChimeError, match=r"learner\.executor\.trajectory_hook does not pickle"):
-        dumps_learner(learner)
+        dumps_learner(learner, spec, registry)
 
 
 @pytest.mark.parametrize("pauses", [(), (37, 38, 151, 152, 299)], ids=["one call", "odd pauses"])
@@ -278,11 +278,11 @@ def test_where_a_run_pauses_does_not_change_what_it_learns(tmp_path, registry, u
 
     Pausing used to cut the episode in progress, so a run's path hung on its metrics interval.
     """
-    from chime_core.engine.learner import Learner
+    from chime_core.experiment.compose import build_learner
     from chime_core.spec import load_spec
 
     (tmp_path / "tiny.yaml").write_text(TINY)
-    learner = Learner(load_spec(tmp_path / "tiny.yaml", registry), registry)
+    learner = build_learner(load_spec(tmp_path / "tiny.yaml", registry), registry)
     for until in pauses:
         learner.run(until=until)
         assert learner.iteration >= until

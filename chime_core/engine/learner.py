@@ -13,10 +13,10 @@ hierarchy is updated (Algorithm 1), between episodes.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
+from chime_core.engine.config import LearnerConfig
 from chime_core.engine.curiosity import FrontierAssociation
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.evaluation import Episode, Testbench
@@ -24,7 +24,8 @@ from chime_core.engine.execution import Executor, PursuitResult
 from chime_core.engine.hierarchy import Hierarchy, HierarchyEvent, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel, ModelStructure
-from chime_core.registry import Registry
+from chime_core.engine.model_factory import ModelFactory
+from chime_core.interfaces import CompetenceMeasure, Environment, Planner
 
 __all__ = ["Learner"]
 
@@ -34,25 +35,41 @@ def _seed_int(seq: np.random.SeedSequence) -> int:
 
 
 class Learner:
-    """Builds the components of a spec and runs CHIME on them.
+    """Runs CHIME on the components it is handed.
 
-    ``spec`` is a validated run spec (see :mod:`chime_core.spec`): its
-    component sections carry a ``type`` and their parameters.
+    The learner builds nothing from a spec: the composition root
+    (:func:`chime_core.experiment.compose.build_learner`) makes the
+    environment, the competence measure, the planner, the factory of new
+    models and the testbench, and hands them over. ``seed`` is the root of
+    every generator the learner draws from; the environment is reset from it.
+    ``iterations`` is the exploration budget; the testbench, when there is
+    one, scores the hierarchy every ``evaluate_every`` iterations and at the end.
     """
 
-    def __init__(self, spec: Any, registry: Registry):
-        self.spec = spec
-        self.registry = registry
-        self.config = spec.learner
-        root = np.random.SeedSequence(spec.seed)
+    def __init__(
+        self,
+        environment: Environment,
+        *,
+        competence: CompetenceMeasure,
+        planner: Planner,
+        models: ModelFactory,
+        config: LearnerConfig,
+        seed: int,
+        iterations: int,
+        testbench: Testbench | None = None,
+        evaluate_every: int = 0,
+    ):
+        self.config = config
+        self.iterations = iterations
+        self.models = models
+        root = np.random.SeedSequence(seed)
         env_seq, loop_seq, hier_seq, exec_seq, self._model_seq = root.spawn(5)
-        self.env = registry.build("environment", spec.environment.type, spec.environment)
+        self.env = environment
         self.layout = SpaceLayout(self.env.primitive_spaces, self.env.observable_spaces)
         self.env.reset(_seed_int(env_seq))
         self.dataset = Dataset(self.layout)
         self.hierarchy = Hierarchy()
-        self.competence = registry.build("competence", spec.competence.type, spec.competence)
-        planner = registry.build("planner", spec.planner.type, spec.planner)
+        self.competence = competence
         self.rng = np.random.default_rng(loop_seq)
         self.updater = HierarchyUpdater(self.config.hierarchy, self.competence, np.random.default_rng(hier_seq))
         self.executor = Executor(
@@ -69,20 +86,9 @@ class Learner:
         self.on_event: Callable[[HierarchyEvent], None] | None = None
         self.evaluations: list[dict] = []
         self.on_evaluation: Callable[[dict, list[Episode]], None] | None = None
-        self._next_evaluation = 0 if spec.evaluation.every > 0 else None
-        self.testbench: Testbench | None = self.build_testbench(spec) if spec.evaluation.every > 0 else None
-
-    def build_testbench(self, spec: Any) -> Testbench:
-        """A testbench for this learner from ``spec``'s ``evaluation`` (``.environment``, ``.execution`` too).
-
-        The run's own comes from its spec; ``chime retest`` builds another from a changed one.
-        """
-        ev = spec.evaluation
-        return Testbench(
-            self.registry.build("environment", spec.environment.type, spec.test_environment()), self.layout,
-            self.competence, spec.test_execution(), goals=ev.goals, seed=ev.seed, outcomes=ev.models,
-            goal_radius=ev.goal_radius, step_budget=ev.step_budget, start=ev.start,
-        )
+        self.evaluate_every = evaluate_every if testbench is not None else 0
+        self._next_evaluation = 0 if self.evaluate_every > 0 else None
+        self.testbench = testbench
 
     # -- models -----------------------------------------------------------------------
     def build_model(self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None) -> LearnedModel:
@@ -90,21 +96,14 @@ class Learner:
         lay = self.layout
         seq = self._model_seq.spawn(1)[0]
         self._models_built += 1
-        spec = self.spec
         outcome_dim = lay.by_name[structure.outcome].space.dim
-        inverse = self.registry.build(
-            "inverse_model", spec.inverse_model.type, spec.inverse_model,
+        inverse = self.models.inverse_model(
             policy_dim=structure.policy_width(lay),
             outcome_dim=outcome_dim,
             context_dim=sum(c.width(lay) for c in structure.contexts),
             rng=np.random.default_rng(seq),
         )
-        if previous is not None:
-            interest = previous.interest
-        else:
-            interest = self.registry.build(
-                "interest", spec.interest.type, spec.interest, low=np.zeros(outcome_dim), high=np.ones(outcome_dim)
-            )
+        interest = previous.interest if previous is not None else self.models.interest_model(outcome_dim=outcome_dim)
         model = LearnedModel(structure, inverse, interest, created_at)
         if previous is not None:
             model.competences.extend(previous.competences)
@@ -132,23 +131,23 @@ class Learner:
 
     # -- episodes ---------------------------------------------------------------------------
     def run(self, until: int | None = None) -> None:
-        """Run whole episodes until at least ``until`` iterations (default: the spec's budget).
+        """Run whole episodes until at least ``until`` iterations (default: the whole budget).
 
-        Only the spec's budget cuts an episode short, so where a caller pauses
+        Only the budget cuts an episode short, so where a caller pauses
         (to record metrics, to checkpoint) never changes what is learned: a
         run paused every 50 iterations is the run of one ``run()`` call.
         """
-        stop = self.spec.iterations if until is None else min(until, self.spec.iterations)
+        stop = self.iterations if until is None else min(until, self.iterations)
         while self.iteration < stop:
             self.episode()
-        if self.iteration >= self.spec.iterations and self.testbench is not None:
+        if self.iteration >= self.iterations and self.testbench is not None:
             if not self.evaluations or self.evaluations[-1]["iteration"] < self.iteration:
                 self.evaluate()
 
     def evaluate(self) -> dict:
         """Score the testbench now (on copies: the run is not changed); notify ``on_evaluation``."""
         if self.testbench is None:
-            raise ValueError("evaluation is off (evaluation.every = 0)")
+            raise ValueError("this learner has no testbench (evaluation.every = 0)")
         record, episodes = self.score(self.testbench)
         self.evaluations.append(record)
         if self.on_evaluation is not None:
@@ -162,14 +161,15 @@ class Learner:
 
     def _maybe_evaluate(self) -> None:
         if self._next_evaluation is not None and self.iteration >= self._next_evaluation:
-            self._next_evaluation = (self.iteration // self.spec.evaluation.every + 1) * self.spec.evaluation.every
+            every = self.evaluate_every
+            self._next_evaluation = (self.iteration // every + 1) * every
             self.evaluate()
 
     def episode(self) -> PursuitResult | None:
-        """The evaluation and hierarchy update now due, then one random or goal episode within the spec's budget."""
+        """The evaluation and hierarchy update now due, then one random or goal episode within the budget."""
         self._maybe_evaluate()
         self._update_hierarchy()
-        self.executor.budget = self.spec.iterations - self.iteration
+        self.executor.budget = self.iterations - self.iteration
         self.episodes += 1
         models = self.hierarchy.models
         if not models or self.config.p_random >= 1.0 or self.rng.random() < self.config.p_random:

@@ -68,9 +68,10 @@ __all__ = [
 
 CHECKPOINT_FILE = "checkpoint.pkl"
 LEARNER_FILE = "learner.pkl"  # the finished run's learner (``keep_learner``), for ``chime retest``
-FORMAT = 4  # 4: the testbench counts and warns about cases the world cut short; 3: the executor knows whether
-# it explores (context noise, which contexts it re-enacts); 2: the hierarchy updater keeps (rows, changes) per
-# settled model and when each was judged
+#: Version of what a checkpoint and a learner file hold; a file of another version is refused with a message.
+#: 5: the learner is handed its components (engine modules regrouped); 4: the testbench counts cases the world
+#: cut short; 3: the executor knows whether it explores; 2: the updater keeps (rows, changes) per settled model.
+FORMAT = 5
 _REGISTRY = "registry"
 
 
@@ -188,13 +189,13 @@ def _unpicklable_path(obj: Any, path: str, dump: Any, ancestors: frozenset[int] 
     return path
 
 
-def dumps_learner(learner: Any) -> bytes:
-    """``learner`` as bytes: callbacks detached, spec and registry as persistent ids."""
-    registry = getattr(learner, "registry", None)
+def dumps_learner(learner: Any, spec: Any, registry: Registry | None) -> bytes:
+    """``learner`` as bytes: callbacks detached, ``spec`` and ``registry`` (which its components keep by
+    reference, see :class:`~chime_core.experiment.compose.SpecModelFactory`) as persistent ids."""
 
     def dump(obj: Any, opaque: frozenset[int] = frozenset()) -> bytes:
         buffer = io.BytesIO()
-        _LearnerPickler(buffer, learner.spec, registry, opaque).dump(obj)
+        _LearnerPickler(buffer, spec, registry, opaque).dump(obj)
         return buffer.getvalue()
 
     with detached_callbacks(learner):
@@ -233,10 +234,10 @@ def _other_files(run_dir: Path) -> list[str]:
     )
 
 
-def save_checkpoint(run_dir: Path, learner: Any, wall_s: float) -> bytes:
+def save_checkpoint(run_dir: Path, learner: Any, wall_s: float, spec: Any, registry: Registry) -> bytes:
     """Write ``checkpoint.pkl`` atomically; return the learner's bytes."""
     run_dir = Path(run_dir)
-    blob = dumps_learner(learner)
+    blob = dumps_learner(learner, spec, registry)
     checkpoint = Checkpoint(
         iteration=learner.iteration,
         wall_s=wall_s,
@@ -248,15 +249,15 @@ def save_checkpoint(run_dir: Path, learner: Any, wall_s: float) -> bytes:
     return blob
 
 
-def checkpoint_and_reload(run_dir: Path, learner: Any, wall_s: float, registry: Registry) -> Any:
+def checkpoint_and_reload(run_dir: Path, learner: Any, wall_s: float, spec: Any, registry: Registry) -> Any:
     """Checkpoint ``learner`` and return the learner loaded back from the checkpoint's bytes.
 
     The run goes on with the loaded copy, exactly as a resumed run would
     (see the module docstring: a pickle round trip is not neutral for every
     environment). Callbacks must be attached again by the caller.
     """
-    blob = save_checkpoint(run_dir, learner, wall_s)
-    return loads_learner(blob, learner.spec, registry)
+    blob = save_checkpoint(run_dir, learner, wall_s, spec, registry)
+    return loads_learner(blob, spec, registry)
 
 
 def load_checkpoint(run_dir: Path) -> Checkpoint | None:
@@ -276,9 +277,9 @@ def load_checkpoint(run_dir: Path) -> Checkpoint | None:
     return checkpoint
 
 
-def save_final_learner(run_dir: Path, learner: Any) -> Path:
+def save_final_learner(run_dir: Path, learner: Any, spec: Any, registry: Registry) -> Path:
     """Write the finished run's learner to ``learner.pkl`` atomically (zlib-compressed: a third of the size)."""
-    blob = zlib.compress(dumps_learner(learner), 1)
+    blob = zlib.compress(dumps_learner(learner, spec, registry), 1)
     record = {"format": FORMAT, "iteration": learner.iteration, "learner": blob}
     return write_bytes_atomic(Path(run_dir) / LEARNER_FILE, pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
 

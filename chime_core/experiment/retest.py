@@ -21,6 +21,7 @@ from chime_core.errors import ChimeError
 from chime_core.experiment.ablation import NAME_PATTERN
 from chime_core.experiment.atomic import write_json_atomic
 from chime_core.experiment.checkpoint import load_final_learner
+from chime_core.experiment.compose import build_testbench
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import Registry
 
@@ -68,7 +69,7 @@ def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: st
         raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
     spec, learner = load_for_retest(run_dir, registry, overrides)
     with one_blas_thread():  # as the run itself scored, so a retest with no override repeats its last record
-        record, _ = learner.score(learner.build_testbench(spec))
+        record, _ = learner.score(build_testbench(spec, registry, learner.layout, learner.competence))
     result = {
         "name": name,
         "run": run_dir.name,

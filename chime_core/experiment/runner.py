@@ -47,6 +47,7 @@ from chime_core.experiment.checkpoint import (
     rewind_run_folder,
     save_final_learner,
 )
+from chime_core.experiment.compose import build_learner
 from chime_core.experiment.hierarchy_metrics import truth_summary
 from chime_core.experiment.progress import ProgressLine
 from chime_core.interfaces import ground_truth_of
@@ -155,14 +156,14 @@ def _run_to_budget(
         bar.update(learner.iteration, f"models: {len(models)}  {', '.join(sorted(models))}")
         if next_checkpoint is not None and next_checkpoint <= learner.iteration < spec.iterations:
             learner = recorder.attach(
-                checkpoint_and_reload(run_dir, learner, time.perf_counter() - started, registry)
+                checkpoint_and_reload(run_dir, learner, time.perf_counter() - started, spec, registry)
             )
             next_checkpoint = (learner.iteration // every + 1) * every
     bar.close(learner.iteration, f"models: {len(learner.hierarchy)}")
 
     write_npz_atomic(run_dir / "dataset.npz", learner.dataset.state_dict())
     if spec.keep_learner:
-        save_final_learner(run_dir, learner)
+        save_final_learner(run_dir, learner, spec, registry)
     events = [e.as_dict() for e in learner.events]
     summary = {
         "name": spec.name,
@@ -206,7 +207,7 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
     run_dir = Path(output_dir) if output_dir is not None else spec.run_folder()
     _prepare(run_dir)
     write_json_atomic(run_dir / "spec.json", resolved_spec_dict(spec))
-    return _run_loop(run_dir, spec, Learner(spec, registry), registry, progress, 0.0)
+    return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0)
 
 
 def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tuple[Path, int]:
@@ -229,6 +230,6 @@ def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tupl
     rewind_run_folder(run_dir, checkpoint)
     (run_dir / "hierarchy").mkdir(exist_ok=True)
     if checkpoint is None:
-        return _run_loop(run_dir, spec, Learner(spec, registry), registry, progress, 0.0), 0
+        return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0), 0
     learner = loads_learner(checkpoint.learner, spec, registry)
     return _run_loop(run_dir, spec, learner, registry, progress, checkpoint.wall_s), checkpoint.iteration
