@@ -33,7 +33,7 @@ import numpy as np
 
 from chime_core.engine.config import ExecutionConfig
 from chime_core.engine.dataset import Dataset
-from chime_core.engine.execution import Executor
+from chime_core.engine.execution import Executor, Exploiting
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.errors import SpecError
@@ -222,7 +222,7 @@ class Testbench:
         env.set_state(case.state)
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, iteration, self.layout.by_name[case.outcome].index, i]))
         executor = self.executor_class(env, self.layout, Dataset(self.layout, capacity=64), models, planner,
-                                       self.execution, rng, on_iteration=lambda row: None)
+                                       self.execution, rng, on_iteration=lambda row: None, strategy=Exploiting())
         space = self.layout.by_name[case.outcome].space
         episode = Episode(case.outcome, space.lows + case.goal * space.range, [executor.obs.copy()], env_state=case.state)
         def record(name: str, value: np.ndarray, after: np.ndarray) -> None:

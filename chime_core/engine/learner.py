@@ -20,7 +20,7 @@ import numpy as np
 from chime_core.engine.curiosity import FrontierAssociation
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.evaluation import Episode, Testbench
-from chime_core.engine.execution import Executor, PursuitResult
+from chime_core.engine.execution import Executor, Exploring, PursuitResult
 from chime_core.engine.hierarchy import Hierarchy, HierarchyEvent, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel, ModelStructure
@@ -57,7 +57,8 @@ class Learner:
         self.updater = HierarchyUpdater(self.config.hierarchy, self.competence, np.random.default_rng(hier_seq))
         self.executor = Executor(
             self.env, self.layout, self.dataset, self.hierarchy, planner,
-            self.config.execution, np.random.default_rng(exec_seq), self._after_iteration, explore=True,
+            self.config.execution, np.random.default_rng(exec_seq), self._after_iteration,
+            Exploring(context_noise=self.config.execution.context_noise),
         )
         self.iteration = 0
         #: what goes with unexplained changes; counted only when curiosity uses it

@@ -1,0 +1,182 @@
+"""Chained shooting: a push chosen by rolling command sequences out through several models at once.
+
+A push, ``object1 <- robot[0,1] | object1_offset``, with ``robot <- wheels |
+robot[2]`` and ``object1_offset <- robot[0,1]``: no single model says how to
+push the object from afar. Rolled out together on the same wheel commands,
+the robot model says where the robot goes, the offset model how its offset
+from the object changes, and the push model what that does to the object;
+one rollout predicts approach, turn and push, and needs no example of the
+whole push. Re-enacting one example at a time instead spent most of a test's
+primitives on re-approaching the object (docs/decisions/0022).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.execution.shooting import STEP_COST, cross_entropy
+from chime_core.engine.execution.strategy import ExecutionStrategy
+from chime_core.engine.hierarchy import Hierarchy
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import LearnedModel
+
+__all__ = ["CHAIN_ELITE_SCALE", "CHAIN_GAIN", "Chain", "ChainErrors", "ChainShooter", "SEGMENTS", "acting_policy",
+           "chain_for", "move_observations"]
+
+#: A chained shooting acts when its best sequence is predicted to leave at most this share of the
+#: squared gap (about 0.7 of the distance): below that the models see no push within the horizon.
+CHAIN_GAIN = 0.5
+#: Most commands a chained sequence holds in turn (drive, turn, push), each held from its cut on.
+SEGMENTS = 3
+#: A chained cross-entropy round is fitted to this many times ``shooting_elites`` best sequences.
+CHAIN_ELITE_SCALE = 2
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The models a chained rollout runs through, besides the model of the outcome to change."""
+
+    driver: LearnedModel  # the model of the policy space: it turns primitives into the policy's change
+    movers: tuple[LearnedModel, ...]  # the models moving the outcome's other contexts, on the same policy
+
+
+@dataclass(frozen=True)
+class ChainErrors:
+    """Per rolled-out sequence: its score (the best prefix's) and that prefix's mean squared error alone."""
+
+    score: np.ndarray
+    mean_error: np.ndarray
+
+
+def chain_for(model: LearnedModel, hierarchy: Hierarchy, layout: SpaceLayout, config: ExecutionConfig,
+              strategy: ExecutionStrategy) -> Chain | None:
+    """The chain a chained shooting can act through for ``model`` (``chain_horizon`` set and the strategy
+    allowing it), else None.
+
+    It can when the policy space's model drives primitives and every context of ``model``
+    but its own outcome is the outcome of a model on that same policy space.
+    """
+    if config.chain_horizon is None or not strategy.may_chain(config) or model.structure.absolute:
+        return None
+    models, policy = hierarchy.models, model.structure.policy
+    driver = models.get(policy)
+    if driver is None or driver.structure.absolute or not layout.is_primitive(driver.structure.policy):
+        return None
+    movers = []
+    for ref in model.structure.contexts:
+        if ref.space == model.outcome:
+            continue
+        mover = models.get(ref.space)
+        if mover is None or mover.structure.policy != policy or mover.structure.absolute:
+            return None
+        movers.append(mover)
+    return Chain(driver, tuple(movers)) if movers else None
+
+
+def acting_policy(model: LearnedModel, change: np.ndarray) -> np.ndarray:
+    """The columns of a batch of policy-space changes that ``model`` acts through (``policy_dims``)."""
+    dims = model.structure.policy_dims
+    return change if dims is None else change[:, list(dims)]
+
+
+def move_observations(obs: np.ndarray, space: str, change: np.ndarray, layout: SpaceLayout) -> None:
+    """Add a predicted change of ``space`` to a batch of observations (wrapped, or kept in the box)."""
+    columns = layout.by_name[space].columns
+    obs[:, columns] = layout.wrap_value(obs[:, columns] + change, space, clip=True)
+
+
+@dataclass(frozen=True)
+class ChainShooter:
+    """Chooses a push's primitive by shooting command sequences through a chain's forward models,
+    each rollout starting from the normalised observation ``obs_unit``."""
+
+    layout: SpaceLayout
+    config: ExecutionConfig
+    rng: np.random.Generator
+    obs_unit: np.ndarray
+
+    def first_command(self, model: LearnedModel, chain: Chain, wanted: np.ndarray, weights: np.ndarray,
+                      horizon: int | None = None) -> np.ndarray | None:
+        """The first primitive of the command sequence whose rollout through the chain's forward
+        models brings ``model.outcome`` closest to ``wanted``; None when even the best one is
+        predicted to close less than ``CHAIN_GAIN`` of the squared gap (the models see no push
+        within the horizon: the inverse look-up and context planning take over).
+
+        ``chain_refinements`` cross-entropy rounds refine the sequences as the
+        single-model shooting's do, but always all of them: the rollouts are
+        optimistic. ``horizon`` overrides ``chain_horizon`` (the longer look of a
+        test before it gives up, see ``chain_fallback``).
+
+        With ``chain_spread``, sequences score by their expected squared error, the outcome model's
+        forward variance added: near contact, k-NN neighbours split between a full push and none,
+        and their mean predicts a small push where the world makes the full one. The best sequence
+        then acts only when its mean still sees a push and its expected error beats standing still
+        (the squared gap): a push that is likely to overshoot is not made.
+        """
+        cfg = self.config
+        horizon = cfg.chain_horizon if horizon is None else horizon
+        dim = self.layout.by_name[chain.driver.structure.policy].space.dim
+        sequences = self.draw_sequences(cfg.chain_samples, horizon, dim)
+        sequences, scores = cross_entropy(
+            sequences, lambda batch: self.errors(model, chain, batch, wanted, weights).score,
+            cfg.chain_refinements, CHAIN_ELITE_SCALE * cfg.shooting_elites, self.rng)
+        best = int(np.argmin(scores))
+        gap = float(((wanted * weights) ** 2).sum())
+        if cfg.chain_spread > 0.0:
+            # the mean must still see a push, and the expected error beat standing still (the squared gap)
+            mean_error = self.errors(model, chain, sequences[best : best + 1], wanted, weights).mean_error
+            acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
+        else:
+            acts = scores[best] <= CHAIN_GAIN * gap
+        return np.clip(sequences[best, 0], 0.0, 1.0) if acts else None
+
+    def draw_sequences(self, n: int, horizon: int, dim: int) -> np.ndarray:
+        """``n`` random sequences ``(n, horizon, dim)`` of 1 to ``SEGMENTS`` commands, each held from its cut on."""
+        rng = self.rng
+        segments = rng.integers(1, SEGMENTS + 1, n)
+        commands = rng.uniform(0.0, 1.0, (n, SEGMENTS, dim))
+        # SEGMENTS - 1 cuts per sequence, within the horizon (a horizon of 1 still has a range to draw from)
+        cuts = np.sort(rng.integers(1, max(horizon, 2), (n, SEGMENTS - 1)), axis=1)
+        t = np.arange(horizon)[None]
+        passed = (t[:, None, :] >= cuts[:, :, None]).sum(axis=1)  # cuts passed by each step
+        which = np.minimum(passed, segments[:, None] - 1)  # the command of each step
+        return commands[np.arange(n)[:, None], which]
+
+    def errors(self, model: LearnedModel, chain: Chain, sequences: np.ndarray, wanted: np.ndarray,
+               weights: np.ndarray) -> ChainErrors:
+        """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
+        change of ``model.outcome``, every model of the chain rolled out on the same commands, plus
+        ``chain_spread`` times the outcome model's forward variance summed over the prefix (and over the
+        outcome's dimensions, whatever their ``weights``: the interface gives one variance per row), plus a cost
+        per command of the prefix (``chain_step_cost``: shorter pushes win ties); and the squared error of
+        that prefix's mean prediction alone."""
+        driver, movers, layout = chain.driver, chain.movers, self.layout
+        m, horizon = sequences.shape[:2]
+        cfg = self.config
+        step_cost = STEP_COST if cfg.chain_step_cost is None else cfg.chain_step_cost * float(((wanted * weights) ** 2).sum())
+        obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
+        total = np.zeros((m, len(wanted)))
+        unsure = np.zeros(m)  # the outcome model's summed forward variance (chain_spread)
+        best, best_mean = np.full(m, np.inf), np.full(m, np.inf)
+        for h in range(horizon):
+            drive = driver.inverse.forward(sequences[:, h], driver.context_now(layout, obs))
+            acting, context = acting_policy(model, drive), model.context_now(layout, obs)
+            if cfg.chain_spread > 0.0:
+                step, variance = model.inverse.forward_spread(acting, context)
+                unsure = unsure + variance
+            else:
+                step = model.inverse.forward(acting, context)
+            moved = [mover.inverse.forward(acting_policy(mover, drive), mover.context_now(layout, obs)) for mover in movers]
+            total = total + step
+            mean_error = (((total - wanted) * weights) ** 2).sum(axis=1)
+            score = mean_error + cfg.chain_spread * unsure + step_cost * h
+            better = score < best
+            best, best_mean = np.where(better, score, best), np.where(better, mean_error, best_mean)
+            move_observations(obs, driver.outcome, drive, layout)
+            move_observations(obs, model.outcome, step, layout)
+            for mover, change in zip(movers, moved):
+                move_observations(obs, mover.outcome, change, layout)
+        return ChainErrors(best, best_mean)

@@ -1,0 +1,135 @@
+"""The executor: what it knows of the world now, the one place primitives are sent, and its parts put together.
+
+An :class:`Executor` holds the world as the engine sees it (the last
+observation, normalised), the iteration budget, its random generator, its
+:class:`ExecutionStrategy` (``Exploring`` for the learner, ``Exploiting`` for
+the testbench) and the guards of the context reaches under way. Pursuing a
+goal (``pursuit``), reaching contexts (``contexts``) and choosing commands
+(``shooting``, ``chain``) work through it; nested pursuits and every
+primitive go through its :meth:`pursue`, :meth:`act` and
+:meth:`execute_primitive`, so that a subclass can trace them
+(``benchmarks/push_budget.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.execution import guards, pursuit
+from chime_core.engine.execution.guards import Guards
+from chime_core.engine.execution.result import PursuitResult
+from chime_core.engine.execution.shooting import Shooter
+from chime_core.engine.execution.strategy import ExecutionStrategy, Exploiting, Exploring
+from chime_core.engine.hierarchy import Hierarchy
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import LearnedModel
+from chime_core.interfaces import Environment, Planner
+
+__all__ = ["Executor"]
+
+
+class Executor:
+    """Turns goals into primitive commands, one iteration at a time (paper §III-C, §III-E)."""
+
+    def __init__(
+        self,
+        env: Environment,
+        layout: SpaceLayout,
+        dataset: Dataset,
+        hierarchy: Hierarchy,
+        planner: Planner,
+        config: ExecutionConfig,
+        rng: np.random.Generator,
+        on_iteration: Callable[[int], None],
+        strategy: ExecutionStrategy,
+    ):
+        self.env, self.layout, self.dataset, self.hierarchy = env, layout, dataset, hierarchy
+        self.planner, self.config, self.rng = planner, config, rng
+        self.strategy = strategy  # exploring (the learner's) or exploiting (the testbench's)
+        self.on_iteration = on_iteration
+        self.obs = env.observe()
+        self.obs_unit = layout.normalise_observation(self.obs)
+        self.budget = 0  # iterations this executor may still spend (set by the learner)
+        self.jumped = False  # the world changed by itself (reset, world change) since the last command
+        self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
+        #: Called after each primitive with (space, value, observation after it): recording episodes.
+        self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
+        #: Models whose context is being reached: until then what they act on should not be pushed away.
+        self.guards = Guards()
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(_current_state(state))
+
+    # -- the world ----------------------------------------------------------------------
+    def execute_primitive(self, name: str, value: np.ndarray) -> None:
+        """Run one primitive in the world, store the iteration, notify the learner."""
+        space = self.layout.by_name[name].space
+        value = space.clip(np.asarray(value, dtype=float).reshape(space.dim))
+        before = self.obs
+        after = self.env.step(name, value)
+        row = self.dataset.append(name, value, before, after)
+        now = self.env.observe()
+        self.jumped = not np.array_equal(now, after)
+        self.last_after_unit = self.layout.normalise_observation(after)
+        self.obs = now
+        self.obs_unit = self.layout.normalise_observation(now)
+        self.budget -= 1
+        if self.trajectory_hook is not None:
+            self.trajectory_hook(name, value, after)
+        self.on_iteration(row)
+
+    def value_of(self, space: str) -> np.ndarray:
+        """The normalised value of ``space`` now (a copy)."""
+        return self.obs_unit[self.layout.by_name[space].columns].copy()
+
+    def query(self, model: LearnedModel, wanted: np.ndarray) -> np.ndarray:
+        """What ``model``'s inverse model is asked for change ``wanted``: the change, or for an absolute
+        model the value it leads to."""
+        if not model.structure.absolute:
+            return wanted
+        return self.layout.wrap_value(self.value_of(model.outcome) + wanted, model.outcome)
+
+    # -- goals ----------------------------------------------------------------------------
+    def pursue(self, model: LearnedModel, target: np.ndarray, budget: int | None = None,
+               weights: np.ndarray | None = None, depth: int = 0, tolerance: float | None = None) -> PursuitResult:
+        """Reach absolute normalised ``target`` of ``model.outcome`` (closed loop; :func:`pursuit.pursue`)."""
+        return pursuit.pursue(self, model, target, budget=budget, weights=weights, depth=depth, tolerance=tolerance)
+
+    def act(self, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray, depth: int) -> int:
+        """Produce change ``wanted`` of ``model.outcome`` now; returns iterations spent (:func:`pursuit.act`)."""
+        return pursuit.act(self, model, wanted, weights, depth)
+
+    # -- choosing commands -------------------------------------------------------------------
+    def shooter(self) -> Shooter:
+        """Shooting through one model's forward model, with this executor's settings, generator and guards."""
+        return Shooter(self.layout, self.config, self.rng, self.disturbance)
+
+    def disturbance(self, model: LearnedModel, change: np.ndarray) -> np.ndarray | float:
+        """Per first command (a batch of predicted changes of ``model.outcome``), squared: how much it pushes
+        away what a context reach under way is for (:func:`guards.disturbance`); 0.0 when the strategy
+        heeds no guards."""
+        active = self.guards.acting_through(model.outcome) if self.strategy.guards_reached_contexts else []
+        return guards.disturbance(active, change, self.layout, self.obs_unit, self.config.context_tolerance)
+
+
+def _current_state(state: dict[str, Any]) -> dict[str, Any]:
+    """The state an executor of an earlier version pickled (a kept ``learner.pkl``), as this one keeps it:
+    its ``exploring`` flag becomes the strategy it stood for, its keep-still list the (empty) guards, and a
+    config pickled before some setting existed gets that setting's default."""
+    state = dict(state)
+    config = state.get("config")
+    if isinstance(config, ExecutionConfig) and not set(ExecutionConfig.model_fields) <= set(config.__dict__):
+        config = ExecutionConfig(**{k: v for k, v in config.__dict__.items() if k in ExecutionConfig.model_fields})
+        state["config"] = config
+    if "exploring" in state:
+        exploring = state.pop("exploring")
+        state["strategy"] = Exploring(context_noise=config.context_noise) if exploring else Exploiting()
+    if "guards" not in state:
+        state.pop("_keep_still", None)  # kept between episodes, when no context reach is under way
+        state["guards"] = Guards()
+    return state
