@@ -1,12 +1,17 @@
 """Execution and refinement details: cross-entropy shooting, chained pushes, widening a context, asking for where the evidence ended."""
 
+import pickle
+from contextlib import ExitStack
 from types import SimpleNamespace
 
 import numpy as np
 
 from chime_core.engine.config import ExecutionConfig, HierarchyConfig
 from chime_core.engine.dataset import Dataset
-from chime_core.engine.execution import Executor
+from chime_core.engine.execution import Executor, Exploiting, Exploring
+from chime_core.engine.execution.chain import ChainShooter, chain_for
+from chime_core.engine.execution.contexts import reach_context, reach_free_context
+from chime_core.engine.execution.pursuit import first_step
 from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, ModelStructure
@@ -32,7 +37,7 @@ def _executor(refinements: int, seed: int) -> tuple[Executor, SimpleNamespace]:
     env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.0]))
     config = ExecutionConfig(shooting_refinements=refinements)
     executor = Executor(env, layout, Dataset(layout), Hierarchy(), None, config, np.random.default_rng(seed),
-                        on_iteration=lambda row: None)
+                        on_iteration=lambda row: None, strategy=Exploiting())
     model = SimpleNamespace(inverse=Unicycle(), outcome="pose",
                             structure=ModelStructure("pose", "wheels", (ContextRef("pose", (2,)),)))
     return executor, model
@@ -50,7 +55,7 @@ def test_cross_entropy_rounds_find_turn_then_drive_sequences_random_shooting_mis
         guess = np.array([0.6, 0.6])
         for refinements, scores in ((0, plain), (3, refined)):
             executor, model = _executor(refinements, seed)
-            _, score = executor.best_sequence(model, wanted, context, weights, guess)
+            _, score = executor.shooter().best_sequence(model, wanted, context, weights, guess)
             scores.append(score)
     plain, refined = np.array(plain), np.array(refined)
     assert (refined <= plain + 1e-12).all()
@@ -70,10 +75,11 @@ def _guarded_first_steps(guard: bool, seed: int, object_wanted=(0.0, 0.05)) -> n
     executor, model = _executor(3, seed)
     push = SimpleNamespace(inverse=PushedAhead(), outcome="object", context_now=lambda layout, obs: np.empty(0),
                            structure=ModelStructure("object", "pose", (), policy_dims=(0, 1)))
-    if guard:
-        executor._keep_still.append((push, np.array(object_wanted)))  # as _reach_context does while exploiting
     wanted, context, weights = np.array([0.06, 0.06, 0.0]), np.array([0.5]), np.array([1.0, 1.0, 0.0])
-    sequence, _ = executor.best_sequence(model, wanted, context, weights, np.array([0.6, 0.6]))
+    with ExitStack() as guarded:
+        if guard:  # as reaching the push model's context does
+            guarded.enter_context(executor.guards.keeping_still(push, np.array(object_wanted)))
+        sequence, _ = executor.shooter().best_sequence(model, wanted, context, weights, np.array([0.6, 0.6]))
     return model.inverse.forward(sequence[:1], context[None])[0]
 
 
@@ -272,7 +278,7 @@ def _reward_executor():
     thing = SimpleNamespace(outcome="thing", structure=ModelStructure("thing", "push"))
     hierarchy.models["thing"] = thing
     executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(), np.random.default_rng(0),
-                        on_iteration=lambda row: None)
+                        on_iteration=lambda row: None, strategy=Exploiting())
     inverse = _Evidence(policy=[-0.05, 0.1], source=[0.3, 0.6])  # it entered the spot from (0.3, 0.6)
     reward = SimpleNamespace(inverse=inverse, outcome="reward", max_step=np.array([0.5]),
                              structure=ModelStructure("reward", "thing", (ContextRef("thing"),)))
@@ -293,12 +299,14 @@ def test_a_model_that_sees_its_policy_space_asks_it_for_where_the_evidence_ended
             return 1
         return plain_act(self, model, wanted, weights, depth)
 
-    executor._reach_context = lambda model, source, depth, skip=None, wanted_change=None: reached.append(skip) or 0
+    executor.pursue = lambda model, target, **kw: reached.append(model) or SimpleNamespace(steps=1)
     executor.act = act.__get__(executor)
     executor.budget = 10
     assert executor.act(reward, np.array([0.5]), np.ones(1), 0) == 1
-    assert reached == ["thing"]  # the thing's own context is not reached as a separate step
+    assert reached == []  # the thing's own context (0.3, 0.6) is not reached as a separate step
     np.testing.assert_allclose(asked[0], np.array([0.25, 0.7]) - np.array([0.5, 0.5]))
+    assert reach_context(executor, reward, np.array([0.3, 0.6]), depth=0) == 1  # as it would be without
+    assert reached == [thing]
 
 
 def test_a_change_one_step_was_seen_to_make_is_asked_for_whole():
@@ -308,15 +316,14 @@ def test_a_change_one_step_was_seen_to_make_is_asked_for_whole():
 
     executor, reward, _ = _reward_executor()
     executor.planner = StraightLinePlanner()
-    wanted = executor._first_step(reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))
+    wanted = first_step(executor, reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))
     np.testing.assert_allclose(wanted, [0.5])
     reward.max_step = np.array([0.2])  # a change larger than any seen is still split by the planner
-    assert executor._first_step(reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))[0] < 0.5
+    assert first_step(executor, reward, np.array([0.0]), np.array([0.5]), np.array([0.5]))[0] < 0.5
 
 
-def _context_reacher(explore: bool | None, noise: float = 0.01):
-    """A push model that saw its evidence with the pusher at (0.3, 0.6); the pusher stands at (0.5, 0.5).
-    ``explore=None`` builds the executor as the testbench does, with the default."""
+def _context_reacher(strategy):
+    """A push model that saw its evidence with the pusher at (0.3, 0.6); the pusher stands at (0.5, 0.5)."""
     layout = SpaceLayout(
         [Space("drive", "primitive", (-1, -1), (1, 1))],
         [Space("pusher", "observable", (0, 0), (1, 1)), Space("thing", "observable", (0, 0), (1, 1)),
@@ -325,9 +332,8 @@ def _context_reacher(explore: bool | None, noise: float = 0.01):
     env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.2, 0.2, 0.7, 0.7]))
     hierarchy = Hierarchy()
     hierarchy.models["pusher"] = SimpleNamespace(outcome="pusher", structure=ModelStructure("pusher", "drive"))
-    kw = {} if explore is None else {"explore": explore}
-    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(context_noise=noise),
-                        np.random.default_rng(0), on_iteration=lambda row: None, **kw)
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(), np.random.default_rng(0),
+                        on_iteration=lambda row: None, strategy=strategy)
     asked = []
     executor.pursue = lambda model, target, **kw: asked.append(np.asarray(target)) or SimpleNamespace(steps=1)
     executor.budget = 10**6
@@ -340,31 +346,31 @@ def test_while_learning_a_context_is_reached_with_noise_and_the_testbench_reache
     the one the evidence was gathered in (a push from there goes a way no example went), with the
     configured spread; an executor that does not explore (the testbench's) asks for the pose itself."""
     source = np.array([0.3, 0.6])
-    executor, push, asked = _context_reacher(explore=None)  # as evaluation.Testbench builds it
+    executor, push, asked = _context_reacher(Exploiting())  # as evaluation.Testbench builds it
     for _ in range(5):
-        executor._reach_context(push, source, depth=0)
+        reach_context(executor, push, source, depth=0)
     np.testing.assert_allclose(np.array(asked), np.tile(source, (5, 1)))
 
-    executor, push, asked = _context_reacher(explore=True)
+    executor, push, asked = _context_reacher(Exploring(context_noise=0.01))  # as the learner builds it
     for _ in range(400):
-        executor._reach_context(push, source, depth=0)
+        reach_context(executor, push, source, depth=0)
     spread = np.array(asked) - source
     assert 0.008 < spread.std() < 0.012 and np.all(np.abs(spread.mean(axis=0)) < 0.002)
 
-    executor, push, asked = _context_reacher(explore=True, noise=0.0)  # off: the learner reaches it exactly
-    executor._reach_context(push, source, depth=0)
+    executor, push, asked = _context_reacher(Exploring(context_noise=0.0))  # off: the learner reaches it exactly
+    reach_context(executor, push, source, depth=0)
     np.testing.assert_allclose(asked[0], source)
 
 
-def _reward_over_push(explore: bool):
+def _reward_over_push(strategy):
     """``reward <- thing | thing, pusher, mark``: the thing is pushed by the pusher, and the mark (the
     pusher's offset from something) is moved through the pusher too."""
-    executor, push, asked = _context_reacher(explore=explore)
+    executor, push, asked = _context_reacher(strategy)
     executor.hierarchy.models["thing"] = push
     executor.hierarchy.models["mark"] = SimpleNamespace(outcome="mark", structure=ModelStructure("mark", "pusher"))
     reward = SimpleNamespace(outcome="reward", structure=ModelStructure(
         "reward", "thing", (ContextRef("thing"), ContextRef("pusher"), ContextRef("mark"))))
-    executor._reach_context(reward, np.array([0.2, 0.2, 0.3, 0.6, 0.4, 0.4]), depth=0, skip="thing")
+    reach_context(executor, reward, np.array([0.2, 0.2, 0.3, 0.6, 0.4, 0.4]), depth=0, skip="thing")
     return executor, push, asked
 
 
@@ -372,28 +378,60 @@ def test_exploiting_a_context_the_policy_pursuit_puts_in_place_or_undoes_is_not_
     """Pushing the thing moves the pusher where that push needs it, and so moves the mark again: the
     testbench's executor does not first drive the pusher to where it stood in the example, nor the mark
     (that spent the test budget: such reward models scored 0). A push model still reaches its pusher."""
-    executor, push, asked = _reward_over_push(explore=False)
+    executor, push, asked = _reward_over_push(Exploiting())
     assert asked == []
-    executor._reach_context(push, np.array([0.3, 0.6]), depth=0)
+    reach_context(executor, push, np.array([0.3, 0.6]), depth=0)
     np.testing.assert_allclose(asked[0], [0.3, 0.6])
 
 
 def test_the_learner_still_re_enacts_every_context_of_the_evidence():
     """While learning, the whole context of the example is reached (the data then show whether it matters)."""
-    _, _, asked = _reward_over_push(explore=True)
+    _, _, asked = _reward_over_push(Exploring(context_noise=0.01))
     assert len(asked) == 2
     np.testing.assert_allclose(asked[0], [0.3, 0.6], atol=0.05)  # the pusher, with the context noise
 
 
-def test_an_executor_pickled_before_the_approach_guard_unpickles_with_none_active():
-    """Learners kept by older runs (``learner.pkl``) hold executors without ``_keep_still``:
-    ``chime resume`` and ``chime retest`` must still load and use them."""
+class _StillWorld:
+    """A world that pickles (a test's SimpleNamespace of lambdas does not) and never moves."""
+
+    def observe(self):
+        return np.array([0.5, 0.5, 0.0])
+
+
+class _Owner:
+    """Stands in for the learner, whose bound method is its executor's ``on_iteration``."""
+
+    def __init__(self):
+        self.rows = []
+
+    def after_iteration(self, row):
+        self.rows.append(row)
+
+
+def test_an_executor_pickles_with_its_strategy_and_its_owners_callback():
+    """A checkpoint pickles the learner with its executor: the strategy, the guards and ``on_iteration``
+    (a bound method of the learner) come back."""
     executor, model = _executor(0, 0)
-    state = dict(executor.__dict__)
-    del state["_keep_still"]
-    old = Executor.__new__(Executor)
-    old.__setstate__(state)  # what unpickling does with the state an older Executor left
-    assert old._keep_still == [] and old._guards(model) == [] and old.config == executor.config
+    for strategy in (Exploring(context_noise=0.01), Exploiting()):
+        built = Executor(_StillWorld(), executor.layout, Dataset(executor.layout), Hierarchy(), None,
+                         ExecutionConfig(), np.random.default_rng(0), _Owner().after_iteration, strategy)
+        copy = pickle.loads(pickle.dumps(built))
+        assert copy.strategy == strategy and copy.disturbance(model, np.zeros((1, 3))) == 0.0
+        copy.on_iteration(7)
+        assert copy.on_iteration.__self__.rows == [7]
+
+
+def test_an_executor_pickled_with_the_explore_flag_unpickles_with_the_strategy_it_stood_for():
+    """Learners kept by an earlier version (``learner.pkl``) hold executors with an ``exploring`` flag and a
+    list of models kept still: ``chime resume`` and ``chime retest`` must still load and use them."""
+    executor, model = _executor(0, 0)
+    for exploring, expected in ((True, Exploring(context_noise=0.01)), (False, Exploiting())):
+        state = {k: v for k, v in executor.__dict__.items() if k not in ("strategy", "guards")}
+        state.update(exploring=exploring, _keep_still=[], config=ExecutionConfig(context_noise=0.01))
+        old = Executor.__new__(Executor)
+        old.__setstate__(state)  # what unpickling does with the state an older Executor left
+        assert old.strategy == expected and not {"exploring", "_keep_still"} & set(vars(old))
+        assert old.disturbance(model, np.zeros((1, 3))) == 0.0  # guards, none active
 
 
 def test_an_executor_pickled_before_a_setting_existed_gets_its_default():
@@ -416,11 +454,11 @@ class _StraightDrives(Unicycle):
         return Prediction(policy=np.array([0.8, 0.8]), source_context=np.array([0.75]), distance=0.0)
 
 
-def _pusher(explore: bool = False, **config):
+def _pusher(strategy=Exploiting(), **config):
     """Facing +x, asked by a push model (whose context is in place) to move north, heading left free."""
     executor, pose = _executor(0, 0)
     executor.config = ExecutionConfig(**config)
-    executor.exploring = explore
+    executor.strategy = strategy
     pose.inverse = _StraightDrives()
     pose.context_now = lambda layout, obs: obs[2:3]
     executor.hierarchy.models["pose"] = pose
@@ -436,29 +474,30 @@ def test_before_a_push_the_robot_turns_to_the_heading_its_evidence_drove_in():
     dimension the robot model sees as context) to where that drive was made from."""
     executor, pose, turns = _pusher()
     wanted, weights = np.array([0.0, 0.06, 0.0]), np.array([1.0, 1.0, 0.0])
-    assert executor._reach_free_context(pose, wanted, weights, depth=1) == 1
+    assert reach_free_context(executor, pose, wanted, weights, depth=1) == 1
     model, target, kw = turns[0]
     assert model is pose
     np.testing.assert_allclose(target, [0.5, 0.5, 0.75])  # same place, facing north
     np.testing.assert_allclose(kw["weights"], [0.1, 0.1, 1.0])
     assert kw["tolerance"] == 0.04
 
-    push = SimpleNamespace(inverse=_Evidence(policy=[0.0, 0.06], source=[0.5, 0.4]), outcome="object",
+    push = SimpleNamespace(inverse=_Evidence(policy=[0.0, 0.06], source=[0.5, 0.5]), outcome="object",
                            context_now=lambda layout, obs: obs[:2],  # it sees where the robot stands
                            structure=ModelStructure("object", "pose", (ContextRef("pose", (0, 1)),), policy_dims=(0, 1)))
-    executor._reach_context = lambda *a, **k: 0  # the push's own context is in place
+    # the push's own context is in place (its evidence was gathered where the robot stands): no approach
     assert executor.act(push, np.array([0.0, 0.05]), np.ones(2), 0) == 1
     assert len(turns) == 2 and turns[1][0] is pose
+    np.testing.assert_allclose(turns[1][1], [0.5, 0.5, 0.75])  # the turn, not an approach
 
 
 def test_no_turn_first_while_learning_when_facing_the_way_or_when_off():
     wanted, weights = np.array([0.0, 0.06, 0.0]), np.array([1.0, 1.0, 0.0])
-    for executor, pose, turns in (_pusher(explore=True), _pusher(free_context_tolerance=None)):
-        assert executor._reach_free_context(pose, wanted, weights, depth=1) == 0 and turns == []
+    for executor, pose, turns in (_pusher(Exploring()), _pusher(free_context_tolerance=None)):
+        assert reach_free_context(executor, pose, wanted, weights, depth=1) == 0 and turns == []
     executor, pose, turns = _pusher(free_context_tolerance=0.3)  # 0.25 of a turn off: within it
-    assert executor._reach_free_context(pose, wanted, weights, depth=1) == 0 and turns == []
+    assert reach_free_context(executor, pose, wanted, weights, depth=1) == 0 and turns == []
     executor, pose, turns = _pusher()
-    assert executor._reach_free_context(pose, wanted, np.ones(3), depth=1) == 0  # the caller wants the heading kept
+    assert reach_free_context(executor, pose, wanted, np.ones(3), depth=1) == 0  # the caller wants the heading kept
 
 
 def test_a_heading_turned_past_half_a_turn_is_scored_near_its_goal_not_a_turn_away():
@@ -499,7 +538,7 @@ class _OffsetFollowsRobot:
         return -policies
 
 
-def _chained_pusher(gap_x: float, explore: bool = False, pushes: bool = True, **config):
+def _chained_pusher(gap_x: float, strategy=Exploiting(), pushes: bool = True, **config):
     """Robot facing +x, the object ``gap_x`` ahead; a push model ``object <- pose[0,1] | offset``."""
     layout = SpaceLayout(
         [Space("wheels", "primitive", (-1, -1), (1, 1))],
@@ -522,9 +561,20 @@ def _chained_pusher(gap_x: float, explore: bool = False, pushes: bool = True, **
     offset.context_now = lambda layout, obs: obs[..., :0]
     hierarchy.models.update(pose=pose, offset=offset)
     executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(**config),
-                        np.random.default_rng(0), on_iteration=lambda row: None, explore=explore)
+                        np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
     executor.budget = 10
     return executor, push, pose
+
+
+def _chain(executor, push):
+    """The chain the executor's act would shoot ``push`` through, if any."""
+    return chain_for(push, executor.hierarchy, executor.layout, executor.config, executor.strategy)
+
+
+def _push_command(executor, push, wanted):
+    """The first primitive of the chained shooting for change ``wanted`` of the object (None: no push in sight)."""
+    shooter = ChainShooter(executor.layout, executor.config, executor.rng, executor.obs_unit)
+    return shooter.first_command(push, _chain(executor, push), wanted, np.ones(2))
 
 
 def test_exploiting_a_push_is_chosen_through_the_robot_offset_and_object_models_at_once():
@@ -532,12 +582,12 @@ def test_exploiting_a_push_is_chosen_through_the_robot_offset_and_object_models_
     robot model moves the robot, the offset model says how the gap closes, and only the push model,
     in contact, moves the object. Rolled out together, they drive the robot straight at the object."""
     executor, push, pose = _chained_pusher(0.12)
-    chain = executor._chain(push)
-    assert chain is not None and chain[0] is pose and [m.outcome for m in chain[1]] == ["offset"]
+    chain = _chain(executor, push)
+    assert chain is not None and chain.driver is pose and [m.outcome for m in chain.movers] == ["offset"]
     firsts = []
     for seed in range(5):
         executor.rng = np.random.default_rng(seed)
-        command = executor._shoot_chain(push, chain, np.array([0.05, 0.0]), np.ones(2))
+        command = _push_command(executor, push, np.array([0.05, 0.0]))
         assert command is not None
         firsts.append(pose.inverse.forward(command[None], np.array([[0.5]]))[0])
     firsts = np.array(firsts)
@@ -554,7 +604,7 @@ def test_a_chained_push_acts_through_the_primitive_and_gives_way_when_no_push_is
 
     # a push model that never sees the object move: no sequence closes the gap, the chain gives way
     executor, push, _ = _chained_pusher(0.12, pushes=False)
-    assert executor._shoot_chain(push, executor._chain(push), np.array([0.05, 0.0]), np.ones(2)) is None
+    assert _push_command(executor, push, np.array([0.05, 0.0])) is None
 
 
 def test_a_step_cost_relative_to_the_gap_lets_a_small_push_far_off_be_accepted():
@@ -564,10 +614,10 @@ def test_a_step_cost_relative_to_the_gap_lets_a_small_push_far_off_be_accepted()
     for seed in range(4):
         executor, push, pose = _chained_pusher(0.25)
         executor.rng = np.random.default_rng(seed)
-        assert executor._shoot_chain(push, executor._chain(push), np.array([0.02, 0.0]), np.ones(2)) is None
+        assert _push_command(executor, push, np.array([0.02, 0.0])) is None
         executor, push, pose = _chained_pusher(0.25, chain_step_cost=0.01)
         executor.rng = np.random.default_rng(seed)
-        command = executor._shoot_chain(push, executor._chain(push), np.array([0.02, 0.0]), np.ones(2))
+        command = _push_command(executor, push, np.array([0.02, 0.0]))
         assert command is not None
         assert pose.inverse.forward(command[None], np.array([[0.5]]))[0, 0] > 0.05  # driving at the object
 
@@ -593,7 +643,7 @@ def test_with_chain_spread_a_push_the_evidence_is_split_on_is_not_made_and_a_sur
             executor, push, _ = _chained_pusher(0.12, chain_spread=spread)
             push.inverse = _UnsurePush(unsure)
             executor.rng = np.random.default_rng(seed)
-            commands[name] = executor._shoot_chain(push, executor._chain(push), np.array([0.05, 0.0]), np.ones(2))
+            commands[name] = _push_command(executor, push, np.array([0.05, 0.0]))
         assert commands["mean"] is not None and commands["unsure"] is None
         np.testing.assert_array_equal(commands["sure"], commands["mean"])
 
@@ -609,13 +659,14 @@ def _asks_inverse(push) -> list:
     return asked
 
 
-def test_without_fallback_a_test_that_sees_no_push_looks_twice_as_far_and_then_ends():
+def test_without_fallback_a_test_that_sees_no_push_looks_twice_as_far_and_then_ends(monkeypatch):
     """``chain_fallback: false``: no re-approach through the inverse look-up (which knocked objects pushed
     near their goal away again); a second search of twice the horizon, then the pursuit ends."""
     executor, push, _ = _chained_pusher(0.12, pushes=False, chain_fallback=False)
     asked, horizons, executed = _asks_inverse(push), [], []
-    shoot = executor._shoot_chain
-    executor._shoot_chain = lambda *args, horizon=None: horizons.append(horizon) or shoot(*args, horizon=horizon)
+    shoot = ChainShooter.first_command
+    monkeypatch.setattr(ChainShooter, "first_command",
+                        lambda self, *args, horizon=None: horizons.append(horizon) or shoot(self, *args, horizon=horizon))
     executor.execute_primitive = lambda name, value: executed.append(name)
     assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0
     assert horizons == [None, 16] and executed == [] and asked == []
@@ -625,18 +676,18 @@ def test_without_fallback_a_test_that_sees_no_push_looks_twice_as_far_and_then_e
     assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1 and executed == ["wheels"]
 
     # with the fallback (the default), and in the learner whatever the setting, the inverse look-up is asked
-    for config in ({}, {"explore": True, "chain_learning": True, "chain_fallback": False}):
-        executor, push, _ = _chained_pusher(0.12, pushes=False, **config)
+    for strategy, config in ((Exploiting(), {}), (Exploring(), {"chain_learning": True, "chain_fallback": False})):
+        executor, push, _ = _chained_pusher(0.12, strategy, pushes=False, **config)
         asked = _asks_inverse(push)
         assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0 and len(asked) == 1
 
 
 def test_the_learner_chains_only_with_chain_learning_and_nothing_does_without_chain_horizon():
-    for executor, push, _ in (_chained_pusher(0.12, explore=True), _chained_pusher(0.12, chain_horizon=None),
-                              _chained_pusher(0.12, explore=True, chain_learning=True, chain_horizon=None)):
-        assert executor._chain(push) is None
-    executor, push, _ = _chained_pusher(0.12, explore=True, chain_learning=True)
-    assert executor._chain(push) is not None
+    for executor, push, _ in (_chained_pusher(0.12, Exploring()), _chained_pusher(0.12, chain_horizon=None),
+                              _chained_pusher(0.12, Exploring(), chain_learning=True, chain_horizon=None)):
+        assert _chain(executor, push) is None
+    executor, push, _ = _chained_pusher(0.12, Exploring(), chain_learning=True)
+    assert _chain(executor, push) is not None
     executor, push, _ = _chained_pusher(0.12)
     del executor.hierarchy.models["offset"]  # a context no model on the robot moves: nothing to roll it out with
-    assert executor._chain(push) is None
+    assert _chain(executor, push) is None

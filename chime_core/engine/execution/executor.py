@@ -47,7 +47,7 @@ class Executor:
         rng: np.random.Generator,
         on_iteration: Callable[[int], None],
         strategy: ExecutionStrategy,
-    ):
+    ) -> None:
         self.env, self.layout, self.dataset, self.hierarchy = env, layout, dataset, hierarchy
         self.planner, self.config, self.rng = planner, config, rng
         self.strategy = strategy  # exploring (the learner's) or exploiting (the testbench's)

@@ -16,7 +16,7 @@ MIN_MAX_STEP = 1e-9
 class ModelStepper:
     """The :class:`StepModel` a planner sees: one model in one fixed context."""
 
-    def __init__(self, model: LearnedModel, context: np.ndarray):
+    def __init__(self, model: LearnedModel, context: np.ndarray) -> None:
         self._model = model
         self._context = context
         step = model.max_step if model.max_step is not None else np.zeros(1)
