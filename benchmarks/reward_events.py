@@ -40,8 +40,8 @@ class ObjectFocus(Learner):
         self.share = share
         self.spent: dict[str, list[float]] = {}
 
-    def _practise(self, model, target, drawn=None, **kwargs):
-        result = super()._practise(model, target, drawn, **kwargs)
+    def _practise(self, model, target, **kwargs):
+        result = super()._practise(model, target, **kwargs)
         self.spent.setdefault(model.outcome, []).append(model.competences[-1])
         return result
 

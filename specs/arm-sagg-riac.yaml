@@ -1,10 +1,8 @@
 # Flat SAGG-RIAC on explauto's 7-joint planar arm (high_dim config): the only
 # model is hand <- joints. Compared with explauto in benchmarks/arm_peer.py.
 # The hierarchy update picks an absolute outcome here (hand <- joints (absolute):
-# the arm is position-controlled). local_linear beat nearest on the bench
-# (0.034 vs 0.048 mean error); random shooting is off: with an absolute model
-# the inverse answer is as good (0.032 vs 0.039 with 128 samples) at a fifth
-# of the cost.
+# the arm is position-controlled), and random shooting is off: with an absolute
+# model the inverse answer is as good (docs/decisions/0001-settings-layout.md).
 name: arm-sagg-riac
 seed: 0
 iterations: 2000
@@ -24,14 +22,14 @@ planner:
 interest:
   type: sagg_riac
 learner:
-  p_random: 0.2
   random_spaces: primitive
+  curiosity: 0
   hierarchy:
     every: 500  # the one model appears at the first update; later ones only cost time
     policies: primitive
   execution:
-    step_budget: 10
-    context_planning: false
-    shooting_samples: 0
+    learning:
+      contexts: {planning: false}
+      shooting: {samples: 0}
 evaluation:
   every: 0

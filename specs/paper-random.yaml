@@ -17,6 +17,7 @@ interest:
 learner:
   p_random: 1.0
   random_spaces: primitive
-evaluation:
+  curiosity: 0
+evaluation:                      # the tests of paper-chime.yaml
   every: 500
-  step_budget: 10  # the tests of paper-chime.yaml: one reset period (the room resets every 10 steps)
+  environment: {reset_every: 0}

@@ -1,5 +1,5 @@
-# Flat SAGG-RIAC baseline on the same room and components: models only from
-# primitive spaces (no hierarchy over observables, no context planning).
+# Flat SAGG-RIAC on the paper's room: policies are primitive spaces only, no
+# context planning, goals chosen by interest alone. Tested as paper-chime.yaml.
 name: paper-sagg-riac
 seed: 0
 iterations: 5000
@@ -17,17 +17,17 @@ planner:
   type: straight_line
 interest:
   type: sagg_riac
-  progress_noise: 2  # progress must stand out of the competence noise (flat noisy models drew the episodes)
+  progress_noise: 2  # progress must stand out of the competence noise
 learner:
-  p_random: 0.2
+  curiosity: 0
   hierarchy:
-    every: 50
     policies: primitive
   execution:
-    step_budget: 10
-    context_planning: false
-evaluation:                      # the tests of specs/paper-chime.yaml (it has no chained pushes to search)
+    learning:
+      contexts: {planning: false}
+      chain: {enabled: false}
+    testing:
+      contexts: {planning: false}
+evaluation:
   every: 500
-  step_budget: 20
-  environment: {reset_every: 0}
-  execution: {tolerance: 0.02}
+  environment: {reset_every: 0}  # the room resets every 10 primitives: not in the middle of a test

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.config import TestingExecution
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import Executor
 from chime_core.engine.hierarchy import Hierarchy
@@ -92,13 +92,12 @@ class Testbench:
         env: Environment,
         layout: SpaceLayout,
         competence: CompetenceMeasure,
-        execution: ExecutionConfig,
+        execution: TestingExecution,
         *,
         goals: int,
         seed: int,
         outcomes: list[str] | None,
         goal_radius: float,
-        step_budget: int | None,
         start: str = "reset",
     ):
         self.env = env  # its own instance, never the run's
@@ -109,7 +108,7 @@ class Testbench:
                 "behaviour such as reset_every, not what is observed or commanded"
             )
         self.layout, self.competence = layout, competence
-        self.execution = execution if step_budget is None else execution.model_copy(update={"step_budget": step_budget})
+        self.execution = execution
         self.goals, self.seed, self.goal_radius = goals, seed, goal_radius
         self.outcomes = outcomes
         self.start = start

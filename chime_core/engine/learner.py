@@ -74,7 +74,7 @@ class Learner:
         self.updater = HierarchyUpdater(self.config.hierarchy, self.competence, np.random.default_rng(hier_seq))
         self.executor = Executor(
             self.env, self.layout, self.dataset, self.hierarchy, planner,
-            self.config.execution, np.random.default_rng(exec_seq), self._after_iteration, explore=True,
+            self.config.execution.learning, np.random.default_rng(exec_seq), self._after_iteration, explore=True,
         )
         self.iteration = 0
         #: what goes with unexplained changes; counted only when curiosity uses it
@@ -217,21 +217,14 @@ class Learner:
             if curious is not None:  # a re-enacted event: not a goal the interest model drew
                 return self._practise(*curious, learn_interest=False)
         model = self.choose_model()
-        drawn = np.clip(model.interest.sample(self.rng), 0.0, 1.0)
-        if self.config.goals == "absolute":
-            return self._practise(model, drawn)
-        # 'change' goals: the interest model's unit box maps to changes in [-goal_change, goal_change]
-        change = (drawn - 0.5) * 2.0 * self.config.goal_change
-        target = self.layout.wrap_value(self.executor.value_of(model.outcome) + change, model.outcome, clip=True)
-        return self._practise(model, target, drawn)
+        return self._practise(model, np.clip(model.interest.sample(self.rng), 0.0, 1.0))
 
-    def _practise(self, model: LearnedModel, target: np.ndarray, drawn: np.ndarray | None = None,
-                  learn_interest: bool = True) -> PursuitResult:
+    def _practise(self, model: LearnedModel, target: np.ndarray, learn_interest: bool = True) -> PursuitResult:
         """Pursue ``target``; the interest model learns the competence at the goal it drew."""
         result = self.executor.pursue(model, target)
         competence = float(np.clip(self.competence.goal_competence(result.goal, result.reached), 0.0, 1.0))
         if learn_interest:
-            model.interest.update(target if drawn is None else drawn, competence)
+            model.interest.update(target, competence)
         model.competences.append(competence)
         return result
 

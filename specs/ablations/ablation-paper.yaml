@@ -2,8 +2,7 @@
 # planner against straight lines, and Gaussian-process inverse models against
 # k-NN. `chime ablate specs/ablations/ablation-paper.yaml --workers 2`; see docs/ablation.md.
 #
-# 20 runs; 7 min with 2 workers on 2 idle cores at 22ceadc (rrt and gp runs take
-# 2-3x a k-NN straight-line run). Results: docs/ablation/summary.md.
+# 20 runs; rrt and gp runs take 2-3x a k-NN straight-line run. Results: docs/ablation/summary.md.
 name: ablation-paper
 base: ../paper-chime.yaml
 overrides: [iterations=2000]
@@ -11,7 +10,9 @@ seeds: {count: 5, root: 0}
 variants:
   chime: []
   # What turns paper-chime.yaml into paper-sagg-riac.yaml: models only from
-  # primitive spaces, no context planning, no curiosity about unexplained changes.
-  sagg_riac: [learner.hierarchy.policies=primitive, learner.execution.context_planning=false, learner.curiosity=0]
+  # primitive spaces, no context planning, no chained search, no curiosity about unexplained changes.
+  sagg_riac: [learner.hierarchy.policies=primitive, learner.execution.learning.contexts.planning=false,
+              learner.execution.testing.contexts.planning=false, learner.execution.learning.chain.enabled=false,
+              learner.curiosity=0]
   rrt: [planner.type=rrt]
   gp: [inverse_model.type=gp]

@@ -1,0 +1,98 @@
+"""Validating a spec's data, and loading a spec file with ``--set`` changes."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from chime_core.errors import SpecError, did_you_mean
+from chime_core.registry import Registry
+from chime_core.spec._files import kind_of, load_spec_file
+from chime_core.spec._messages import describe_error, short, valid_keys
+from chime_core.spec._model import RunSpec, _built
+from chime_core.spec._moved import moved_key_problems
+from chime_core.spec._overrides import apply_overrides
+
+__all__ = ["load_spec", "validate_spec"]
+
+
+def _test_environment_problems(spec: RunSpec, registry: Registry) -> list[str]:
+    """What is wrong with ``evaluation.environment``, one line per problem (none: it is valid)."""
+    overrides = spec.evaluation.environment
+    if not overrides:
+        return []
+    where = "evaluation.environment"
+    kind = spec.environment.type
+    if "type" in overrides:
+        return [f"{where}.type: the testbench tests in the run's own environment ({kind!r}); "
+                "give only parameters to change"]
+    if spec.evaluation.start == "current":
+        return [f"{where}: needs evaluation.start: reset (a 'current' case starts from a snapshot of the "
+                "run's world, made with the run's parameters)"]
+    try:
+        spec.test_environment()
+    except ValidationError as exc:
+        component = next((c for c in registry.components("environment") if c.name == kind), None)
+        provider = f" (parameters of environment {kind!r} from {component.provider})" if component else ""
+        lines = []
+        for error in exc.errors():
+            key = ".".join(str(part) for part in error["loc"])
+            if error["type"] == "extra_forbidden":
+                valid = [k for k in valid_keys(type(spec.environment)) if k != "type"]
+                lines.append(f"{where}.{key}: unknown key{did_you_mean(key, valid)}; valid keys: "
+                             f"{', '.join(valid)}{provider}")
+            else:
+                lines.append(f"{where}.{key}: {error['msg']} (got {short(error.get('input'))}){provider}")
+        return lines
+    return []
+
+
+def validate_spec(data: Mapping[str, Any], registry: Registry, source: str = "<spec>") -> RunSpec:
+    """Validate ``data`` against the spec model of ``registry``.
+
+    Raises :class:`SpecError` with one line per problem, each naming the
+    dotted field, the bad value, what is valid and — for a component's
+    parameter — the plugin (and distribution) that provides it.
+    """
+    if not isinstance(data, Mapping):
+        raise SpecError(f"{source}: the top level of a spec must be a mapping, got {kind_of(data)}")
+    moved = moved_key_problems(data)
+    if moved:
+        _raise(source, moved)
+    built = _built(registry)
+    try:
+        spec = built.model.model_validate(dict(data))
+    except ValidationError as exc:
+        described = [describe_error(error, built, registry) for error in exc.errors()]
+    else:
+        problems = _test_environment_problems(spec, registry)
+        if not problems:
+            return spec
+        described = [(line, False) for line in problems]
+    lines = list(dict.fromkeys(line for line, _ in described))  # one line per problem, no repeats
+    if any(names_at_fault for _, names_at_fault in described):
+        lines += [f"note: {failure}" for failure in registry.errors]
+    _raise(source, lines)
+
+
+def _raise(source: str, lines: list[str]) -> None:
+    """One :class:`SpecError` for every problem found in ``source``: one line each."""
+    if len(lines) == 1:
+        raise SpecError(f"{source}: {lines[0]}")
+    count = sum(not line.startswith("note: ") for line in lines)
+    body = "\n".join(f"  {line}" for line in lines)
+    raise SpecError(f"{source}: invalid spec, {count} problem{'s' if count > 1 else ''}:\n{body}")
+
+
+def load_spec(path: str | Path, registry: Registry, overrides: Iterable[str] = ()) -> RunSpec:
+    """:func:`load_spec_file`, then :func:`apply_overrides`, then :func:`validate_spec`."""
+    overrides = list(overrides)
+    data = apply_overrides(load_spec_file(path), overrides)
+    source = f"{path} (with --set {' '.join(overrides)})" if overrides else str(path)
+    return validate_spec(data, registry, source=source)
+
+
+# --------------------------------------------------------------------------- exporting
