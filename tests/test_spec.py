@@ -79,7 +79,8 @@ def test_resolved_dict_is_json_ready_complete_and_round_trips(fake_registry):
     resolved = resolved_spec_dict(spec)
     assert json.loads(json.dumps(resolved)) == resolved
     assert list(resolved["planner"]) == ["type", "max_nodes", "step"]  # `type` first, defaults filled
-    assert resolved["learner"]["execution"]["step_budget"] == 20
+    assert resolved["learner"]["execution"]["learning"]["step_budget"] == 10
+    assert resolved["learner"]["execution"]["testing"]["chain"]["samples"] == 256
     assert validate_spec(resolved, fake_registry) == spec
 
 
@@ -173,14 +174,15 @@ def test_unknown_type_suggests_and_lists_choices_with_their_distribution():
          "evaluation.environment.type: the testbench tests in the run's own environment ('line')"),
         ({"evaluation": {"environment": {"length": 2}, "start": "current"}},
          "evaluation.environment: needs evaluation.start: reset"),
-        ({"evaluation": {"execution": {"tolerence": 0.02}}},
-         "evaluation.execution.tolerence: unknown key (did you mean 'tolerance'?); valid keys: tolerance, "),
-        ({"evaluation": {"execution": {"tolerance": 0}}},
-         "evaluation.execution.tolerance: Input should be greater than 0 (got 0)"),
-        ({"evaluation": {"execution": {"step_budget": 20}}},
-         "evaluation.execution.step_budget: not a test setting (evaluation.step_budget has it)"),
-        ({"evaluation": {"execution": {"context_noise": 0.1}}},
-         "evaluation.execution.context_noise: not a test setting (the testbench never explores)"),
+        ({"learner": {"execution": {"testing": {"tolerence": 0.02}}}},
+         "learner.execution.testing.tolerence: unknown key (did you mean 'tolerance'?); valid keys: step_budget, "),
+        ({"learner": {"execution": {"testing": {"tolerance": 0}}}},
+         "learner.execution.testing.tolerance: Input should be greater than 0 (got 0)"),
+        ({"learner": {"execution": {"testing": {"contexts": {"noise": 0.1}}}}},
+         "learner.execution.testing.contexts.noise: unknown key; valid keys: planning, tolerance, budget, "
+         "free_tolerance"),
+        ({"learner": {"execution": {"learning": {"chain": {"fallback": False}}}}},
+         "learner.execution.learning.chain.fallback: unknown key; valid keys: enabled, samples, horizon, "),
         ({"learner": {"hierarchy": {"policies": "all"}}},
          "learner.hierarchy.policies: Input should be 'controllable' or 'primitive' (got 'all')"),
         ({"learner": 5}, "learner: Input should be a valid dictionary or instance of LearnerConfig (got 5)"),
@@ -200,13 +202,46 @@ def test_evaluation_environment_changes_only_the_testbench_instance(fake_registr
     assert plain.test_environment() is plain.environment
 
 
-def test_evaluation_execution_changes_only_the_tests_execution(fake_registry):
-    spec = validate_spec({**MINIMAL, "learner": {"execution": {"context_budget": 5}},
-                          "evaluation": {"execution": {"tolerance": 0.02}}}, fake_registry)
-    assert spec.test_execution().tolerance == 0.02 and spec.test_execution().context_budget == 5
-    assert spec.learner.execution.tolerance == 0.05
-    plain = validate_spec(MINIMAL, fake_registry)
-    assert plain.test_execution() is plain.learner.execution
+def test_learning_and_testing_execution_are_set_apart(fake_registry):
+    spec = validate_spec({**MINIMAL, "learner": {"execution": {"learning": {"contexts": {"budget": 5}},
+                                                               "testing": {"tolerance": 0.03}}}}, fake_registry)
+    assert spec.test_execution().tolerance == 0.03 and spec.test_execution().contexts.budget == 8
+    assert spec.learner.execution.learning.tolerance == 0.05 and spec.learner.execution.learning.contexts.budget == 5
+    assert spec.test_execution() is spec.learner.execution.testing
+
+
+@pytest.mark.parametrize(
+    ("old", "new_place"),
+    [
+        ({"learner": {"execution": {"chain_samples": 64}}},
+         "learner.execution.chain_samples: moved to learner.execution.learning.chain.samples (the testbench's: "
+         "learner.execution.testing.chain.samples)"),
+        ({"learner": {"execution": {"context_noise": 0.01}}},
+         "learner.execution.context_noise: moved to learner.execution.learning.contexts.noise"),
+        ({"learner": {"hierarchy": {"min_events": 10}}},
+         "learner.hierarchy.min_events: moved to learner.hierarchy.statistics.min_events"),
+        ({"evaluation": {"step_budget": 20}},
+         "evaluation.step_budget: moved to learner.execution.testing.step_budget"),
+        ({"evaluation": {"execution": {"tolerance": 0.02}}},
+         "evaluation.execution: moved: the testbench's execution settings are learner.execution.testing"),
+        ({"learner": {"goals": "change"}}, "learner.goals: retired"),
+        ({"learner": {"execution": {"chain_fallback": False}}}, "learner.execution.chain_fallback: retired"),
+    ],
+)
+def test_a_key_of_the_earlier_settings_layout_is_refused_with_its_new_place(fake_registry, old, new_place):
+    message = problems({**MINIMAL, **old}, fake_registry)
+    assert message.startswith("s.yaml: ") and new_place in message, message
+
+
+def test_the_settings_tables_of_the_spec_reference_are_generated_from_the_code():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("spec_tables", REPO / "tools" / "spec_tables.py")
+    tables = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    reference = (REPO / "docs" / "spec-reference.md").read_text(encoding="utf-8")
+    between = reference.split(tables.BEGIN)[1].split(tables.END)[0]
+    assert between.strip() == tables.settings_markdown().strip(), "run: python tools/spec_tables.py --write"
 
 
 def test_missing_required_fields(fake_registry):

@@ -102,6 +102,8 @@ class ContextConfig(_Frozen):
 
 
 class LearningContexts(ContextConfig):
+    """Context planning while learning: contexts are reached with some noise, so actions try new ways."""
+
     noise: float = Field(
         0.01, ge=0.0, description="Standard deviation (normalised) of the noise added to a context to reach "
         "(SAGG-RIAC's exploration around the inverse prediction): acting from a neighbouring context tries what "
@@ -109,6 +111,8 @@ class LearningContexts(ContextConfig):
 
 
 class TestingContexts(ContextConfig):
+    """Context planning in tests: contexts are reached exactly, free dimensions first where the evidence says."""
+
     __test__ = False  # not a pytest class
 
     free_tolerance: float | None = Field(
@@ -138,6 +142,8 @@ class ChainConfig(_Frozen):
 
 
 class LearningChain(ChainConfig):
+    """The chained search while learning: lighter, and blind to the evidence's spread (an unsure action is data)."""
+
     samples: int = Field(64, ge=1, description="Random command sequences drawn first.")
     horizon: int = Field(6, ge=1, description="Commands per sequence.")
     refinements: int = Field(2, ge=0, description="Cross-entropy rounds, each as many sequences again, always all.")
@@ -149,6 +155,8 @@ class LearningChain(ChainConfig):
 
 
 class TestingChain(ChainConfig):
+    """The chained search in tests: the full search, scored by the expected error."""
+
     __test__ = False  # not a pytest class
 
 
