@@ -3,27 +3,22 @@
 numpy picks, at import, the fastest SIMD loops the CPU offers (AVX2,
 AVX-512, ...). Transcendental functions and some reductions then round
 differently in the last bit from one CPU to another, and a learner is
-chaotic in them: seed 28 of the paper room ran the same for 1,500 iterations
-on one machine with AVX-512 on and off only until the first differing push,
-then had 24 against 20 hierarchy changes. Results published with CHIME must
-come out again on the reader's machine.
+chaotic in them: one differing rounding changes a command, and the runs part
+from there. Results published with CHIME must come out again on the reader's
+machine (docs/decisions/0002-portable-floating-point.md).
 
 So, unless ``CHIME_NATIVE_SIMD=1`` is set or ``NPY_DISABLE_CPU_FEATURES``
 already is, importing :mod:`chime_core` first asks a child interpreter which
 SIMD targets this numpy build dispatches to, and disables them all through
 ``NPY_DISABLE_CPU_FEATURES`` before numpy is imported here. Only numpy's
-baseline loops run then; on the paper room that cost nothing measurable
-(14.3 s against 15.1 s of CPU for 1,500 iterations). Child processes (a
+baseline loops run then, at no measurable cost to a run. Child processes (a
 process pool, Dask's local workers) inherit the variable. The same versions of
 numpy, scipy and pymunk are still needed for identical runs.
 
 OpenBLAS, which numpy and scipy bundle, picks its kernels by CPU too
-(Haswell, SkylakeX, Zen, ...), and a BLAS-heavy plugin meets them: a
-Gaussian-process run of the paper room (seed 3757552657) took another path
-from iteration 400 with OpenBLAS's SkylakeX or Prescott kernels than with
-its Haswell ones, on one machine, and the paper ablation's GP runs made with
-SkylakeX kernels came out different under Haswell (its k-NN runs came out
-the same under all three). So, where the CPU has the AVX2 and FMA
+(Haswell, SkylakeX, Zen, ...), and a BLAS-heavy plugin (a Gaussian
+process) meets them: its runs part between kernels of one machine.
+So, where the CPU has the AVX2 and FMA
 instructions of Haswell (every x86-64 CPU since about 2013) and neither
 ``CHIME_NATIVE_SIMD=1`` nor ``OPENBLAS_CORETYPE`` is set, importing
 :mod:`chime_core` first also sets ``OPENBLAS_CORETYPE=Haswell`` before numpy
