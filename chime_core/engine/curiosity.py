@@ -2,8 +2,8 @@
 
 A level of the hierarchy is found only once its events are frequent enough
 (the reward: ≥ ``min_events`` rows where it changed), and they become frequent
-only when the models below are practised in the right way (DESIGN §9: the
-lower models must drive the exploration that reveals the higher ones). This
+only when the models below are practised in the right way (the lower
+models must drive the exploration that reveals the higher ones). This
 keeps, for every observable space, how often it changed, and how often it
 changed on the rows where an *unexplained* space changed: a stateful
 observable that no model has as its outcome yet (white noise carries no

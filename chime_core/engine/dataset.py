@@ -1,6 +1,6 @@
 """D: every iteration the agent lived, as append-only columnar arrays.
 
-One row per iteration (DESIGN §4): which primitive space was executed and
+One row per iteration: which primitive space was executed and
 its value, the observation before and after. Normalised copies of the
 before-values and of the changes are kept alongside so that models, the
 screen and the hierarchy update read views without recomputing anything.

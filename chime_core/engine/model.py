@@ -60,7 +60,7 @@ class ModelStructure:
     #: change (dx, dy, dθ) pushes an object through (dx, dy) alone; the third
     #: dimension only blurs the neighbour search that judges and inverts it.
     policy_dims: tuple[int, ...] | None = None
-    #: Predict the outcome's value after the iteration instead of its change (DESIGN §4's
+    #: Predict the outcome's value after the iteration instead of its change (the
     #: default). A position-controlled arm's hand depends on the command alone: its change
     #: also depends on where the hand was, which the k-NN must then learn to cancel.
     absolute: bool = False
@@ -79,9 +79,8 @@ class ModelStructure:
         """Whether context ``ref`` is the whole value of this model's whole policy space
         (``r_spots <- object1 | object1``). The hierarchy update keeps such a context: through it
         the executor asks the policy space to end where the evidence left it, one pursuit instead
-        of two (test reward competence 0.60-0.75 with it, 0 without), which the k-NN gain does not
-        see: the reward model of seed 16 was created with it and ended as ``r_spots <- object2 |
-        r_spots, robot``, scoring 0."""
+        of two, which a data score such as the k-NN gain does not see: so it is never removed
+        (docs/decisions/0003-a-model-keeps-its-own-policy-as-context.md)."""
         return self.policy_dims is None and ref.dims is None and ref.space == self.policy
 
     @property

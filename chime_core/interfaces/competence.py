@@ -8,7 +8,7 @@ Two questions, both in normalised units (see ``inverse_model``):
   alone, without executing: how much better than a *context-only* baseline
   can the outcome be predicted from the candidate features? Drives the
   hierarchy update (paper Algorithm 1). The baseline is what stops a
-  constant or white-noise observable from looking controllable (DESIGN §5).
+  constant or white-noise observable from looking controllable.
 * :meth:`CompetenceMeasure.data_skill` — how well features and contexts
   together predict the outcomes, with no baseline. Judges a model's
   contexts: the context that tells most about a push also predicts much of

@@ -12,7 +12,7 @@ Conventions the engine guarantees:
 * ``outcome`` is the change of the outcome space over one iteration
   (after − before), ``context`` the value of the context spaces before it,
   ``policy`` the executed primitive value or the change of the policy
-  observable over the same iteration (DESIGN §4);
+  observable over the same iteration;
 * arrays are 2-D ``(n, dim)`` for batches; a context of dimension 0 is an
   array of shape ``(n, 0)``.
 """
