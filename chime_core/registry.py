@@ -18,7 +18,7 @@ import traceback
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import pluggy
 from pydantic import BaseModel, ConfigDict, ValidationError
@@ -26,10 +26,13 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from chime_core import hookspecs
 from chime_core.errors import PluginError, UnknownComponentError, did_you_mean
 
+if TYPE_CHECKING:
+    from chime_core.interfaces import CompetenceMeasure, Environment, InterestModel, InverseModel, Planner
+
 __all__ = [
-    "KINDS",
     "AUTOLOAD_ENV",
     "BLOCK_ENV",
+    "KINDS",
     "Component",
     "NoParams",
     "PluginLoadError",
@@ -41,6 +44,9 @@ __all__ = [
 KINDS: tuple[str, ...] = ("environment", "inverse_model", "competence", "planner", "interest")
 AUTOLOAD_ENV = "CHIME_DISABLE_PLUGIN_AUTOLOAD"
 BLOCK_ENV = "CHIME_BLOCK_PLUGINS"
+
+
+_Params = BaseModel | Mapping[str, Any] | None
 
 
 class NoParams(BaseModel):
@@ -169,7 +175,24 @@ class Registry:
                 f"unknown {kind} {name!r}{hint}; installed: {choices}{failed}"
             ) from None
 
-    def build(self, kind: str, name: str, params: BaseModel | Mapping[str, Any] | None = None, **runtime: Any) -> Any:
+    @overload
+    def build(self, kind: Literal["environment"], name: str, params: _Params = None, **runtime: Any) -> Environment: ...
+    @overload
+    def build(self, kind: Literal["inverse_model"], name: str, params: _Params = None,
+              **runtime: Any) -> InverseModel: ...
+    @overload
+    def build(self, kind: Literal["competence"], name: str, params: _Params = None,
+              **runtime: Any) -> CompetenceMeasure: ...
+    @overload
+    def build(self, kind: Literal["planner"], name: str, params: _Params = None, **runtime: Any) -> Planner: ...
+    @overload
+    def build(self, kind: Literal["interest"], name: str, params: _Params = None, **runtime: Any) -> InterestModel: ...
+    @overload
+    def build(self, kind: str, name: str, params: _Params = None, **runtime: Any) -> Any: ...
+
+    def build(self, kind: str, name: str, params: _Params = None, **runtime: Any) -> Any:
+        """Component ``name`` of ``kind`` built from ``params`` (validated against its model) and the
+        keyword arguments its kind's interface documents; typed by ``kind`` for a type checker."""
         return self.get(kind, name).build(params, **runtime)
 
 
@@ -234,14 +257,14 @@ def load_registry(
         raise PluginError(f"plugin {name!r} implements a hook CHIME does not define: {exc}") from None
 
     for impl in pm.hook.chime_register.get_hookimpls():
-        dist, version = origin.get(impl.plugin_name, (None, None))
-        registry.plugins[impl.plugin_name] = (dist, version)
+        distribution, version = origin.get(impl.plugin_name, (None, None))
+        registry.plugins[impl.plugin_name] = (distribution, version)
         try:
-            impl.function(registry=Registrar(registry, impl.plugin_name, dist, version))
+            impl.function(registry=Registrar(registry, impl.plugin_name, distribution, version))
         except PluginError:
             raise
         except Exception as exc:
-            registry.errors.append(
-                PluginLoadError(impl.plugin_name, dist, f"{type(exc).__name__}: {exc}", traceback.format_exc())
-            )
+            registry.errors.append(PluginLoadError(
+                impl.plugin_name, distribution, f"{type(exc).__name__}: {exc}", traceback.format_exc()
+            ))
     return registry

@@ -65,7 +65,8 @@ class Space:
     @property
     def range(self) -> np.ndarray:
         """Width per dimension (``high - low``)."""
-        return self.highs - self.lows
+        width: np.ndarray = self.highs - self.lows
+        return width
 
     @property
     def is_constant(self) -> bool:
@@ -74,7 +75,8 @@ class Space:
     def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
         """Uniform values inside the box: shape ``(dim,)`` or ``(n, dim)``."""
         size = (self.dim,) if n is None else (n, self.dim)
-        return rng.uniform(self.lows, self.highs, size=size)
+        values: np.ndarray = rng.uniform(self.lows, self.highs, size=size)
+        return values
 
     def delta(self, after: np.ndarray, before: np.ndarray) -> np.ndarray:
         """``after - before``, wrapped into ``[-range/2, range/2)`` on periodic dimensions (angles)."""
@@ -84,10 +86,10 @@ class Space:
             width = self.range
             wrapped = (d + width / 2) % np.where(width > 0, width, 1.0) - width / 2
             d = np.where(mask, wrapped, d)
-        return d
+        return np.asarray(d)
 
     def clip(self, value: np.ndarray) -> np.ndarray:
-        return np.clip(value, self.lows, self.highs)
+        return np.asarray(np.clip(value, self.lows, self.highs))
 
     def contains(self, value: np.ndarray, atol: float = 1e-9) -> bool:
         v = np.asarray(value, dtype=float)

@@ -18,7 +18,7 @@ import numpy as np
 from chime_core.engine.evaluation import Testbench
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.learner import Learner
-from chime_core.interfaces import CompetenceMeasure, Environment, InterestModel, InverseModel, Planner
+from chime_core.interfaces import CompetenceMeasure, Environment, InterestModel, InverseModel
 from chime_core.registry import Registry
 
 __all__ = ["SpecModelFactory", "build_learner", "build_testbench"]
@@ -40,25 +40,21 @@ class SpecModelFactory:
         self, *, policy_dim: int, outcome_dim: int, context_dim: int, rng: np.random.Generator
     ) -> InverseModel:
         section = self.spec.inverse_model
-        model: InverseModel = self.registry.build(
+        return self.registry.build(
             "inverse_model", section.type, section,
             policy_dim=policy_dim, outcome_dim=outcome_dim, context_dim=context_dim, rng=rng,
         )
-        return model
 
     def interest_model(self, *, outcome_dim: int) -> InterestModel:
         section = self.spec.interest
-        model: InterestModel = self.registry.build(
+        return self.registry.build(
             "interest", section.type, section, low=np.zeros(outcome_dim), high=np.ones(outcome_dim)
         )
-        return model
 
 
 def build_environment(spec: Any, registry: Registry, section: Any = None) -> Environment:
     """The spec's environment (or one built from ``section``, a changed copy of its section)."""
-    env: Environment = registry.build("environment", spec.environment.type,
-                                      spec.environment if section is None else section)
-    return env
+    return registry.build("environment", spec.environment.type, spec.environment if section is None else section)
 
 
 def build_testbench(spec: Any, registry: Registry, layout: SpaceLayout, competence: CompetenceMeasure) -> Testbench:
@@ -83,8 +79,8 @@ def build_learner(spec: Any, registry: Registry, learner_class: type[Learner] = 
     diagnostic tool change how episodes are chosen while the components stay the spec's.
     """
     environment = build_environment(spec, registry)
-    competence: CompetenceMeasure = registry.build("competence", spec.competence.type, spec.competence)
-    planner: Planner = registry.build("planner", spec.planner.type, spec.planner)
+    competence = registry.build("competence", spec.competence.type, spec.competence)
+    planner = registry.build("planner", spec.planner.type, spec.planner)
     testbench = None
     if spec.evaluation.every > 0:
         layout = SpaceLayout(environment.primitive_spaces, environment.observable_spaces)

@@ -56,7 +56,12 @@ class RunSpec(BaseModel):
         """The section of component ``kind``: its params model instance, with ``type``."""
         if kind not in KINDS:
             raise KeyError(f"unknown component kind {kind!r}; valid kinds: {', '.join(KINDS)}")
-        return getattr(self, kind)
+        section: BaseModel = getattr(self, kind)
+        return section
+
+    def component_type(self, kind: str) -> str:
+        """The registered name of the component of ``kind`` (its section's ``type``)."""
+        return str(self.component(kind).model_dump()["type"])
 
     def test_environment(self) -> BaseModel:
         """The environment section the testbench builds its own instance from: ``environment``
@@ -92,17 +97,18 @@ _CACHE: weakref.WeakKeyDictionary[Registry, _Built] = weakref.WeakKeyDictionary(
 def _variant_model(component: Component) -> type[BaseModel]:
     """The plugin's params model plus ``type: Literal[name]``, closed to unknown keys."""
     doc = " — ".join(part for part in (component.summary, f"from {component.provider}") if part)
+    tag: Any = Literal.__getitem__(component.name)  # a Literal of a name known only at run time
     return create_model(
         f"{component.kind}__{component.name.replace('-', '_')}",
         __base__=component.params,
         __doc__=doc,
         __module__=__name__,
         __cls_kwargs__={"extra": "forbid", "frozen": True, "title": f"{component.kind} {component.name}"},
-        type=(Literal[component.name], Field(description=f"Selects {component.kind} {component.name!r}.")),
+        type=(tag, Field(description=f"Selects {component.kind} {component.name!r}.")),
     )
 
 
-def _none_installed(kind: str):
+def _none_installed(kind: str) -> Any:
     def fail(value: Any) -> Any:
         raise PydanticCustomError("chime_no_component", "no {kind} is installed", {"kind": kind})
 
@@ -114,7 +120,7 @@ def _section_field(kind: str, variants: dict[str, type[BaseModel]]) -> tuple[Any
     description = f"The {kind}: `type` is one of {names}; the other keys are its parameters."
     if not variants:
         return _none_installed(kind), Field(..., description=description)
-    annotation = Annotated[Union[tuple(variants.values())], Field(discriminator="type")]  # noqa: UP007
+    annotation: Any = Annotated[Union[tuple(variants.values())], Field(discriminator="type")]  # noqa: UP007
     default_name = COMPONENT_DEFAULTS.get(kind)
     if default_name in variants:
         try:

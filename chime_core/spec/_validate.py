@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from pydantic import ValidationError
 
@@ -25,7 +25,7 @@ def _test_environment_problems(spec: RunSpec, registry: Registry) -> list[str]:
     if not overrides:
         return []
     where = "evaluation.environment"
-    kind = spec.environment.type
+    kind = spec.component_type("environment")
     if "type" in overrides:
         return [f"{where}.type: the testbench tests in the run's own environment ({kind!r}); "
                 "give only parameters to change"]
@@ -78,7 +78,7 @@ def validate_spec(data: Mapping[str, Any], registry: Registry, source: str = "<s
     _raise(source, lines)
 
 
-def _raise(source: str, lines: list[str]) -> None:
+def _raise(source: str, lines: list[str]) -> NoReturn:
     """One :class:`SpecError` for every problem found in ``source``: one line each."""
     if len(lines) == 1:
         raise SpecError(f"{source}: {lines[0]}")
