@@ -9,7 +9,9 @@ point the kit claims to check is caught, with a message that names it.
 
 from __future__ import annotations
 
+import itertools
 import re
+from collections.abc import Callable
 from importlib import metadata
 
 import numpy as np
@@ -25,7 +27,7 @@ from chime_core.interfaces import (
     Planner,
     Prediction,
 )
-from chime_core.registry import Component, Registry, load_registry
+from chime_core.registry import Component, PluginLoadError, Registrar, Registry, load_registry
 from chime_core.spaces import Space
 from chime_core.testing import (
     check_competence,
@@ -120,14 +122,14 @@ class LinearInverse(InverseModel):
         self._n += len(batch)
 
     def _weights(self):
-        p, o, c = self.dims
+        p, _, c = self.dims
         x = np.hstack([self._rows[: self._n, : p + c], np.ones((self._n, 1))])
         return np.linalg.lstsq(x, self._rows[: self._n, p + c :], rcond=None)[0]
 
     def predict(self, goal, context):
         if self._n == 0:
             raise ValueError("no example yet")
-        p, o, c = self.dims
+        p = self.dims[0]
         w = self._weights()
         rhs = goal - np.concatenate([context, [1.0]]) @ w[p:]
         return Prediction(policy=np.linalg.pinv(w[:p].T) @ rhs)
@@ -191,7 +193,7 @@ class KnnCompetence(CompetenceMeasure):
         return float(np.clip(1.0 - np.linalg.norm(reached - goal) / size, 0.0, 1.0)) if size else 1.0
 
     def data_competence(self, outcomes, features, contexts, rng):
-        jitter = 1e-9 * rng.standard_normal(features.shape)  # ties: DESIGN §9
+        jitter = 1e-9 * rng.standard_normal(features.shape)  # breaks distance ties, from the seeded rng only
         full = _knn_skill(np.hstack([features + jitter, contexts]), outcomes)
         return float(np.clip(full - max(0.0, _knn_skill(contexts, outcomes)), -1.0, 1.0))
 
@@ -287,6 +289,115 @@ class MutatesCommandEnv(PointEnv):
         return super().step(primitive, value)
 
 
+class NameForSpaceEnv(PointEnv):
+    @property
+    def observable_spaces(self):
+        return ("pos", *self._obs[1:])
+
+
+class NoObservablesEnv(PointEnv):
+    @property
+    def observable_spaces(self):
+        return ()
+
+
+class UnboundedEnv(PointEnv):
+    @property
+    def observable_spaces(self):
+        return (Space("pos", "observable", (-np.inf, -5.0), (5.0, 5.0)), *self._obs[1:])
+
+
+class ConstantPrimitiveEnv(PointEnv):
+    @property
+    def primitive_spaces(self):
+        return (Space("move", "primitive", (0.0, 0.0), (0.0, 0.0)),)
+
+
+class ShrinkingSpacesEnv(PointEnv):
+    @property
+    def observable_spaces(self):
+        self._reads = getattr(self, "_reads", 0) + 1
+        return self._obs if self._reads == 1 else self._obs[:2]
+
+
+class ResetDisagreesEnv(PointEnv):
+    def reset(self, seed):
+        return super().reset(seed) + np.array([0.0, 0.0, 0.01, 0.0])
+
+
+class ListObservationEnv(PointEnv):
+    def reset(self, seed):
+        return list(super().reset(seed))
+
+
+class NanObservationEnv(PointEnv):
+    def observe(self):
+        obs = super().observe()
+        obs[2] = np.nan
+        return obs
+
+
+class NumberedEnv(PointEnv):
+    """Each new instance gets the next number, so two instances can differ."""
+
+    _numbers = itertools.count()
+
+    def __init__(self):
+        self.number = next(self._numbers)
+        super().__init__()
+
+
+class SpacesPerInstanceEnv(NumberedEnv):
+    @property
+    def observable_spaces(self):
+        const = Space("const", "observable", (2.0,), (2.0 + self.number,))
+        return (*self._obs[:2], const)
+
+
+class InstanceSeededEnv(NumberedEnv):
+    def reset(self, seed):
+        return super().reset(seed + self.number)  # the instance, not only the seed, decides the noise
+
+
+class UnpicklableStateEnv(PointEnv):
+    def get_state(self):
+        return {**super().get_state(), "log": lambda msg: None}
+
+
+class SharedRestoreEnv(PointEnv):
+    """Restores the snapshot's position array itself, then moves it in place: the snapshot changes."""
+
+    def step(self, primitive, value):
+        self._pos += 0.5 * np.asarray(value)
+        np.clip(self._pos, -5, 5, out=self._pos)
+        self._noise = self._rng.uniform(0, 1, 1)
+        return self.observe()
+
+    def set_state(self, state):
+        super().set_state(state)
+        self._pos = state["pos"]
+
+
+class UnsavedGainEnv(PointEnv):
+    """Draws a gain in reset() but leaves it out of the state: a new instance resumes with another gain."""
+
+    def reset(self, seed):
+        obs = super().reset(seed)
+        self._gain = 0.5 + 0.01 * seed
+        return obs
+
+    def step(self, primitive, value):
+        self._pos = np.clip(self._pos + self._gain * np.asarray(value), -5, 5)
+        self._noise = self._rng.uniform(0, 1, 1)
+        return self.observe()
+
+
+class DriftingPickleEnv(PointEnv):
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._pos = self._pos + 0.1  # as a world rebuilt imperfectly on unpickling
+
+
 @pytest.mark.parametrize(
     "env_class, message",
     [
@@ -302,6 +413,20 @@ class MutatesCommandEnv(PointEnv):
         (WrongKindEnv, r"space 'pos' in observable_spaces has kind 'primitive'"),
         (RefusesBoundsEnv, r"step\('move', \[-1\., -1\.\]\) \[command 1\] raised ValueError"),
         (MutatesCommandEnv, r"read-only"),
+        (NameForSpaceEnv, r"observable_spaces holds str, expected chime_core\.spaces\.Space"),
+        (NoObservablesEnv, r"observable_spaces is empty: an environment needs at least one observable space"),
+        (UnboundedEnv, r"space 'pos' has non-finite bounds \[-inf, +-5\.\]\.\.\[5\., 5\.\]: spaces are bounded"),
+        (ConstantPrimitiveEnv, r"primitive space 'move' has zero range: nothing to command"),
+        (ShrinkingSpacesEnv, r"primitive_spaces / observable_spaces changed between two reads"),
+        (ResetDisagreesEnv, r"observe\(\) right after reset\(0\) gave .*, but reset\(0\) returned"),
+        (ListObservationEnv, r"reset\(0\) returned list, expected a numpy array"),
+        (NanObservationEnv, r"reset\(0\) returned non-finite values at \[\[2\]\]"),
+        (SpacesPerInstanceEnv, r"two environments from the same factory declare different spaces"),
+        (InstanceSeededEnv, r"two instances after reset\(0\) and the same commands gave different observations"),
+        (UnpicklableStateEnv, r"get_state\(\) returned a dict that pickle cannot handle"),
+        (SharedRestoreEnv, r"restoring the same snapshot twice gave different continuations .*set_state\(\) must copy"),
+        (UnsavedGainEnv, r"a new instance given set_state\(snapshot\) diverged from the original run"),
+        (DriftingPickleEnv, r"an unpickled copy of the environment diverged from the original at observation 0"),
     ],
 )
 def test_check_environment_catches(env_class, message):
@@ -322,7 +447,7 @@ def test_check_environment_names_a_non_environment():
 class DriftingCopyEnv(PointEnv):
     def set_state(self, state):
         super().set_state(state)
-        self._pos = self._pos + 1e-10  # as a pymunk copy taken mid-contact (DESIGN §6)
+        self._pos = self._pos + 1e-10  # as a physics engine's copy taken mid-contact
 
 
 def test_restore_atol_tolerates_a_copy_that_drifts_slightly():
@@ -347,14 +472,14 @@ class FlatForward(LinearInverse):
 
 class SilentWhenEmpty(LinearInverse):
     def predict(self, goal, context):
-        if self._n == 0:
+        if self.n_samples == 0:
             return Prediction(policy=np.zeros(self.dims[0]))
         return super().predict(goal, context)
 
 
 class IndexErrorWhenEmpty(LinearInverse):
     def predict(self, goal, context):
-        if self._n == 0:
+        if self.n_samples == 0:
             raise IndexError("empty")
         return super().predict(goal, context)
 
@@ -373,7 +498,7 @@ class LearnsNothing(LinearInverse):
 class CountsWrong(LinearInverse):
     @property
     def n_samples(self):
-        return min(self._n, 10)
+        return min(super().n_samples, 10)
 
 
 class NoContextAllowed(LinearInverse):
@@ -393,6 +518,40 @@ class NegativeSpread(LinearInverse):
         return self.forward(policies, contexts), -np.ones(len(policies))
 
 
+class SpreadAsList(LinearInverse):
+    def forward_spread(self, policies, contexts):
+        return [self.forward(policies, contexts), np.zeros(len(policies))]
+
+
+class BarePolicy(LinearInverse):
+    def predict(self, goal, context):
+        return super().predict(goal, context).policy
+
+
+class NegativeDistance(LinearInverse):
+    def predict(self, goal, context):
+        return Prediction(policy=super().predict(goal, context).policy, distance=-1.0)
+
+
+class ForwardOnly(LinearInverse):
+    def predict(self, goal, context):
+        super().predict(goal, context)
+        return Prediction(policy=np.zeros(self.dims[0]))
+
+
+class StartsCounting(LinearInverse):
+    @property
+    def n_samples(self):
+        return super().n_samples + 1
+
+
+class ForgetsOnUnpickling(LinearInverse):
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._rows = self._rows.copy()
+        self._rows[0, -1] += 1.0  # one stored outcome comes back wrong
+
+
 @pytest.mark.parametrize(
     "model_class, message",
     [
@@ -406,6 +565,12 @@ class NegativeSpread(LinearInverse):
         (LearnsNothing, r"forward\(\) does not learn a linear map"),
         (CountsWrong, r"n_samples went from 1 to 10 after adding 19 examples|n_samples went from 10 to 10"),
         (NoContextAllowed, r"context_dim=0.*raised ValueError"),
+        (SpreadAsList, r"forward_spread\(.*\) returned list, expected a tuple \(predictions"),
+        (BarePolicy, r"predict\(goal \(2,\), context \(1,\)\) returned ndarray, expected .*\.Prediction"),
+        (NegativeDistance, r"\.distance is -1\.0, expected a float >= 0"),
+        (ForwardOnly, r"predict\(\) does not invert a linear map .* the zero policy misses by"),
+        (StartsCounting, r"a new model reports n_samples=1, expected 0"),
+        (ForgetsOnUnpickling, r"a pickled copy of the model \(then given the same extra data\) answered differently"),
     ],
 )
 def test_check_inverse_model_catches(model_class, message):
@@ -453,6 +618,23 @@ class JitteryPlanner(StraightPlanner):
         return [w + 1e-9 * noise.standard_normal(w.shape) for w in super().plan(start, goal, model, rng)]
 
 
+class TuplePlanner(StraightPlanner):
+    def plan(self, start, goal, model, rng):
+        return tuple(super().plan(start, goal, model, rng))
+
+
+class PaddedPlanner(StraightPlanner):
+    def plan(self, start, goal, model, rng):
+        return [np.append(w, 0.0) for w in super().plan(start, goal, model, rng)]
+
+
+class NoneWhenStuckPlanner(StraightPlanner):
+    def plan(self, start, goal, model, rng):
+        if not np.any(model.max_step):
+            return None
+        return super().plan(start, goal, model, rng)
+
+
 @pytest.mark.parametrize(
     "planner, message",
     [
@@ -462,6 +644,10 @@ class JitteryPlanner(StraightPlanner):
         (JumpPlanner(), r"hop 0 is .* more than 1\.5 model steps"),
         (ShortPlanner(), r"ends at .* from the goal"),
         (JitteryPlanner(), r"different plans"),
+        (TuplePlanner(), r"returned tuple, expected a list of waypoints"),
+        (PaddedPlanner(), r"waypoint 0 returned shape \(3,\), expected \(2,\)"),
+        (NoneWhenStuckPlanner(), r"cannot move .* returned a plan of \? waypoints"),
+        (object(), r"got object, expected an instance of a chime_core\.interfaces\.Planner subclass"),
     ],
 )
 def test_check_planner_catches(planner, message):
@@ -495,6 +681,34 @@ class InPlaceInterest(RandomInterest):
         high *= 2.0  # but this changes the caller's array
 
 
+class NanInterest(RandomInterest):
+    @property
+    def interest(self):
+        return float("nan") if len(self._competences) > 5 else 0.0
+
+
+class ExtraDimensionInterest(RandomInterest):
+    def sample(self, rng):
+        return np.append(super().sample(rng), 0.0)
+
+
+class ForgetsNothingOnUnpickling(RandomInterest):
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._competences.append(1.0)  # a competence that was never reported
+
+
+class LaterInPlaceInterest(RandomInterest):
+    def __init__(self, low, high):
+        super().__init__(low, high)
+        self._given_high = high
+
+    def update(self, goal, competence):
+        super().update(goal, competence)
+        if len(self._competences) == 50:
+            self._given_high *= 2.0  # the caller's array, long after construction
+
+
 @pytest.mark.parametrize(
     "factory, message",
     [
@@ -502,6 +716,11 @@ class InPlaceInterest(RandomInterest):
         (NegativeInterest, r"interest after \d+ updates returned -?\d.*outside \[0, inf\]"),
         (RejectsPerfectScores, r"update\(.*, 0\) raised ValueError"),
         (InPlaceInterest, r"factory\(low=.*\) modified the low/high arrays passed to it"),
+        (NanInterest, r"interest after 6 updates returned nan, expected a finite float"),
+        (ExtraDimensionInterest, r"sample\(rng\) returned shape \(4,\), expected \(3,\)"),
+        (ForgetsNothingOnUnpickling, r"a pickled copy of the interest model diverged at update 0"),
+        (LaterInPlaceInterest, r"the low/high arrays passed to the factory were modified while the model ran"),
+        (lambda low, high: 3, r"factory\(low=.*\) returned int, expected a subclass of chime_core\.interfaces"),
     ],
 )
 def test_check_interest_model_catches(factory, message):
@@ -538,6 +757,32 @@ class BlindCompetence(KnnCompetence):
         return 0.0
 
 
+class HalfHearted(KnnCompetence):
+    def goal_competence(self, goal, reached):
+        return 0.5 * super().goal_competence(goal, reached)
+
+
+class DipsOnTheWay(KnnCompetence):
+    def goal_competence(self, goal, reached):
+        value = super().goal_competence(goal, reached)
+        return 0.2 if 0.5 <= value <= 0.7 else value
+
+
+class BoolCompetence(KnnCompetence):
+    def goal_competence(self, goal, reached):
+        return bool(super().goal_competence(goal, reached) > 0.5)
+
+
+class NanDataCompetence(KnnCompetence):
+    def data_competence(self, outcomes, features, contexts, rng):
+        return float("nan")
+
+
+class GlobalRandomCompetence(KnnCompetence):
+    def data_competence(self, outcomes, features, contexts, rng):
+        return super().data_competence(outcomes, features, contexts, rng) + 1e-6 * np.random.default_rng().random()
+
+
 class SkillWithBaseline(KnnCompetence):
     """data_skill that still subtracts the context-only baseline: it would keep stand-in contexts."""
 
@@ -555,6 +800,11 @@ class SkillWithBaseline(KnnCompetence):
         (BlindCompetence(), r"\[a linear function of the features\] is 0; a controllable outcome must score >= 0\.3"),
         (SkillWithBaseline(), r"data_skill\(.*\[white noise seen through its own last value\] is -?0\.\d+; an outcome "
                               r"the features and contexts predict must score >= 0\.3"),
+        (HalfHearted(), r"goal_competence of a perfect reach is 0\.5, expected 1"),
+        (DipsOnTheWay(), r"must not decrease as the reach nears the goal; along the way: \[0\.0, 0\.1"),
+        (BoolCompetence(), r"\[perfect reach\] returned bool True, expected a float"),
+        (NanDataCompetence(), r"\[a constant outcome\] returned nan, expected a finite float"),
+        (GlobalRandomCompetence(), r"\[a constant outcome\] differs between two equally seeded calls"),
     ],
 )
 def test_check_competence_catches(measure, message):
@@ -584,6 +834,11 @@ class UndocumentedParams(BaseModel):
     gain: float = 0.5
 
 
+class NoSchemaParams(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    on_step: Callable[[], None] = Field(default=print, description="Called after each step.")
+
+
 def _component(kind, factory, params=GoodParams):
     return Component(kind, "thing", factory, params, plugin="test-plugin", distribution="chime-test", version="9.9")
 
@@ -611,9 +866,34 @@ def test_check_component_checks_the_params_model(params, message):
 
 
 def test_check_component_names_the_component_that_failed():
-    with pytest.raises(AssertionError, match=re.escape("environment 'thing' from plugin 'test-plugin' (chime-test 9.9): "
-                                                       "check_environment: ")):
+    prefix = "environment 'thing' from plugin 'test-plugin' (chime-test 9.9): check_environment: "
+    with pytest.raises(AssertionError, match=re.escape(prefix)):
         check_component(_component("environment", lambda params: OutOfBoundsEnv()))
+
+
+def test_check_component_wants_a_json_schema_of_the_params_model():
+    with pytest.raises(AssertionError, match=r"check_component: params model NoSchemaParams\.model_json_schema\(\) "
+                       r"raised PydanticInvalidForJsonSchema"):
+        check_component(_component("environment", lambda params: PointEnv(), NoSchemaParams))
+
+
+def _cannot_build(params):
+    raise RuntimeError("cannot build")
+
+
+@pytest.mark.parametrize(
+    "kind, message",
+    [
+        ("planner", r"check_planner: building with default params raised RuntimeError: cannot build"),
+        ("competence", r"check_competence: building with default params raised RuntimeError: cannot build"),
+        ("environment", r"check_environment: env_factory\(\) raised RuntimeError: cannot build"),
+        ("weird", r"check_component: unknown kind 'weird'; known: environment, inverse_model, interest, planner"),
+    ],
+)
+def test_check_component_names_a_component_that_cannot_be_built(kind, message):
+    prefix = rf"^{kind} 'thing' from plugin 'test-plugin' \(chime-test 9\.9\): "
+    with pytest.raises(AssertionError, match=prefix + message):
+        check_component(_component(kind, _cannot_build))
 
 
 def test_check_component_passes_options_to_the_kind_check():
@@ -621,9 +901,10 @@ def test_check_component_passes_options_to_the_kind_check():
 
 
 def _registry_with(*components, errors=()):
+    """A registry holding ``components``, added as ``chime_register`` adds them, and load ``errors``."""
     registry = Registry()
     for c in components:
-        registry._add(c)
+        Registrar(registry, c.plugin, c.distribution, c.version).add(c.kind, c.name, c.factory, c.params)
     registry.errors.extend(errors)
     return registry
 
@@ -648,8 +929,6 @@ def test_parametrize_components_fails_loudly_for_a_missing_distribution():
 
 
 def test_parametrize_components_reports_a_distribution_that_failed_to_load():
-    from chime_core.registry import PluginLoadError
-
     registry = _registry_with(errors=[PluginLoadError("mine", "chime-mine", "ImportError: boom", "Traceback ...")])
     with pytest.raises(PluginError, match=r"plugin 'mine' \(from chime-mine\) failed to load: ImportError: boom"):
         parametrize_components(distribution="chime-mine", registry=registry)
