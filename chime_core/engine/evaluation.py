@@ -221,7 +221,8 @@ class Testbench:
         env.set_state(case.state)
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, iteration, self.layout.by_name[case.outcome].index, i]))
         executor = self.executor_class(env, self.layout, Dataset(self.layout, capacity=64), models, planner,
-                                       self.execution, rng, on_iteration=lambda row: None, strategy=Exploiting())
+                                       self.execution, rng, on_iteration=lambda row: None,
+                                       strategy=Exploiting(free_tolerance=self.execution.contexts.free_tolerance))
         space = self.layout.by_name[case.outcome].space
         episode = Episode(case.outcome, space.lows + case.goal * space.range, [executor.obs.copy()], env_state=case.state)
         def record(name: str, value: np.ndarray, after: np.ndarray) -> None:

@@ -183,7 +183,7 @@ class HierarchyUpdater:
         rng = self.rng if self._decision_seed is None else np.random.default_rng(self._decision_seed)
         shuffle_rng = rng if trial == 0 else np.random.default_rng([self._decision_seed or 0, trial])
         moved = dataset.changed(structure.outcome, rows)
-        rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.evaluation_samples, rng)
+        rows = enriched_subsample(rows, [moved] if moved.mean() < 0.5 else [], self.config.statistics.evaluation_samples, rng)
         policies, outcomes, contexts = model_arrays(structure, dataset, rows)
         # changes, also for an absolute model (whose outcomes are values: a reward held for ten rows is one event)
         n_events = int(dataset.changed(structure.outcome, rows).sum())
@@ -232,11 +232,11 @@ class HierarchyUpdater:
 
     def floor(self, n_rows: int) -> float:
         """The gain a candidate on ``n_rows`` examples must reach: β, or what chance reaches."""
-        return max(self.config.beta, self.config.chance_scale / np.sqrt(max(n_rows, 1)))
+        return max(self.config.beta, self.config.statistics.chance_scale / np.sqrt(max(n_rows, 1)))
 
     def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
         floor = self.floor(n_rows)
-        return gain >= floor and n_events >= self.config.min_events and n_rows >= self.config.min_samples
+        return gain >= floor and n_events >= self.config.statistics.min_events and n_rows >= self.config.statistics.min_samples
 
     # -- creation ---------------------------------------------------------------------
     def controllable(self, dataset: Dataset, hierarchy: Hierarchy) -> list[str]:
@@ -270,7 +270,7 @@ class HierarchyUpdater:
                 moved = np.linalg.norm(deltas[:, dataset.layout.by_name[o].columns], axis=1) > CHANGE_THRESHOLD
                 if 0 < moved.mean() < 0.5:
                     rare.append(moved)
-            rows = enriched_subsample(rows_all, rare, self.config.screen_samples, self.rng)
+            rows = enriched_subsample(rows_all, rare, self.config.statistics.screen_samples, self.rng)
             feat = dataset.feature(feature, rows)
             deltas_o = [dataset.deltas(o, rows) for o in stale]
             # a policy may act through some of its dimensions: screen each way, keep the best
@@ -321,7 +321,7 @@ class HierarchyUpdater:
         passing: dict[str, list[str]] = {}
         for feature in self.controllable(dataset, hierarchy):
             for outcome, score in self._screen_pairs(dataset, outcomes, feature).items():
-                if score > self.config.screen_threshold:
+                if score > self.config.statistics.screen_threshold:
                     passing.setdefault(outcome, []).append(feature)
         events = []
         for outcome, features in sorted(passing.items()):
@@ -346,7 +346,7 @@ class HierarchyUpdater:
         over 40 seeds; 25 with this rule.
         """
         changed = self.changes_of(outcome, dataset)
-        if changed < self.config.min_events:
+        if changed < self.config.statistics.min_events:
             return False  # no candidate could pass
         rows, changes = self._tried_at.get(outcome, (0, -1))
         if len(dataset) >= 1.1 * rows + 50:
@@ -556,7 +556,7 @@ class HierarchyUpdater:
             # since it changes exactly when the outcome does; a parent is not an affine copy of its child.
             self._screened_off[key] = screens_off(
                 dataset, deep.outcome, (shallow.policy, shallow.policy_dims), (deep.policy, deep.policy_dims),
-                max(1, self.config.min_events // 2),
+                max(1, self.config.statistics.min_events // 2),
             ) and not self.is_proxy(deep, deep.with_policy(deep.outcome), dataset)
         return self._screened_off[key]
 
@@ -820,7 +820,7 @@ class HierarchyUpdater:
             simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
             deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
             score = self._screen.get((outcome, feature))
-            if trust_screen and score is not None and score[1] <= self.config.screen_threshold and not (
+            if trust_screen and score is not None and score[1] <= self.config.statistics.screen_threshold and not (
                 deeper and self.is_direct_over(current.with_policy(feature), current, dataset, hierarchy)
             ) and not over_restated(current.with_policy(feature)):
                 continue  # the screen's verdict, unless the data say this space screens the current one off

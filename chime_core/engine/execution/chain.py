@@ -16,9 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.config import PursuitConfig
 from chime_core.engine.execution.shooting import STEP_COST, cross_entropy
-from chime_core.engine.execution.strategy import ExecutionStrategy
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel
@@ -51,15 +50,13 @@ class ChainErrors:
     mean_error: np.ndarray
 
 
-def chain_for(model: LearnedModel, hierarchy: Hierarchy, layout: SpaceLayout, config: ExecutionConfig,
-              strategy: ExecutionStrategy) -> Chain | None:
-    """The chain a chained shooting can act through for ``model`` (``chain_horizon`` set and the strategy
-    allowing it), else None.
+def chain_for(model: LearnedModel, hierarchy: Hierarchy, layout: SpaceLayout, config: PursuitConfig) -> Chain | None:
+    """The chain a chained shooting can act through for ``model`` (when ``chain.enabled``), else None.
 
     It can when the policy space's model drives primitives and every context of ``model``
     but its own outcome is the outcome of a model on that same policy space.
     """
-    if config.chain_horizon is None or not strategy.may_chain(config) or model.structure.absolute:
+    if not config.chain.enabled or model.structure.absolute:
         return None
     models, policy = hierarchy.models, model.structure.policy
     driver = models.get(policy)
@@ -94,7 +91,7 @@ class ChainShooter:
     each rollout starting from the normalised observation ``obs_unit``."""
 
     layout: SpaceLayout
-    config: ExecutionConfig
+    config: PursuitConfig
     rng: np.random.Generator
     obs_unit: np.ndarray
 
@@ -105,27 +102,27 @@ class ChainShooter:
         predicted to close less than ``CHAIN_GAIN`` of the squared gap (the models see no push
         within the horizon: the inverse look-up and context planning take over).
 
-        ``chain_refinements`` cross-entropy rounds refine the sequences as the
+        ``chain.refinements`` cross-entropy rounds refine the sequences as the
         single-model shooting's do, but always all of them: the rollouts are
-        optimistic. ``horizon`` overrides ``chain_horizon`` (the longer look of a
+        optimistic. ``horizon`` overrides ``chain.horizon`` (the longer look of a
         test before it gives up, see ``chain_fallback``).
 
-        With ``chain_spread``, sequences score by their expected squared error, the outcome model's
+        With ``chain.spread``, sequences score by their expected squared error, the outcome model's
         forward variance added: near contact, k-NN neighbours split between a full push and none,
         and their mean predicts a small push where the world makes the full one. The best sequence
         then acts only when its mean still sees a push and its expected error beats standing still
         (the squared gap): a push that is likely to overshoot is not made.
         """
         cfg = self.config
-        horizon = cfg.chain_horizon if horizon is None else horizon
+        horizon = cfg.chain.horizon if horizon is None else horizon
         dim = self.layout.by_name[chain.driver.structure.policy].space.dim
-        sequences = self.draw_sequences(cfg.chain_samples, horizon, dim)
+        sequences = self.draw_sequences(cfg.chain.samples, horizon, dim)
         sequences, scores = cross_entropy(
             sequences, lambda batch: self.errors(model, chain, batch, wanted, weights).score,
-            cfg.chain_refinements, CHAIN_ELITE_SCALE * cfg.shooting_elites, self.rng)
+            cfg.chain.refinements, CHAIN_ELITE_SCALE * cfg.shooting.elites, self.rng)
         best = int(np.argmin(scores))
         gap = float(((wanted * weights) ** 2).sum())
-        if cfg.chain_spread > 0.0:
+        if cfg.chain.spread > 0.0:
             # the mean must still see a push, and the expected error beat standing still (the squared gap)
             mean_error = self.errors(model, chain, sequences[best : best + 1], wanted, weights).mean_error
             acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
@@ -149,22 +146,22 @@ class ChainShooter:
                weights: np.ndarray) -> ChainErrors:
         """Per sequence ``(m, horizon, dim)``: the smallest weighted squared error of a prefix's predicted
         change of ``model.outcome``, every model of the chain rolled out on the same commands, plus
-        ``chain_spread`` times the outcome model's forward variance summed over the prefix (and over the
+        ``chain.spread`` times the outcome model's forward variance summed over the prefix (and over the
         outcome's dimensions, whatever their ``weights``: the interface gives one variance per row), plus a cost
-        per command of the prefix (``chain_step_cost``: shorter pushes win ties); and the squared error of
+        per command of the prefix (``chain.step_cost``: shorter sequences win ties); and the squared error of
         that prefix's mean prediction alone."""
         driver, movers, layout = chain.driver, chain.movers, self.layout
         m, horizon = sequences.shape[:2]
         cfg = self.config
-        step_cost = STEP_COST if cfg.chain_step_cost is None else cfg.chain_step_cost * float(((wanted * weights) ** 2).sum())
+        step_cost = STEP_COST if cfg.chain.step_cost is None else cfg.chain.step_cost * float(((wanted * weights) ** 2).sum())
         obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
         total = np.zeros((m, len(wanted)))
-        unsure = np.zeros(m)  # the outcome model's summed forward variance (chain_spread)
+        unsure = np.zeros(m)  # the outcome model's summed forward variance (chain.spread)
         best, best_mean = np.full(m, np.inf), np.full(m, np.inf)
         for h in range(horizon):
             drive = driver.inverse.forward(sequences[:, h], driver.context_now(layout, obs))
             acting, context = acting_policy(model, drive), model.context_now(layout, obs)
-            if cfg.chain_spread > 0.0:
+            if cfg.chain.spread > 0.0:
                 step, variance = model.inverse.forward_spread(acting, context)
                 unsure = unsure + variance
             else:
@@ -172,7 +169,7 @@ class ChainShooter:
             moved = [mover.inverse.forward(acting_policy(mover, drive), mover.context_now(layout, obs)) for mover in movers]
             total = total + step
             mean_error = (((total - wanted) * weights) ** 2).sum(axis=1)
-            score = mean_error + cfg.chain_spread * unsure + step_cost * h
+            score = mean_error + cfg.chain.spread * unsure + step_cost * h
             better = score < best
             best, best_mean = np.where(better, score, best), np.where(better, mean_error, best_mean)
             move_observations(obs, driver.outcome, drive, layout)

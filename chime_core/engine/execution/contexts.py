@@ -44,7 +44,7 @@ def reach_context(ex: Executor, model: LearnedModel, source: np.ndarray, depth: 
     """Bring controllable context features of ``model`` to ``source``, where its evidence was gathered
     (all but ``skip``), for ``model`` to make ``wanted_change`` next; returns the iterations spent.
 
-    Each context is pursued by the model that controls it, within ``context_budget``, while
+    Each context is pursued by the model that controls it, within ``contexts.budget``, while
     ``model`` is guarded (``guards``). The strategy says whether the gap is reached exactly or
     around it, and whether contexts the pursuit of the policy space undoes are skipped.
     """
@@ -61,14 +61,14 @@ def reach_context(ex: Executor, model: LearnedModel, source: np.ndarray, depth: 
         gap = wanted - current
         if ref.dims is None:
             gap = layout.wrap(gap, ref.space)
-        if np.linalg.norm(gap) <= config.context_tolerance:
+        if np.linalg.norm(gap) <= config.contexts.tolerance:
             continue
         gap = ex.strategy.context_gap(gap, ex.rng)
         target, weights = _context_goal(ex, ref, current, gap)
-        budget = min(config.context_budget, ex.budget)
+        budget = min(config.contexts.budget, ex.budget)
         with ex.guards.keeping_still(model, wanted_change):  # going behind the object should not push it away
             result = ex.pursue(controller, target, budget=budget, weights=weights, depth=depth + 1,
-                               tolerance=config.context_tolerance * REACHED_SHARE)
+                               tolerance=config.contexts.tolerance * REACHED_SHARE)
         spent += result.steps
         if ex.jumped or ex.budget <= 0:
             break
@@ -90,7 +90,7 @@ def _context_goal(ex: Executor, ref: ContextRef, current: np.ndarray, gap: np.nd
 def reach_free_context(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray, depth: int) -> int:
     """Before ``model`` makes ``wanted`` for a model whose context is in place: bring the dimensions
     of its outcome that the caller leaves free (weight below ``MATTERS``) and that it sees as context to
-    where its evidence for ``wanted`` was gathered, when farther than ``free_context_tolerance``
+    where its evidence for ``wanted`` was gathered, when farther than the strategy's ``free_context_tolerance``
     (when the strategy re-enacts free contexts). Returns the iterations spent.
 
     A push asks the robot for a change of position and leaves its heading
@@ -99,8 +99,8 @@ def reach_free_context(ex: Executor, model: LearnedModel, wanted: np.ndarray, we
     evidence for the change is a straight drive, made facing the way it goes:
     turning to that heading first is the rest of re-enacting it.
     """
-    tolerance = ex.config.free_context_tolerance
-    if not ex.strategy.re_enacts_free_context or tolerance is None:
+    tolerance = ex.strategy.free_context_tolerance
+    if tolerance is None:
         return 0  # before any work: the learner's every push step comes through here
     own = own_context(model, ex.layout)  # where the context holds the outcome's own value
     cols, dims = own.columns, own.dims
@@ -119,7 +119,7 @@ def reach_free_context(ex: Executor, model: LearnedModel, wanted: np.ndarray, we
     reach[dims[free]] = 1.0
     if np.linalg.norm(ex.layout.wrap(target - current, model.outcome)[dims[free]]) <= tolerance:
         return 0
-    result = ex.pursue(model, target, budget=min(ex.config.context_budget, ex.budget), weights=reach,
+    result = ex.pursue(model, target, budget=min(ex.config.contexts.budget, ex.budget), weights=reach,
                        depth=depth + 1, tolerance=tolerance * REACHED_SHARE)
     return result.steps
 

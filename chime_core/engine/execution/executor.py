@@ -14,17 +14,16 @@ primitive go through its :meth:`pursue`, :meth:`act` and
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
-from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.config import PursuitConfig
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import guards, pursuit
 from chime_core.engine.execution.guards import Guards
 from chime_core.engine.execution.result import PursuitResult
 from chime_core.engine.execution.shooting import Shooter
-from chime_core.engine.execution.strategy import ExecutionStrategy, Exploiting, Exploring
+from chime_core.engine.execution.strategy import ExecutionStrategy
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel
@@ -43,7 +42,7 @@ class Executor:
         dataset: Dataset,
         hierarchy: Hierarchy,
         planner: Planner,
-        config: ExecutionConfig,
+        config: PursuitConfig,
         rng: np.random.Generator,
         on_iteration: Callable[[int], None],
         strategy: ExecutionStrategy,
@@ -61,9 +60,6 @@ class Executor:
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
         #: Models whose context is being reached: until then what they act on should not be pushed away.
         self.guards = Guards()
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(_current_state(state))
 
     # -- the world ----------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
@@ -114,22 +110,4 @@ class Executor:
         away what a context reach under way is for (:func:`guards.disturbance`); 0.0 when the strategy
         heeds no guards."""
         active = self.guards.acting_through(model.outcome) if self.strategy.guards_reached_contexts else []
-        return guards.disturbance(active, change, self.layout, self.obs_unit, self.config.context_tolerance)
-
-
-def _current_state(state: dict[str, Any]) -> dict[str, Any]:
-    """The state an executor of an earlier version pickled (a kept ``learner.pkl``), as this one keeps it:
-    its ``exploring`` flag becomes the strategy it stood for, its keep-still list the (empty) guards, and a
-    config pickled before some setting existed gets that setting's default."""
-    state = dict(state)
-    config = state.get("config")
-    if isinstance(config, ExecutionConfig) and not set(ExecutionConfig.model_fields) <= set(config.__dict__):
-        config = ExecutionConfig(**{k: v for k, v in config.__dict__.items() if k in ExecutionConfig.model_fields})
-        state["config"] = config
-    if "exploring" in state:
-        exploring = state.pop("exploring")
-        state["strategy"] = Exploring(context_noise=config.context_noise) if exploring else Exploiting()
-    if "guards" not in state:
-        state.pop("_keep_still", None)  # kept between episodes, when no context reach is under way
-        state["guards"] = Guards()
-    return state
+        return guards.disturbance(active, change, self.layout, self.obs_unit, self.config.contexts.tolerance)

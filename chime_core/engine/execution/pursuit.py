@@ -123,13 +123,13 @@ def act(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarr
 def _act_through_chain(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray) -> int | None:
     """The iterations a chained shooting spent on ``wanted`` (1: it pushed; 0: it gave up, ending the
     pursuit), or None when there is no chain or it gave way to the inverse look-up."""
-    chain = chain_for(model, ex.hierarchy, ex.layout, ex.config, ex.strategy)
+    chain = chain_for(model, ex.hierarchy, ex.layout, ex.config)
     if chain is None:
         return None
     shooter = ChainShooter(ex.layout, ex.config, ex.rng, ex.obs_unit)
     unit = shooter.first_command(model, chain, wanted, weights)
-    if unit is None and not ex.strategy.chain_falls_back(ex.config):
-        unit = shooter.first_command(model, chain, wanted, weights, horizon=FURTHER_LOOK * ex.config.chain_horizon)
+    if unit is None and not ex.strategy.chain_falls_back:
+        unit = shooter.first_command(model, chain, wanted, weights, horizon=FURTHER_LOOK * ex.config.chain.horizon)
         if unit is None:
             return 0  # no push in sight even twice as far: the pursuit ends where it got
     if unit is None:
@@ -148,7 +148,7 @@ def _act_through_policy_space(ex: Executor, model: LearnedModel, wanted: np.ndar
         prediction = model.inverse.predict(ex.query(model, wanted), context)
     except ValueError:
         return 0
-    planning = ex.config.context_planning and prediction.source_context is not None
+    planning = ex.config.contexts.planning and prediction.source_context is not None
     end = evidence_end(model, prediction, ex.layout) if planning else None
     if planning and depth < MAX_DEPTH:
         skip = policy_space if end is not None else None  # asked for where the evidence ended instead

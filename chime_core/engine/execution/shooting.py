@@ -1,13 +1,13 @@
 """Shooting MPC through one model's forward model: the primitive command to send now.
 
-Sequences of ``shooting_horizon`` commands are rolled out through the
+Sequences of ``shooting.horizon`` commands are rolled out through the
 model's forward predictions, the context dimensions that are the model's own
 outcome (the robot's heading for the pose model) moving with them; a
 sequence scores by how close its best prefix gets to the wanted change. A
 horizon above one is what lets a differential drive turn first when the
 change it is asked for lies sideways. The random draw holds one command, or
 switches once to a second one held to the end (turn, then drive);
-``shooting_refinements`` cross-entropy rounds then resample around the best
+``shooting.refinements`` cross-entropy rounds then resample around the best
 sequences (docs/decisions/0021). Inverse look-ups alone navigate poorly:
 the inverse model's guess only seeds the draw.
 """
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chime_core.engine.config import ExecutionConfig
+from chime_core.engine.config import PursuitConfig
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel
 
@@ -104,7 +104,7 @@ class Shooter:
     """
 
     layout: SpaceLayout
-    config: ExecutionConfig
+    config: PursuitConfig
     rng: np.random.Generator
     disturbance: Disturbance
 
@@ -120,7 +120,7 @@ class Shooter:
             return self.rng.uniform(0.0, 1.0, dim)
         if model.structure.absolute:
             return self.absolute_command(model, query, context, weights, guess)
-        if cfg.shooting_samples == 0:
+        if cfg.shooting.samples == 0:
             return np.clip(guess, 0.0, 1.0)
         guess = np.clip(guess, 0.0, 1.0)
         predicted = model.inverse.forward(guess[None], context[None])[0]
@@ -134,7 +134,7 @@ class Shooter:
                       guess: np.ndarray) -> tuple[np.ndarray, float]:
         """The command sequence ``(horizon, dim)`` whose rollout gets closest to ``wanted``, and its error."""
         cfg = self.config
-        n, horizon, dim = cfg.shooting_samples, cfg.shooting_horizon, len(guess)
+        n, horizon, dim = cfg.shooting.samples, cfg.shooting.horizon, len(guess)
         first = candidates(guess, n, self.rng)
         m = len(first)
         sequences = np.repeat(first[:, None, :], horizon, axis=1)
@@ -143,7 +143,7 @@ class Shooter:
         own = own_context(model, self.layout)
         sequences, scores = cross_entropy(
             sequences, lambda batch: self.rollout_errors(model, batch, context, wanted, weights, own),
-            cfg.shooting_refinements, cfg.shooting_elites, self.rng, good_enough=(CLOSE_SHARE * cfg.tolerance) ** 2)
+            cfg.shooting.refinements, cfg.shooting.elites, self.rng, good_enough=(CLOSE_SHARE * cfg.tolerance) ** 2)
         best = int(np.argmin(scores))
         return sequences[best], float(scores[best])
 
@@ -173,9 +173,9 @@ class Shooter:
                          guess: np.ndarray) -> np.ndarray:
         """One command scored by where the forward model says the outcome ends (any value is one command away)."""
         guess = np.clip(guess, 0.0, 1.0)
-        if self.config.shooting_samples == 0:
+        if self.config.shooting.samples == 0:
             return guess
-        first = candidates(guess, self.config.shooting_samples, self.rng)
+        first = candidates(guess, self.config.shooting.samples, self.rng)
         predicted = model.inverse.forward(first, np.repeat(context[None], len(first), axis=0))
         err = ((self.layout.wrap(predicted - target, model.outcome) * weights) ** 2).sum(axis=1)
         return first[int(np.argmin(err))]
