@@ -43,7 +43,7 @@ base: base.yaml
 seeds: {{count: 2, root: 7}}
 variants:
   chime: []
-  flat: [learner.hierarchy.policies=primitive, learner.execution.context_planning=false]
+  flat: [learner.hierarchy.policies=primitive, learner.execution.learning.contexts.planning=false]
   crowded: ["{CROWDED}"]
 """
 

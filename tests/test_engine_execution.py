@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from chime_core.engine.config import ExecutionConfig, HierarchyConfig
+from chime_core.engine.config import HierarchyConfig, TestingExecution
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import Executor, Exploiting, Exploring
 from chime_core.engine.execution.chain import ChainShooter, chain_for
@@ -17,6 +17,16 @@ from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.registry import load_registry
 from chime_core.spaces import Space
+
+
+def _config(**changes) -> TestingExecution:
+    """The testbench's execution settings with the mean-only chained search (no spread, a fixed step cost)
+    and a tolerance of 0.05, which these scenarios are drawn for; ``changes`` per group, e.g.
+    ``chain={"spread": 1.0}``."""
+    groups = {"tolerance": 0.05, "chain": {"step_cost": None, "spread": 0.0}}
+    for key, value in changes.items():
+        groups[key] = {**groups.get(key, {}), **value} if isinstance(value, dict) else value
+    return TestingExecution.model_validate(groups)
 
 
 class Unicycle:
@@ -35,7 +45,7 @@ def _executor(refinements: int, seed: int) -> tuple[Executor, SimpleNamespace]:
         [Space("pose", "observable", (0, 0, -np.pi), (1, 1, np.pi), periodic=(False, False, True))],
     )
     env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.0]))
-    config = ExecutionConfig(shooting_refinements=refinements)
+    config = _config(shooting={"refinements": refinements})
     executor = Executor(env, layout, Dataset(layout), Hierarchy(), None, config, np.random.default_rng(seed),
                         on_iteration=lambda row: None, strategy=Exploiting())
     model = SimpleNamespace(inverse=Unicycle(), outcome="pose",
@@ -277,7 +287,7 @@ def _reward_executor():
     hierarchy = Hierarchy()
     thing = SimpleNamespace(outcome="thing", structure=ModelStructure("thing", "push"))
     hierarchy.models["thing"] = thing
-    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(), np.random.default_rng(0),
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(), np.random.default_rng(0),
                         on_iteration=lambda row: None, strategy=Exploiting())
     inverse = _Evidence(policy=[-0.05, 0.1], source=[0.3, 0.6])  # it entered the spot from (0.3, 0.6)
     reward = SimpleNamespace(inverse=inverse, outcome="reward", max_step=np.array([0.5]),
@@ -332,7 +342,7 @@ def _context_reacher(strategy):
     env = SimpleNamespace(observe=lambda: np.array([0.5, 0.5, 0.2, 0.2, 0.7, 0.7]))
     hierarchy = Hierarchy()
     hierarchy.models["pusher"] = SimpleNamespace(outcome="pusher", structure=ModelStructure("pusher", "drive"))
-    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(), np.random.default_rng(0),
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(), np.random.default_rng(0),
                         on_iteration=lambda row: None, strategy=strategy)
     asked = []
     executor.pursue = lambda model, target, **kw: asked.append(np.asarray(target)) or SimpleNamespace(steps=1)
@@ -414,35 +424,11 @@ def test_an_executor_pickles_with_its_strategy_and_its_owners_callback():
     executor, model = _executor(0, 0)
     for strategy in (Exploring(context_noise=0.01), Exploiting()):
         built = Executor(_StillWorld(), executor.layout, Dataset(executor.layout), Hierarchy(), None,
-                         ExecutionConfig(), np.random.default_rng(0), _Owner().after_iteration, strategy)
+                         _config(), np.random.default_rng(0), _Owner().after_iteration, strategy)
         copy = pickle.loads(pickle.dumps(built))
         assert copy.strategy == strategy and copy.disturbance(model, np.zeros((1, 3))) == 0.0
         copy.on_iteration(7)
         assert copy.on_iteration.__self__.rows == [7]
-
-
-def test_an_executor_pickled_with_the_explore_flag_unpickles_with_the_strategy_it_stood_for():
-    """Learners kept by an earlier version (``learner.pkl``) hold executors with an ``exploring`` flag and a
-    list of models kept still: ``chime resume`` and ``chime retest`` must still load and use them."""
-    executor, model = _executor(0, 0)
-    for exploring, expected in ((True, Exploring(context_noise=0.01)), (False, Exploiting())):
-        state = {k: v for k, v in executor.__dict__.items() if k not in ("strategy", "guards")}
-        state.update(exploring=exploring, _keep_still=[], config=ExecutionConfig(context_noise=0.01))
-        old = Executor.__new__(Executor)
-        old.__setstate__(state)  # what unpickling does with the state an older Executor left
-        assert old.strategy == expected and not {"exploring", "_keep_still"} & set(vars(old))
-        assert old.disturbance(model, np.zeros((1, 3))) == 0.0  # guards, none active
-
-
-def test_an_executor_pickled_before_a_setting_existed_gets_its_default():
-    """A learner kept before ``chain_learning`` existed must still run (``chime resume``): its executor's
-    config gets the default of every setting it lacks and keeps the ones it has."""
-    executor, _ = _executor(0, 0)
-    config = ExecutionConfig(step_budget=7)
-    del config.__dict__["chain_learning"]  # as unpickling an older ExecutionConfig leaves it
-    old = Executor.__new__(Executor)
-    old.__setstate__({**executor.__dict__, "config": config})  # what unpickling does with the older state
-    assert old.config.step_budget == 7 and old.config.chain_learning is False
 
 
 class _StraightDrives(Unicycle):
@@ -454,10 +440,10 @@ class _StraightDrives(Unicycle):
         return Prediction(policy=np.array([0.8, 0.8]), source_context=np.array([0.75]), distance=0.0)
 
 
-def _pusher(strategy=Exploiting(), **config):
+def _pusher(strategy=Exploiting(free_tolerance=0.08), **config):
     """Facing +x, asked by a push model (whose context is in place) to move north, heading left free."""
     executor, pose = _executor(0, 0)
-    executor.config = ExecutionConfig(**config)
+    executor.config = _config(**config)
     executor.strategy = strategy
     pose.inverse = _StraightDrives()
     pose.context_now = lambda layout, obs: obs[2:3]
@@ -492,9 +478,9 @@ def test_before_a_push_the_robot_turns_to_the_heading_its_evidence_drove_in():
 
 def test_no_turn_first_while_learning_when_facing_the_way_or_when_off():
     wanted, weights = np.array([0.0, 0.06, 0.0]), np.array([1.0, 1.0, 0.0])
-    for executor, pose, turns in (_pusher(Exploring()), _pusher(free_context_tolerance=None)):
+    for executor, pose, turns in (_pusher(Exploring()), _pusher(Exploiting(free_tolerance=None))):
         assert reach_free_context(executor, pose, wanted, weights, depth=1) == 0 and turns == []
-    executor, pose, turns = _pusher(free_context_tolerance=0.3)  # 0.25 of a turn off: within it
+    executor, pose, turns = _pusher(Exploiting(free_tolerance=0.3))  # 0.25 of a turn off: within it
     assert reach_free_context(executor, pose, wanted, weights, depth=1) == 0 and turns == []
     executor, pose, turns = _pusher()
     assert reach_free_context(executor, pose, wanted, np.ones(3), depth=1) == 0  # the caller wants the heading kept
@@ -560,7 +546,7 @@ def _chained_pusher(gap_x: float, strategy=Exploiting(), pushes: bool = True, **
     pose.context_now = lambda layout, obs: obs[..., 2:3]
     offset.context_now = lambda layout, obs: obs[..., :0]
     hierarchy.models.update(pose=pose, offset=offset)
-    executor = Executor(env, layout, Dataset(layout), hierarchy, None, ExecutionConfig(**config),
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(**config),
                         np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
     executor.budget = 10
     return executor, push, pose
@@ -568,7 +554,7 @@ def _chained_pusher(gap_x: float, strategy=Exploiting(), pushes: bool = True, **
 
 def _chain(executor, push):
     """The chain the executor's act would shoot ``push`` through, if any."""
-    return chain_for(push, executor.hierarchy, executor.layout, executor.config, executor.strategy)
+    return chain_for(push, executor.hierarchy, executor.layout, executor.config)
 
 
 def _push_command(executor, push, wanted):
@@ -615,7 +601,7 @@ def test_a_step_cost_relative_to_the_gap_lets_a_small_push_far_off_be_accepted()
         executor, push, pose = _chained_pusher(0.25)
         executor.rng = np.random.default_rng(seed)
         assert _push_command(executor, push, np.array([0.02, 0.0])) is None
-        executor, push, pose = _chained_pusher(0.25, chain_step_cost=0.01)
+        executor, push, pose = _chained_pusher(0.25, chain={"step_cost": 0.01})
         executor.rng = np.random.default_rng(seed)
         command = _push_command(executor, push, np.array([0.02, 0.0]))
         assert command is not None
@@ -640,7 +626,7 @@ def test_with_chain_spread_a_push_the_evidence_is_split_on_is_not_made_and_a_sur
     for seed in range(3):
         commands = {}
         for name, unsure, spread in (("mean", True, 0.0), ("unsure", True, 1.0), ("sure", False, 1.0)):
-            executor, push, _ = _chained_pusher(0.12, chain_spread=spread)
+            executor, push, _ = _chained_pusher(0.12, chain={"spread": spread})
             push.inverse = _UnsurePush(unsure)
             executor.rng = np.random.default_rng(seed)
             commands[name] = _push_command(executor, push, np.array([0.05, 0.0]))
@@ -659,10 +645,10 @@ def _asks_inverse(push) -> list:
     return asked
 
 
-def test_without_fallback_a_test_that_sees_no_push_looks_twice_as_far_and_then_ends(monkeypatch):
-    """``chain_fallback: false``: no re-approach through the inverse look-up (which knocked objects pushed
-    near their goal away again); a second search of twice the horizon, then the pursuit ends."""
-    executor, push, _ = _chained_pusher(0.12, pushes=False, chain_fallback=False)
+def test_a_test_that_sees_no_push_looks_twice_as_far_and_then_ends(monkeypatch):
+    """The testbench never re-approaches through the inverse look-up after a chained search (that knocked
+    objects pushed near their goal away again): a second search of twice the horizon, then the pursuit ends."""
+    executor, push, _ = _chained_pusher(0.12, pushes=False)
     asked, horizons, executed = _asks_inverse(push), [], []
     shoot = ChainShooter.first_command
     monkeypatch.setattr(ChainShooter, "first_command",
@@ -671,23 +657,22 @@ def test_without_fallback_a_test_that_sees_no_push_looks_twice_as_far_and_then_e
     assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0
     assert horizons == [None, 16] and executed == [] and asked == []
 
-    executor, push, _ = _chained_pusher(0.12, chain_fallback=False)  # a push in sight: acted on at once
+    executor, push, _ = _chained_pusher(0.12)  # a push in sight: acted on at once
     executor.execute_primitive = lambda name, value: executed.append(name)
     assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1 and executed == ["wheels"]
 
-    # with the fallback (the default), and in the learner whatever the setting, the inverse look-up is asked
-    for strategy, config in ((Exploiting(), {}), (Exploring(), {"chain_learning": True, "chain_fallback": False})):
-        executor, push, _ = _chained_pusher(0.12, strategy, pushes=False, **config)
-        asked = _asks_inverse(push)
-        assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0 and len(asked) == 1
+    # the learner falls back: the inverse look-up is asked
+    executor, push, _ = _chained_pusher(0.12, Exploring(), pushes=False)
+    asked = _asks_inverse(push)
+    assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0 and len(asked) == 1
 
 
-def test_the_learner_chains_only_with_chain_learning_and_nothing_does_without_chain_horizon():
-    for executor, push, _ in (_chained_pusher(0.12, Exploring()), _chained_pusher(0.12, chain_horizon=None),
-                              _chained_pusher(0.12, Exploring(), chain_learning=True, chain_horizon=None)):
+def test_a_model_chains_only_with_the_chained_search_enabled_and_a_model_moving_each_context():
+    for strategy in (Exploring(), Exploiting()):
+        executor, push, _ = _chained_pusher(0.12, strategy, chain={"enabled": False})
         assert _chain(executor, push) is None
-    executor, push, _ = _chained_pusher(0.12, Exploring(), chain_learning=True)
-    assert _chain(executor, push) is not None
+        executor, push, _ = _chained_pusher(0.12, strategy)
+        assert _chain(executor, push) is not None
     executor, push, _ = _chained_pusher(0.12)
     del executor.hierarchy.models["offset"]  # a context no model on the robot moves: nothing to roll it out with
     assert _chain(executor, push) is None

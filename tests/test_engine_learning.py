@@ -159,11 +159,11 @@ def test_testbench_evaluation_never_changes_the_run(start):
         "name": "eval-isolation", "seed": 3, "iterations": 700,
         "environment": {"type": "room", "preset": "paper"},
         "inverse_model": {"type": "knn", "mode": "nearest"},
-        "learner": {"hierarchy": {"every": 50}},
+        "learner": {"hierarchy": {"every": 50}, "execution": {"testing": {"step_budget": 10}}},
     }
     runs = {}
     for every in (0, 200):
-        learner = build_learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start, "step_budget": 10}}, reg), reg)
+        learner = build_learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start}}, reg), reg)
         learner.run()
         runs[every] = learner
     off, on = runs[0], runs[200]
@@ -185,10 +185,10 @@ def test_a_test_budget_longer_than_the_reset_period_is_reported_or_given_room():
         pytest.skip("room environment not installed")
     base = {"seed": 3, "iterations": 400, "environment": {"type": "room", "reset_every": 10},
             # a tolerance no pursuit meets, so every test case wants its whole budget
-            "learner": {"hierarchy": {"every": 50}, "execution": {"tolerance": 0.001}}}
+            "learner": {"hierarchy": {"every": 50}, "execution": {"testing": {"tolerance": 0.001, "step_budget": 20}}}}
     runs = {}
     for name, extra in (("cut", {}), ("free", {"environment": {"reset_every": 0}})):
-        spec = validate_spec({**base, "evaluation": {"every": 400, "goals": 4, "step_budget": 20, **extra}}, reg)
+        spec = validate_spec({**base, "evaluation": {"every": 400, "goals": 4, **extra}}, reg)
         learner = build_learner(spec, reg)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -203,7 +203,7 @@ def test_a_test_budget_longer_than_the_reset_period_is_reported_or_given_room():
 
 
 def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_not(registry):
-    """DESIGN §4's change-of-outcome convention fits the cart; a servo's angle is the command itself."""
+    """The change-of-outcome convention fits the cart; a servo's angle is the command itself."""
     found = {}
     for world in ("chain", "servo"):
         spec = validate_spec({"seed": 5, "iterations": 600, "environment": {"type": world},
@@ -221,26 +221,6 @@ def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_
     assert abs(result.end[0] - 0.9) < 0.05 and result.steps <= 2
 
 
-def test_change_goals_stay_within_goal_change_of_where_the_outcome_is(registry):
-    spec = validate_spec({"seed": 2, "iterations": 800, "environment": {"type": "chain"},
-                          "learner": {"goals": "change", "goal_change": 0.1, "p_random": 0.1,
-                                      "hierarchy": {"every": 25}}, "evaluation": {"every": 0}}, registry)
-    learner = build_learner(spec, registry)
-    asked = []
-    practise = learner._practise
-
-    def recording(model, target, drawn=None):  # goal episodes pass the drawn goal, random ones do not
-        if drawn is not None:
-            asked.append(np.abs(target - learner.executor.value_of(model.outcome)))
-        return practise(model, target, drawn)
-
-    learner._practise = recording
-    learner.run()
-    assert len(asked) > 50
-    assert max(float(a.max()) for a in asked) <= 0.1 + 1e-12
-    assert learner.hierarchy.models["cart"].recent_competence > 0.3
-
-
 def test_a_testbench_runs_its_cases_with_the_executor_class_it_is_given():
     """``Testbench.executor_class`` lets a tool trace test cases (push_budget.py): same cases, same scores."""
     reg = load_registry()
@@ -248,7 +228,8 @@ def test_a_testbench_runs_its_cases_with_the_executor_class_it_is_given():
         pytest.skip("room environment not installed")
     spec = validate_spec({"seed": 3, "iterations": 700, "environment": {"type": "room", "preset": "paper"},
                           "inverse_model": {"type": "knn", "mode": "nearest"},
-                          "evaluation": {"every": 700, "goals": 3, "step_budget": 6}}, reg)
+                          "learner": {"execution": {"testing": {"step_budget": 6}}},
+                          "evaluation": {"every": 700, "goals": 3}}, reg)
     learner = build_learner(spec, reg)
     learner.run()
     commands = []
