@@ -1,20 +1,41 @@
 """CHIME: Continual Hierarchical Intrinsically Motivated Exploration.
 
-``chime_core`` holds the contracts (:mod:`chime_core.spaces`,
-:mod:`chime_core.interfaces`), the plugin machinery
-(:mod:`chime_core.hookspecs`, :mod:`chime_core.registry`), the spec, the
-engine and the experiment tooling. Concrete components come from plugins.
+The public API is what this module exports (``__all__``), in two parts:
+
+* for **plugin authors**: the contracts (:class:`Environment`,
+  :class:`InverseModel`, :class:`CompetenceMeasure`, :class:`Planner`,
+  :class:`InterestModel` and their data types, :class:`Space`), the hook
+  marker :data:`hookimpl` and the :class:`Registrar` a plugin's
+  ``chime_register`` receives, the errors; with the conformance kit in
+  :mod:`chime_core.testing` and the optional benchmark contracts in
+  :mod:`chime_core.interfaces`;
+* for **Python users**: :func:`load_registry`, :func:`load_spec` and
+  :func:`validate_spec` to make a spec, :func:`run_from_spec` and
+  :func:`resume_run` to run it into a run folder, :func:`build_learner` to
+  drive a :class:`Learner` in-process, :func:`load_run` to read a finished
+  run folder.
+
+Everything else (``chime_core.engine.*``, ``chime_core.experiment.*``,
+``chime_core.report.*``, the spec's private modules) is internal: it may
+change between versions without notice. The user-facing names are imported
+on first use, so that ``import chime_core`` stays cheap.
 
 Importing it first pins numpy to one floating-point code path on every CPU
 (:mod:`chime_core.portable_simd`), so that a seed gives the same run on any
 machine; ``CHIME_NATIVE_SIMD=1`` opts out.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from chime_core.portable_simd import pin_numpy_simd
 
 pin_numpy_simd()  # before anything imports numpy
 
 from chime_core.errors import ChimeError, NoPlanError, PluginError, SpecError  # noqa: E402
+from chime_core.hookspecs import hookimpl  # noqa: E402
 from chime_core.interfaces import (  # noqa: E402
     CompetenceMeasure,
     Environment,
@@ -26,20 +47,71 @@ from chime_core.interfaces import (  # noqa: E402
 )
 from chime_core.spaces import Space  # noqa: E402
 
+if TYPE_CHECKING:
+    from chime_core.engine.learner import Learner
+    from chime_core.experiment.compose import build_learner
+    from chime_core.experiment.runner import resume_run, run_from_spec
+    from chime_core.registry import Registrar, Registry, load_registry
+    from chime_core.report.finished_run import FinishedRun, load_run
+    from chime_core.spec import RunSpec, load_spec, validate_spec
+
 __version__ = "0.1.0"
+
+#: The user-facing names, imported from their modules on first use.
+_LAZY: dict[str, str] = {
+    "Registrar": "chime_core.registry",
+    "Registry": "chime_core.registry",
+    "load_registry": "chime_core.registry",
+    "RunSpec": "chime_core.spec",
+    "load_spec": "chime_core.spec",
+    "validate_spec": "chime_core.spec",
+    "Learner": "chime_core.engine.learner",
+    "build_learner": "chime_core.experiment.compose",
+    "run_from_spec": "chime_core.experiment.runner",
+    "resume_run": "chime_core.experiment.runner",
+    "FinishedRun": "chime_core.report.finished_run",
+    "load_run": "chime_core.report.finished_run",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'chime_core' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "ChimeError",
     "CompetenceMeasure",
     "Environment",
+    "FinishedRun",
     "InterestModel",
     "InverseModel",
+    "Learner",
     "NoPlanError",
     "Planner",
     "PluginError",
     "Prediction",
+    "Registrar",
+    "Registry",
+    "RunSpec",
     "Space",
     "SpecError",
     "StepModel",
     "__version__",
+    "build_learner",
+    "hookimpl",
+    "load_registry",
+    "load_run",
+    "load_spec",
+    "resume_run",
+    "run_from_spec",
+    "validate_spec",
 ]
