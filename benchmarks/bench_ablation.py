@@ -21,6 +21,7 @@ from pathlib import Path
 
 from chime_core.experiment.ablation import expand, load_ablation
 from chime_core.experiment.pool import run_jobs
+from chime_core.experiment.run_folder import AblationFolder
 from chime_core.experiment.summary import write_summary
 from chime_core.registry import load_registry
 
@@ -67,8 +68,9 @@ def timed(executor: str, workers: int, iterations: int, seeds: int) -> tuple[flo
         wall = time.perf_counter() - started
         failed = [r for r in results if r["status"] != "finished"]
         assert not failed, failed
-        write_summary(Path(folder) / "summary", ablation.name, jobs, list(ablation.variants), plots=False)
-        return wall, _metrics(Path(folder) / "summary" / "metrics.csv"), [r["wall_s"] for r in results]
+        summary = AblationFolder(folder).summary
+        write_summary(summary.path, ablation.name, jobs, list(ablation.variants), plots=False)
+        return wall, _metrics(summary.table), [r["wall_s"] for r in results]
 
 
 def main() -> None:

@@ -32,7 +32,8 @@ import io
 import sys
 from pathlib import Path
 
-from chime_core.report.run_folder import load_run
+from chime_core.experiment.run_folder import RunFolder
+from chime_core.report.finished_run import load_run
 
 OUTCOMES = ("robot", "object1", "object2", "r_spots")
 
@@ -61,7 +62,7 @@ def _retested(root: str, name: str) -> list[tuple[str, dict, dict]]:
     before_name, after_name = (first, second) if sep else (None, first)  # None: the run's own last record
     rows = []
     for run in _seed_folders(Path(root)):
-        if not (run / "summary.json").exists():
+        if not RunFolder(run).is_finished:
             continue
         folder = load_run(run)
         wanted = [after_name] + ([before_name] if before_name else [])
@@ -86,7 +87,7 @@ def _pairs(args: list[str]) -> list[tuple[str, dict, dict]]:
                      "retest name, or two: ROOT@FIRST:SECOND) nor BEFORE:AFTER (two such folders)")
         for run in _seed_folders(Path(before)):
             other = Path(after) / run.name
-            if not (run / "summary.json").exists() or not (other / "summary.json").exists():
+            if not RunFolder(run).is_finished or not RunFolder(other).is_finished:
                 continue
             (a, events_a), (b, events_b) = _final(run), _final(other)
             if events_a != events_b:

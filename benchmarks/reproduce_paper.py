@@ -63,7 +63,8 @@ from chime_core.experiment.retest import check_testbench_overrides
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
-from chime_core.report.run_folder import load_run
+from chime_core.experiment.run_folder import RunFolder
+from chime_core.report.finished_run import load_run
 from chime_core.spec import load_spec
 
 SPECS = {"chime": "specs/paper-chime.yaml", "sagg_riac": "specs/paper-sagg-riac.yaml"}
@@ -79,7 +80,7 @@ def _run(job: tuple[str, list[str], str]) -> str:
     spec_path, overrides, folder = job
     from chime_core.experiment.runner import run_from_spec
 
-    if (Path(folder) / "summary.json").exists():
+    if RunFolder(folder).is_finished:
         return folder
     if Path(folder).exists():  # an unfinished folder from an interrupted reproduction
         import shutil
@@ -95,7 +96,7 @@ def _retest(job: tuple[str, list[str], str]) -> str:
     folder, overrides, name = job
     from chime_core.experiment.retest import retest_run
 
-    if not (Path(folder) / "retest" / f"{name}.json").exists():
+    if not RunFolder(folder).retest(name).exists():
         retest_run(Path(folder), load_registry(), overrides, name)
     return folder
 

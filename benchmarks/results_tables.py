@@ -44,7 +44,8 @@ from chime_core.errors import ChimeError
 from chime_core.experiment.hierarchy_metrics import compare, first_found, first_full_discovery
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
-from chime_core.report.run_folder import load_run
+from chime_core.experiment.run_folder import RunFolder
+from chime_core.report.finished_run import load_run
 from chime_core.spec import load_spec
 
 PAPER_DISCOVERY = 2300  # the paper's median iterations to full discovery (§IV)
@@ -70,7 +71,7 @@ class SeedRow:
 def _reward_changes(run_dir: Path, layout: SpaceLayout, reward: str) -> list[int]:
     """Rows of the run's dataset where ``reward`` changed (0-based iterations), as the engine counts them."""
     dataset = Dataset(layout)
-    dataset.load_state_dict(dict(np.load(run_dir / "dataset.npz")))
+    dataset.load_state_dict(dict(np.load(RunFolder(run_dir).dataset)))
     return [int(i) for i in np.flatnonzero(dataset.changed(reward))]
 
 
@@ -83,12 +84,12 @@ def read_rows(roots: list[Path], retests: list[str], scores: str | None = None) 
 
     The final scores are the run's last testbench evaluation, or with ``scores`` its retest of that
     name (a run made without the testbench, ``evaluation.every=0``, and scored with ``chime retest``)."""
-    folders = sorted((f for root in roots for f in root.glob("chime-seed*") if (f / "summary.json").exists()),
+    folders = sorted((f for root in roots for f in root.glob("chime-seed*") if RunFolder(f).is_finished),
                      key=_seed_of)
     if not folders:
         sys.exit(f"results_tables: no finished chime-seedN run under {', '.join(map(str, roots))}")
     registry = load_registry()
-    spec = load_spec(folders[0] / "spec.json", registry)
+    spec = load_spec(RunFolder(folders[0]).spec, registry)
     env = registry.build("environment", spec.environment.type, spec.environment)
     truth = ground_truth_of(env)
     layout = SpaceLayout(env.primitive_spaces, env.observable_spaces)

@@ -34,6 +34,7 @@ from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.errors import ChimeError
 from chime_core.experiment.checkpoint import load_final_learner
 from chime_core.experiment.hierarchy_metrics import parse_label, space_of
+from chime_core.experiment.run_folder import RunFolder
 from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
@@ -59,7 +60,7 @@ def main() -> None:
     args = ap.parse_args()
     registry = load_registry()
     try:
-        spec = load_spec(args.run_dir / "spec.json", registry)
+        spec = load_spec(RunFolder(args.run_dir).spec, registry)
         learner = load_final_learner(args.run_dir, spec, registry)
         asked = [structure_of(label) for label in args.labels]
     except (ChimeError, ValueError) as exc:

@@ -24,6 +24,7 @@ from pathlib import Path
 from chime_core import __version__
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_json_atomic, write_text_atomic
+from chime_core.experiment.run_folder import ERROR_FILE, LEARNER_FILE, RETEST_FOLDER, AblationFolder, RunFolder
 from chime_core.registry import KINDS, Registry, load_registry
 from chime_core.report.command import HELP as _REPORT_HELP
 from chime_core.report.command import configure_report, run_report
@@ -160,7 +161,7 @@ def _run_run(args: argparse.Namespace, context: Context) -> int:
     from chime_core.experiment.runner import run_from_spec  # the engine loads only when a run starts
 
     folder = run_from_spec(spec, context.registry, output_dir=args.output, progress=not args.no_progress)
-    summary_file = Path(folder) / "summary.json"
+    summary_file = RunFolder(folder).summary
     if summary_file.exists():
         _print_hierarchy(json.loads(summary_file.read_text()))
     print(f"run finished: {folder}")
@@ -215,6 +216,7 @@ def _run_ablate(args: argparse.Namespace, context: Context) -> int:
 
     ablation, base, source = load_ablation(args.spec)
     folder = args.output if args.output is not None else ablation.folder()
+    layout = AblationFolder(folder)
     jobs = expand(ablation, base, context.registry, folder)  # every variant validated before any run
     mismatched = check_run_folders(jobs, strict=not args.summary_only)
     if mismatched:
@@ -226,7 +228,7 @@ def _run_ablate(args: argparse.Namespace, context: Context) -> int:
     if not args.summary_only:
         from chime_core.experiment.pool import run_jobs
 
-        write_json_atomic(folder / "ablation.json", {
+        write_json_atomic(layout.record, {
             "ablation": ablation.model_dump(mode="json"), "base": source,
             "runs": [{k: v for k, v in job.as_dict().items() if k != "spec"} for job in jobs],
         })
@@ -235,7 +237,7 @@ def _run_ablate(args: argparse.Namespace, context: Context) -> int:
               f"{args.executor} executor, {workers} worker{'s' if workers > 1 else ''}; folder {folder}")
         run_jobs(jobs, args.executor, workers, args.scheduler, progress=not args.no_progress,
                  registry=context.registry if args.executor == "serial" else None)
-    written = write_summary(folder / "summary", ablation.name, jobs, variants)
+    written = write_summary(layout.summary.path, ablation.name, jobs, variants)
     statuses = json.loads(written["json"].read_text())["runs"]
     failed = [r for r in statuses if r["status"] == "failed"]
     finished = sum(r["status"] == "finished" for r in statuses)
@@ -243,7 +245,7 @@ def _run_ablate(args: argparse.Namespace, context: Context) -> int:
     for run in failed:
         print(f"  failed: {run['variant']} seed index {run['seed_index']}: {run['error']}", file=sys.stderr)
     if failed:
-        print(f"chime: {len(failed)} run{'s' if len(failed) > 1 else ''} failed (error.json in each run folder); "
+        print(f"chime: {len(failed)} run{'s' if len(failed) > 1 else ''} failed ({ERROR_FILE} in each run folder); "
               "run the same command again to retry them", file=sys.stderr)
         return BUG
     return 0
@@ -261,7 +263,7 @@ def _run_resume(args: argparse.Namespace, context: Context) -> int:
     from chime_core.experiment.runner import resume_run
 
     folder, start = resume_run(args.run_dir, context.registry, progress=not args.no_progress)
-    _print_hierarchy(json.loads((Path(folder) / "summary.json").read_text()))
+    _print_hierarchy(json.loads(RunFolder(folder).summary.read_text()))
     how = f"resumed from iteration {start}" if start else "no checkpoint yet: ran again from the start"
     print(f"run finished ({how}): {folder}")
     return 0
@@ -272,12 +274,12 @@ def _run_resume(args: argparse.Namespace, context: Context) -> int:
 
 def _configure_retest(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run_dirs", metavar="RUN_DIR", type=Path, nargs="+",
-                        help="folder of a finished run (with learner.pkl); several, e.g. the runs of an ablation")
+                        help=f"folder of a finished run (with {LEARNER_FILE}); several, e.g. the runs of an ablation")
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="change the testbench, e.g. --set evaluation.step_budget=20 (repeatable; only evaluation.* keys)",
     )
-    parser.add_argument("--name", default="retest", help="the record goes to RUN_DIR/retest/NAME.json "
+    parser.add_argument("--name", default="retest", help=f"the record goes to RUN_DIR/{RETEST_FOLDER}/NAME.json "
                         "(default: retest)")
 
 

@@ -35,6 +35,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from chime_core.errors import SpecError
+from chime_core.experiment.run_folder import AblationFolder, RunFolder
 from chime_core.registry import Registry
 from chime_core.spec import apply_overrides, load_spec_file, resolved_spec_dict, validate_spec
 
@@ -173,7 +174,7 @@ def expand(
     run starts.
     """
     seeds = run_seeds(ablation.seeds)
-    folder = Path(folder).resolve()
+    layout = AblationFolder(Path(folder).resolve())
     problems: list[str] = []
     specs: dict[tuple[str, int], dict[str, Any]] = {}
     for name, overrides in ablation.variants.items():
@@ -194,7 +195,7 @@ def expand(
             + "\n".join("  " + p.replace("\n", "\n  ") for p in problems)
         )
     return [
-        Job(name, index, seed, str(folder / "runs" / name / f"seed{index}"), specs[(name, index)])
+        Job(name, index, seed, str(layout.run(name, index).path), specs[(name, index)])
         for index, seed in enumerate(seeds)
         for name in ablation.variants
     ]
@@ -208,7 +209,7 @@ def check_run_folders(jobs: list[Job], strict: bool = True) -> list[str]:
     """
     problems = []
     for job in jobs:
-        spec_file = Path(job.run_dir) / "spec.json"
+        spec_file = RunFolder(job.run_dir).spec
         if not spec_file.exists():
             continue
         try:

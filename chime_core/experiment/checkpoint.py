@@ -49,6 +49,7 @@ from pydantic import BaseModel
 
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_bytes_atomic
+from chime_core.experiment.run_folder import CHECKPOINT_FILE, LEARNER_FILE, LOG_SUFFIX, SPEC_FILE, RunFolder
 from chime_core.registry import KINDS, Registry
 
 __all__ = [
@@ -66,8 +67,6 @@ __all__ = [
     "save_final_learner",
 ]
 
-CHECKPOINT_FILE = "checkpoint.pkl"
-LEARNER_FILE = "learner.pkl"  # the finished run's learner (``keep_learner``), for ``chime retest``
 FORMAT = 4  # 4: the testbench counts and warns about cases the world cut short; 3: the executor knows whether
 # it explores (context noise, which contexts it re-enacts); 2: the hierarchy updater keeps (rows, changes) per
 # settled model and when each was judged
@@ -221,7 +220,7 @@ def _jsonl_lines(path: Path) -> int:
     return data.count(b"\n")
 
 
-_KEPT = {"spec.json", CHECKPOINT_FILE}  # never rewound: the run's identity and the checkpoint itself
+_KEPT = {SPEC_FILE, CHECKPOINT_FILE}  # never rewound: the run's identity and the checkpoint itself
 
 
 def _other_files(run_dir: Path) -> list[str]:
@@ -229,7 +228,7 @@ def _other_files(run_dir: Path) -> list[str]:
     return sorted(
         p.relative_to(run_dir).as_posix()
         for p in run_dir.rglob("*")
-        if p.is_file() and not (p.parent == run_dir and (p.suffix == ".jsonl" or p.name in _KEPT))
+        if p.is_file() and not (p.parent == run_dir and (p.suffix == LOG_SUFFIX or p.name in _KEPT))
     )
 
 
@@ -241,10 +240,10 @@ def save_checkpoint(run_dir: Path, learner: Any, wall_s: float) -> bytes:
         iteration=learner.iteration,
         wall_s=wall_s,
         learner=blob,
-        jsonl_lines={p.name: _jsonl_lines(p) for p in sorted(run_dir.glob("*.jsonl"))},
+        jsonl_lines={p.name: _jsonl_lines(p) for p in RunFolder(run_dir).logs()},
         files=_other_files(run_dir),
     )
-    write_bytes_atomic(run_dir / CHECKPOINT_FILE, pickle.dumps(checkpoint, protocol=pickle.HIGHEST_PROTOCOL))
+    write_bytes_atomic(RunFolder(run_dir).checkpoint, pickle.dumps(checkpoint, protocol=pickle.HIGHEST_PROTOCOL))
     return blob
 
 
@@ -261,7 +260,7 @@ def checkpoint_and_reload(run_dir: Path, learner: Any, wall_s: float, registry: 
 
 def load_checkpoint(run_dir: Path) -> Checkpoint | None:
     """The checkpoint of ``run_dir``, or ``None`` if it has none."""
-    path = Path(run_dir) / CHECKPOINT_FILE
+    path = RunFolder(run_dir).checkpoint
     if not path.exists():
         return None
     try:
@@ -280,16 +279,16 @@ def save_final_learner(run_dir: Path, learner: Any) -> Path:
     """Write the finished run's learner to ``learner.pkl`` atomically (zlib-compressed: a third of the size)."""
     blob = zlib.compress(dumps_learner(learner), 1)
     record = {"format": FORMAT, "iteration": learner.iteration, "learner": blob}
-    return write_bytes_atomic(Path(run_dir) / LEARNER_FILE, pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
+    return write_bytes_atomic(RunFolder(run_dir).learner, pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
 
 
 def load_final_learner(run_dir: Path, spec: Any, registry: Registry) -> Any:
     """The learner :func:`save_final_learner` kept, bound to ``spec`` and ``registry``."""
-    path = Path(run_dir) / LEARNER_FILE
+    path = RunFolder(run_dir).learner
     if not path.exists():
         raise ChimeError(
             f"{run_dir} has no {LEARNER_FILE}: the run is not finished, was run with keep_learner: false, or "
-            "was run by a version of CHIME that did not keep its learner; run its spec.json again with `chime run`"
+            f"was run by a version of CHIME that did not keep its learner; run its {SPEC_FILE} again with `chime run`"
         )
     try:
         record = pickle.loads(path.read_bytes())
@@ -298,7 +297,7 @@ def load_final_learner(run_dir: Path, spec: Any, registry: Registry) -> Any:
         raise ChimeError(f"{path}: not a readable learner file ({type(exc).__name__}: {exc})") from None
     if fmt != FORMAT:
         raise ChimeError(f"{path}: written by another version of CHIME (format {fmt}, this version reads format "
-                         f"{FORMAT}); run its spec.json again with `chime run`")
+                         f"{FORMAT}); run its {SPEC_FILE} again with `chime run`")
     return loads_learner(zlib.decompress(record["learner"]), spec, registry)
 
 
@@ -312,7 +311,7 @@ def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:
     """
     run_dir = Path(run_dir)
     kept = checkpoint.jsonl_lines if checkpoint else {}
-    for path in run_dir.glob("*.jsonl"):
+    for path in RunFolder(run_dir).logs():
         lines = kept.get(path.name, 0)
         if lines == 0:
             path.unlink()
@@ -333,4 +332,4 @@ def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:
         if name not in kept_files:
             (run_dir / name).unlink()
     if checkpoint is None:
-        (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)
+        RunFolder(run_dir).checkpoint.unlink(missing_ok=True)

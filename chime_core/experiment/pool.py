@@ -1,7 +1,7 @@
 """Run the jobs of an ablation on a local process pool, a Dask cluster, or in this process.
 
-Runs are independent and sequential inside (DESIGN §8), so the pool hands out
-whole runs. A job is plain data (:class:`~chime_core.experiment.ablation.Job`:
+Runs are independent and sequential inside (each episode depends on the
+ones before), so the pool hands out whole runs. A job is plain data (:class:`~chime_core.experiment.ablation.Job`:
 a resolved spec dict and a run folder); the worker loads its own plugins
 (``load_registry()``, once per worker process) — registries hold plugin
 managers and factories that are neither portable nor worth shipping.
@@ -43,12 +43,12 @@ from chime_core.errors import ChimeError
 from chime_core.experiment.ablation import Job
 from chime_core.experiment.atomic import write_json_atomic
 from chime_core.experiment.progress import ProgressLine
+from chime_core.experiment.run_folder import RunFolder
 from chime_core.registry import Registry, load_registry
 
 __all__ = ["EXECUTORS", "job_status", "open_executor", "run_job", "run_jobs"]
 
 EXECUTORS = ("local", "dask", "serial")
-ERROR_FILE = "error.json"
 
 
 @lru_cache(maxsize=1)
@@ -58,14 +58,7 @@ def _worker_registry() -> Registry:
 
 def job_status(run_dir: str | Path) -> str:
     """``finished``, ``failed``, ``interrupted`` (started, not finished) or ``pending``."""
-    run_dir = Path(run_dir)
-    if (run_dir / "summary.json").exists():
-        return "finished"
-    if (run_dir / ERROR_FILE).exists():
-        return "failed"
-    if (run_dir / "spec.json").exists():
-        return "interrupted"
-    return "pending"
+    return RunFolder(run_dir).status()
 
 
 def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
@@ -79,14 +72,15 @@ def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
 
     started = time.perf_counter()
     run_dir = Path(job.run_dir)
+    folder = RunFolder(run_dir)
     result: dict[str, Any] = {"label": job.label, "status": "finished", "error": None, "resumed_from": None}
     try:
-        if (run_dir / "summary.json").exists():
+        if folder.is_finished:
             result["status"] = "skipped"
             return result
         registry = registry if registry is not None else _worker_registry()
-        (run_dir / ERROR_FILE).unlink(missing_ok=True)
-        if (run_dir / "spec.json").exists():
+        folder.error.unlink(missing_ok=True)
+        if folder.spec.exists():
             _, result["resumed_from"] = resume_run(run_dir, registry, progress=False)
         else:
             if run_dir.exists():  # created, killed before its spec was written: nothing to keep
@@ -98,7 +92,7 @@ def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
         result["error"] = f"{type(exc).__name__}: {exc}"
         try:
             write_json_atomic(
-                run_dir / ERROR_FILE,
+                folder.error,
                 {"label": job.label, "error": result["error"], "traceback": traceback.format_exc()},
             )
         except OSError:
@@ -230,7 +224,7 @@ def run_jobs(
     results: dict[int, dict[str, Any]] = {}
     todo = []
     for number, job in enumerate(jobs):
-        if (Path(job.run_dir) / "summary.json").exists():
+        if RunFolder(job.run_dir).is_finished:
             results[number] = {"label": job.label, "status": "skipped", "error": None, "wall_s": 0.0,
                                "resumed_from": None}
         else:

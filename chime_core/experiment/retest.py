@@ -21,12 +21,11 @@ from chime_core.errors import ChimeError
 from chime_core.experiment.ablation import NAME_PATTERN
 from chime_core.experiment.atomic import write_json_atomic
 from chime_core.experiment.checkpoint import load_final_learner
+from chime_core.experiment.run_folder import RETEST_FOLDER, SPEC_FILE, RunFolder
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import Registry
 
 __all__ = ["RETEST_FOLDER", "check_testbench_overrides", "load_for_retest", "retest_run"]
-
-RETEST_FOLDER = "retest"
 
 
 def check_testbench_overrides(overrides: list[str]) -> None:
@@ -36,7 +35,7 @@ def check_testbench_overrides(overrides: list[str]) -> None:
         if key != "evaluation" and not key.startswith("evaluation."):
             raise ChimeError(
                 f"retest changes only the testbench: {key!r} is not under 'evaluation.' (a change of "
-                "learning is another run: `chime run RUN_DIR/spec.json --set ...`)"
+                f"learning is another run: `chime run RUN_DIR/{SPEC_FILE} --set ...`)"
             )
 
 
@@ -50,12 +49,15 @@ def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]):
     from chime_core.spec import load_spec
 
     run_dir = Path(run_dir)
-    if not (run_dir / "spec.json").exists():
-        raise ChimeError(f"{run_dir} is not a run folder: it has no spec.json")
-    if not (run_dir / "summary.json").exists():
-        raise ChimeError(f"{run_dir} holds no finished run (no summary.json); finish it with `chime resume` first")
+    folder = RunFolder(run_dir)
+    if not folder.spec.exists():
+        raise ChimeError(f"{run_dir} is not a run folder: it has no {folder.spec.name}")
+    if not folder.is_finished:
+        raise ChimeError(
+            f"{run_dir} holds no finished run (no {folder.summary.name}); finish it with `chime resume` first"
+        )
     check_testbench_overrides(overrides)
-    spec = load_spec(run_dir / "spec.json", registry, overrides)
+    spec = load_spec(folder.spec, registry, overrides)
     return spec, load_final_learner(run_dir, spec, registry)
 
 
@@ -76,5 +78,5 @@ def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: st
         "evaluation_spec": resolved_spec_dict(spec)["evaluation"],
         "evaluation": record,
     }
-    path = write_json_atomic(run_dir / RETEST_FOLDER / f"{name}.json", result)
+    path = write_json_atomic(RunFolder(run_dir).retest(name), result)
     return path, result

@@ -1,14 +1,7 @@
 """One run of a spec: build the learner, run it, record everything in a run folder.
 
-The run folder holds ``spec.json`` (the resolved spec), ``metrics.jsonl``
-(one line at the end of the first episode on or after each multiple of the
-report interval), ``events.jsonl`` (every hierarchy change),
-``hierarchy/iter_NNNNNN.json`` (node-link snapshots after each change),
-``evaluation.jsonl`` and ``evaluation/iter_NNNNNN_<model>.pkl`` (testbench
-scores and one recorded episode per model, every ``evaluation.every``),
-``checkpoint.pkl`` (every ``checkpoint_every`` iterations, removed when the
-run finishes), ``dataset.npz``, ``learner.pkl`` (the finished learner, unless
-``keep_learner`` is false; ``chime retest`` scores it again) and ``summary.json``. Every file is written
+What the run folder holds, and where, is :mod:`chime_core.experiment.run_folder`'s
+(:class:`~chime_core.experiment.run_folder.RunFolder`). Every file is written
 atomically or appended line by line, so an interrupted run never leaves a
 half-written file; ``summary.json`` appears last and marks the run finished.
 Where the environment declares a ground truth, ``summary.json``'s ``truth``
@@ -40,7 +33,6 @@ from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import append_jsonl, write_bytes_atomic, write_json_atomic
 from chime_core.experiment.checkpoint import (
-    CHECKPOINT_FILE,
     checkpoint_and_reload,
     load_checkpoint,
     loads_learner,
@@ -49,6 +41,7 @@ from chime_core.experiment.checkpoint import (
 )
 from chime_core.experiment.hierarchy_metrics import truth_summary
 from chime_core.experiment.progress import ProgressLine
+from chime_core.experiment.run_folder import RunFolder
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import Registry
 
@@ -68,12 +61,12 @@ def report_interval(iterations: int) -> int:
 
 
 def _prepare(run_dir: Path) -> None:
-    if (run_dir / "summary.json").exists():
+    if RunFolder(run_dir).is_finished:
         raise ChimeError(f"run folder {run_dir} already holds a finished run; pass another -o DIR or remove it")
     if run_dir.exists() and any(run_dir.iterdir()):
         raise ChimeError(f"run folder {run_dir} is not empty; pass another -o DIR or remove it")
     try:
-        (run_dir / "hierarchy").mkdir(parents=True, exist_ok=True)
+        RunFolder(run_dir).hierarchy_folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ChimeError(f"cannot create run folder {run_dir}: {exc.strerror}") from None
 
@@ -87,6 +80,7 @@ class _Recorder:
 
     def __init__(self, run_dir: Path):
         self.run_dir = run_dir
+        self.folder = RunFolder(run_dir)
         self.learner: Learner | None = None
 
     def attach(self, learner: Learner) -> Learner:
@@ -97,18 +91,15 @@ class _Recorder:
 
     def on_evaluation(self, record: dict, episodes: list) -> None:
         """A testbench score: one line of ``evaluation.jsonl``, one recorded episode per model."""
-        append_jsonl(self.run_dir / "evaluation.jsonl", record, fsync=False)
-        folder = self.run_dir / "evaluation"
-        folder.mkdir(exist_ok=True)
+        append_jsonl(self.folder.evaluation, record, fsync=False)
+        self.folder.episodes_folder.mkdir(exist_ok=True)
         for episode in episodes:
             data = pickle.dumps(episode.as_dict(record["iteration"]), protocol=pickle.HIGHEST_PROTOCOL)
-            write_bytes_atomic(folder / f"iter_{record['iteration']:06d}_{episode.outcome}.pkl", data)
+            write_bytes_atomic(self.folder.episode(record["iteration"], episode.outcome), data)
 
     def on_event(self, event: HierarchyEvent) -> None:
-        append_jsonl(self.run_dir / "events.jsonl", event.as_dict(), fsync=False)
-        write_json_atomic(
-            self.run_dir / "hierarchy" / f"iter_{event.iteration:06d}.json", self.learner.hierarchy.node_link()
-        )
+        append_jsonl(self.folder.events, event.as_dict(), fsync=False)
+        write_json_atomic(self.folder.hierarchy_snapshot(event.iteration), self.learner.hierarchy.node_link())
 
 
 @contextmanager
@@ -117,8 +108,8 @@ def one_blas_thread() -> Iterator[None]:
 
     A multithreaded BLAS sums in an order that depends on its thread count,
     so a Gaussian-process model gave different runs on a 2-thread pool and
-    on a Dask worker; one run is sequential anyway (DESIGN §8) and parallelism
-    comes from running several. Without threadpoolctl (it comes with
+    on a Dask worker; one run is sequential anyway (its episodes depend on
+    each other) and parallelism comes from running several. Without threadpoolctl (it comes with
     scikit-learn) nothing is changed.
     """
     try:
@@ -140,6 +131,7 @@ def _run_to_budget(
     run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float
 ) -> Path:
     recorder = _Recorder(run_dir)
+    folder = recorder.folder
     recorder.attach(learner)
     started = time.perf_counter() - spent_s
     bar = ProgressLine(spec.iterations, enabled=progress)
@@ -150,7 +142,7 @@ def _run_to_budget(
         learner.run(until=(learner.iteration // report_every + 1) * report_every)
         record = learner.metrics()
         record["wall_s"] = round(time.perf_counter() - started, 3)
-        append_jsonl(run_dir / "metrics.jsonl", record, fsync=False)
+        append_jsonl(folder.metrics, record, fsync=False)
         models = learner.hierarchy.models
         bar.update(learner.iteration, f"models: {len(models)}  {', '.join(sorted(models))}")
         if next_checkpoint is not None and next_checkpoint <= learner.iteration < spec.iterations:
@@ -160,7 +152,7 @@ def _run_to_budget(
             next_checkpoint = (learner.iteration // every + 1) * every
     bar.close(learner.iteration, f"models: {len(learner.hierarchy)}")
 
-    write_npz_atomic(run_dir / "dataset.npz", learner.dataset.state_dict())
+    write_npz_atomic(folder.dataset, learner.dataset.state_dict())
     if spec.keep_learner:
         save_final_learner(run_dir, learner)
     events = [e.as_dict() for e in learner.events]
@@ -177,8 +169,8 @@ def _run_to_budget(
         "truth": _truth_summary(learner, events),
         "platform": _platform(),
     }
-    write_json_atomic(run_dir / "summary.json", summary)
-    (run_dir / CHECKPOINT_FILE).unlink(missing_ok=True)  # the run is finished: the summary replaces it
+    write_json_atomic(folder.summary, summary)
+    folder.checkpoint.unlink(missing_ok=True)  # the run is finished: the summary replaces it
     return run_dir
 
 
@@ -205,7 +197,7 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
 
     run_dir = Path(output_dir) if output_dir is not None else spec.run_folder()
     _prepare(run_dir)
-    write_json_atomic(run_dir / "spec.json", resolved_spec_dict(spec))
+    write_json_atomic(RunFolder(run_dir).spec, resolved_spec_dict(spec))
     return _run_loop(run_dir, spec, Learner(spec, registry), registry, progress, 0.0)
 
 
@@ -220,14 +212,15 @@ def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tupl
     from chime_core.spec import load_spec
 
     run_dir = Path(run_dir)
-    if (run_dir / "summary.json").exists():
-        raise ChimeError(f"run folder {run_dir} holds a finished run (summary.json); nothing to resume")
-    if not (run_dir / "spec.json").exists():
-        raise ChimeError(f"{run_dir} is not a run folder: it has no spec.json")
-    spec = load_spec(run_dir / "spec.json", registry)
+    folder = RunFolder(run_dir)
+    if folder.is_finished:
+        raise ChimeError(f"run folder {run_dir} holds a finished run ({folder.summary.name}); nothing to resume")
+    if not folder.spec.exists():
+        raise ChimeError(f"{run_dir} is not a run folder: it has no {folder.spec.name}")
+    spec = load_spec(folder.spec, registry)
     checkpoint = load_checkpoint(run_dir)
     rewind_run_folder(run_dir, checkpoint)
-    (run_dir / "hierarchy").mkdir(exist_ok=True)
+    folder.hierarchy_folder.mkdir(exist_ok=True)
     if checkpoint is None:
         return _run_loop(run_dir, spec, Learner(spec, registry), registry, progress, 0.0), 0
     learner = loads_learner(checkpoint.learner, spec, registry)

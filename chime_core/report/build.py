@@ -15,12 +15,13 @@ from typing import Any
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_bytes_atomic, write_text_atomic
 from chime_core.experiment.hierarchy_metrics import TRUTH_SUMMARY_KEYS, compare, first_full_discovery, history
+from chime_core.experiment.run_folder import ReportFolder
 from chime_core.interfaces.benchmark import DrawableEnvironment, GroundTruth, ground_truth_of
 from chime_core.registry import Registry
 from chime_core.report.figures import competence_figure, model_order
 from chime_core.report.graph import SpaceInfo, hierarchy_figure
 from chime_core.report.markdown import summary_markdown
-from chime_core.report.run_folder import RunFolder, load_run
+from chime_core.report.finished_run import FinishedRun, load_run
 from chime_core.report.style import model_colours, png_bytes
 from chime_core.report.trajectory import pick_episodes, rebuild_environment, testbench_environment, trajectory_figure
 
@@ -38,7 +39,7 @@ class Report:
     discovery: int | None = None
 
 
-def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) -> Any:
+def _environment(run: FinishedRun, registry: Registry | None, notes: list[str]) -> Any:
     if registry is None:
         notes.append("no plugin registry given: no ground truth and no trajectory")
         return None
@@ -52,7 +53,7 @@ def _environment(run: RunFolder, registry: Registry | None, notes: list[str]) ->
     return None
 
 
-def _notes_for_nodes(run: RunFolder) -> dict[str, str]:
+def _notes_for_nodes(run: FinishedRun) -> dict[str, str]:
     """Under each controlled space: when its model was created and its latest competence, saying which one."""
     test = run.evaluations[-1]["models"] if run.evaluations else {}
     notes = {}
@@ -66,7 +67,7 @@ def _notes_for_nodes(run: RunFolder) -> dict[str, str]:
     return notes
 
 
-def _trajectory(run: RunFolder, env: Any, save: Any, notes: list[str]) -> None:
+def _trajectory(run: FinishedRun, env: Any, save: Any, path: Path, notes: list[str]) -> None:
     picked = pick_episodes(run)
     if not picked:
         notes.append("no evaluation episodes saved (evaluation/iter_*_<model>.pkl): no trajectory figure")
@@ -74,7 +75,7 @@ def _trajectory(run: RunFolder, env: Any, save: Any, notes: list[str]) -> None:
         notes.append(f"environment {run.spec['environment'].get('type')!r} cannot draw itself: no trajectory figure")
     else:
         names = ", ".join(path.name for path, _ in picked)
-        save(trajectory_figure(run, env, [episode for _, episode in picked]), "trajectory.png",
+        save(trajectory_figure(run, env, [episode for _, episode in picked]), path,
              f"Test-bench goal{'s' if len(picked) > 1 else ''} through the hierarchy ({names})")
 
 
@@ -82,7 +83,8 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
     """Read the finished run in ``run_dir``; write PNGs and ``summary.md`` to ``output``
     (default ``run_dir/report``)."""
     run = load_run(run_dir)
-    report = Report(Path(output) if output is not None else run.path / "report")
+    layout = ReportFolder(output) if output is not None else run.folder.report
+    report = Report(layout.path)
     notes = report.notes
     env = _environment(run, registry, notes)
     truth: GroundTruth | None = None
@@ -102,29 +104,32 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
         recorded = run.summary["truth"]
         lacking = sorted(TRUTH_SUMMARY_KEYS - recorded.keys())
         if lacking:
-            notes.append(f"summary.json's 'truth' lacks {', '.join(lacking)}: no comparison with the ground truth")
+            notes.append(f"{run.folder.summary.name}'s 'truth' lacks {', '.join(lacking)}: no comparison with the "
+                         "ground truth")
         else:
             report.comparison, report.discovery = recorded, recorded["discovered_at"]
-            notes.append("the comparison with the ground truth is the one the run recorded in summary.json")
+            notes.append("the comparison with the ground truth is the one the run recorded in "
+                         f"{run.folder.summary.name}")
     figures: dict[str, str] = {}
 
-    def save(fig: Any, file: str, caption: str) -> None:
-        report.files.append(write_bytes_atomic(report.folder / file, png_bytes(fig)))
-        figures[caption] = file
+    def save(fig: Any, path: Path, caption: str) -> None:
+        report.files.append(write_bytes_atomic(path, png_bytes(fig)))
+        figures[caption] = path.name
 
     fig = competence_figure(run, colours, hist, report.discovery)
     if fig is None:
-        notes.append("no competence recorded (metrics.jsonl and evaluation.jsonl empty or absent)")
+        notes.append(f"no competence recorded ({run.folder.metrics.name} and {run.folder.evaluation.name} empty or "
+                     "absent)")
     else:
-        save(fig, "competence.png", "Competence per model (cf. the paper's Fig. 4, bottom)")
+        save(fig, layout.competence_png, "Competence per model (cf. the paper's Fig. 4, bottom)")
     save(hierarchy_figure(run.structures, truth, spaces, _notes_for_nodes(run),
                           title=f"Hierarchy discovered by {run.name} after {run.summary['iterations']} iterations"),
-         "hierarchy.png", "Discovered hierarchy (cf. the paper's Fig. 4, top)")
+         layout.hierarchy_png, "Discovered hierarchy (cf. the paper's Fig. 4, top)")
     if env is not None:
         try:
-            _trajectory(run, testbench_environment(run, registry, env), save, notes)
+            _trajectory(run, testbench_environment(run, registry, env), save, layout.trajectory_png, notes)
         except ChimeError as exc:  # a torn episode file costs this figure only
             notes.append(f"no trajectory figure: {exc}")
     text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes)
-    report.files.append(write_text_atomic(report.folder / "summary.md", text))
+    report.files.append(write_text_atomic(layout.markdown, text))
     return report

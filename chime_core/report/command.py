@@ -1,4 +1,4 @@
-"""``chime report RUN_DIR``: figures and a summary of a finished run (DESIGN §7)."""
+"""``chime report RUN_DIR``: figures and a summary of a finished run."""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from chime_core.report.run_folder import RunFolder
+from chime_core.report.finished_run import FinishedRun
 from chime_core.report.style import new_figure
 
 __all__ = ["CompetenceSeries", "competence_figure", "competence_series", "model_label", "model_order"]
@@ -34,7 +34,7 @@ class CompetenceSeries:
     mean: np.ndarray
 
 
-def competence_series(run: RunFolder) -> CompetenceSeries | None:
+def competence_series(run: FinishedRun) -> CompetenceSeries | None:
     """From ``evaluation.jsonl`` if present, else from ``metrics.jsonl``; ``None`` if neither has data."""
     if run.evaluations:
         records, source = run.evaluations, "evaluation"
@@ -58,20 +58,20 @@ def competence_series(run: RunFolder) -> CompetenceSeries | None:
     return CompetenceSeries(source, iterations, models, mean)
 
 
-def model_order(run: RunFolder, extra: list[str] = ()) -> list[str]:
+def model_order(run: FinishedRun, extra: list[str] = ()) -> list[str]:
     """Every model of the run (final, removed, in the series), shallow first: the legend's order."""
     names = set(run.structures) | {e["outcome"] for e in run.events} | set(extra)
     return sorted(names, key=lambda n: (run.depth(n) if n in run.structures else 99, n))
 
 
-def model_label(run: RunFolder, name: str) -> str:
+def model_label(run: FinishedRun, name: str) -> str:
     s = run.structures.get(name)
     if s is not None:
         return f"{name} ← {s['policy']}"
     return f"{name} (removed)" if any(e["outcome"] == name for e in run.events) else f"{name} (no model)"
 
 
-def _events_by_kind(run: RunFolder) -> dict[str, list[tuple[int, str]]]:
+def _events_by_kind(run: FinishedRun) -> dict[str, list[tuple[int, str]]]:
     kinds: dict[str, list[tuple[int, str]]] = {"create": [], "remove": [], "change": []}
     for e in run.events:
         if e.get("model") is None or e.get("action") in ("remove_model", "delete"):
@@ -83,7 +83,9 @@ def _events_by_kind(run: RunFolder) -> dict[str, list[tuple[int, str]]]:
     return kinds
 
 
-def _draw_curves(ax: Any, run: RunFolder, series: CompetenceSeries, names: list[str], colours: dict[str, str]) -> None:
+def _draw_curves(
+    ax: Any, run: FinishedRun, series: CompetenceSeries, names: list[str], colours: dict[str, str]
+) -> None:
     x = series.iterations
     marker = dict(marker="o", ms=3.5) if len(x) <= 40 else {}  # few evaluations: show where they were taken
     for name in names:
@@ -99,7 +101,7 @@ def _draw_curves(ax: Any, run: RunFolder, series: CompetenceSeries, names: list[
               title="model (outcome ← policy)", title_fontsize=8, alignment="left")
 
 
-def _draw_events(ax: Any, run: RunFolder, names: list[str], colours: dict[str, str]) -> None:
+def _draw_events(ax: Any, run: FinishedRun, names: list[str], colours: dict[str, str]) -> None:
     """One lane per model that ever existed: ▲ created, | structure changed (context or policy), ✕ removed."""
     events = _events_by_kind(run)
     had = {name for kind in events.values() for _, name in kind}
@@ -123,7 +125,7 @@ def _draw_events(ax: Any, run: RunFolder, names: list[str], colours: dict[str, s
             color="0.3", linespacing=1.6)
 
 
-def _draw_discovery(ax: Any, run: RunFolder, history: list[dict], discovery: int | None) -> None:
+def _draw_discovery(ax: Any, run: FinishedRun, history: list[dict], discovery: int | None) -> None:
     end = int(run.summary["iterations"])
     history = list({h["iteration"]: h for h in history}.values())  # the state after each update, not within it
     it = [0] + [h["iteration"] for h in history] + [end]
@@ -145,7 +147,7 @@ def _draw_discovery(ax: Any, run: RunFolder, history: list[dict], discovery: int
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
 
 
-def competence_figure(run: RunFolder, colours: dict[str, str], history: list[dict] | None = None,
+def competence_figure(run: FinishedRun, colours: dict[str, str], history: list[dict] | None = None,
                       discovery: int | None = None) -> Any | None:
     """The figure, or ``None`` when the run recorded no competence at all."""
     series = competence_series(run)

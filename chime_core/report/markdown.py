@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from chime_core.report.run_folder import RunFolder
+from chime_core.report.finished_run import FinishedRun
 
 __all__ = ["summary_markdown"]
 
@@ -37,7 +37,7 @@ def _wall(seconds: float) -> str:
     return f"{seconds:.1f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
 
-def _retest_lines(run: RunFolder, order: list[str]) -> list[str]:
+def _retest_lines(run: FinishedRun, order: list[str]) -> list[str]:
     """The final learner's test scores under each ``chime retest`` protocol, beside the run's own."""
     if not run.retests or not run.evaluations:
         return []
@@ -60,7 +60,7 @@ def _retest_lines(run: RunFolder, order: list[str]) -> list[str]:
     return lines + [""]
 
 
-def summary_markdown(run: RunFolder, order: list[str], truth_result: dict[str, Any] | None,
+def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str, Any] | None,
                      discovery: int | None, figures: dict[str, str], notes: list[str]) -> str:
     """The text of ``summary.md``. ``figures``: caption → file name inside the report folder."""
     s, spec = run.summary, run.spec

@@ -19,7 +19,7 @@ from typing import Any
 from chime_core.errors import ChimeError
 from chime_core.interfaces.benchmark import DrawableEnvironment
 from chime_core.registry import Registry
-from chime_core.report.run_folder import RunFolder
+from chime_core.report.finished_run import FinishedRun
 from chime_core.report.style import new_figure
 
 __all__ = ["pick_episodes", "rebuild_environment", "testbench_environment", "trajectory_figure"]
@@ -27,23 +27,23 @@ __all__ = ["pick_episodes", "rebuild_environment", "testbench_environment", "tra
 _MAX_LOADS = 40  # episodes opened while looking for a reached one
 
 
-def rebuild_environment(run: RunFolder, registry: Registry, overrides: dict[str, Any] | None = None) -> Any:
+def rebuild_environment(run: FinishedRun, registry: Registry, overrides: dict[str, Any] | None = None) -> Any:
     """The run's environment, built again from ``spec.json`` through the registry, with ``overrides`` of
     its parameters applied."""
     section = run.spec.get("environment")
     if not isinstance(section, dict) or "type" not in section:
-        raise ChimeError(f"{run.path / 'spec.json'} has no environment section with a type")
+        raise ChimeError(f"{run.folder.spec} has no environment section with a type")
     return registry.build("environment", section["type"], {**section, **(overrides or {})})
 
 
-def testbench_environment(run: RunFolder, registry: Registry, env: Any) -> Any:
+def testbench_environment(run: FinishedRun, registry: Registry, env: Any) -> Any:
     """Where the testbench's episodes were taken: ``env`` (the run's own, rebuilt) unless
     ``evaluation.environment`` changes it (e.g. no periodic reset), then the testbench's own instance."""
     overrides = (run.spec.get("evaluation") or {}).get("environment")
     return rebuild_environment(run, registry, overrides) if overrides else env
 
 
-def pick_episodes(run: RunFolder) -> list[tuple[Path, dict[str, Any]]]:
+def pick_episodes(run: FinishedRun) -> list[tuple[Path, dict[str, Any]]]:
     """The episodes to picture, best first: a goal of the highest model, reached if one was, the latest;
     if that one failed, also the latest reached goal of the highest model that reached one."""
     files = run.episode_files()
@@ -75,7 +75,7 @@ def _accepts_goal(draw: Any) -> bool:
     return "goal" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
-def _title(run: RunFolder, episode: dict[str, Any]) -> str:
+def _title(run: FinishedRun, episode: dict[str, Any]) -> str:
     model = episode["model"]
     s = run.structures.get(model)
     chain = [model]
@@ -93,7 +93,7 @@ def _title(run: RunFolder, episode: dict[str, Any]) -> str:
             f"{route}\nprimitives executed: {used}")
 
 
-def trajectory_figure(run: RunFolder, env: Any, episodes: list[dict[str, Any]]) -> Any:
+def trajectory_figure(run: FinishedRun, env: Any, episodes: list[dict[str, Any]]) -> Any:
     """The environment at each episode's start with its tracks and goal, side by side."""
     if not isinstance(env, DrawableEnvironment):
         raise ChimeError(f"environment {type(env).__name__} cannot draw itself (it has no draw(ax, ...) method)")

@@ -1,15 +1,15 @@
-"""Reading a finished run folder (see :mod:`chime_core.experiment.runner`) for a report.
+"""Reading a finished run folder (see :mod:`chime_core.experiment.run_folder`) for a report.
 
 Everything a report needs is loaded here, once, and checked: a folder that
 is missing, not a run, or not finished gives a :class:`ChimeError` naming the
-folder and what is missing, never a traceback.
+folder and what is missing, never a traceback. Where each file is, is
+:class:`~chime_core.experiment.run_folder.RunFolder`'s.
 """
 
 from __future__ import annotations
 
 import json
 import pickle
-import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -18,15 +18,13 @@ from typing import Any
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import read_jsonl
 from chime_core.experiment.hierarchy_metrics import structure_dict
+from chime_core.experiment.run_folder import EPISODE_PATTERN, EpisodeFile, RunFolder
 
-__all__ = ["RunFolder", "load_run", "EPISODE_PATTERN"]
-
-#: ``evaluation/iter_NNNNNN_<model>.pkl``: one test-bench episode kept for pictures.
-EPISODE_PATTERN = re.compile(r"^iter_(?P<iteration>\d+)_(?P<model>.+)\.pkl$")
+__all__ = ["EPISODE_PATTERN", "FinishedRun", "load_run"]
 
 
 @dataclass
-class RunFolder:
+class FinishedRun:
     """The contents of a finished run folder."""
 
     path: Path
@@ -36,6 +34,11 @@ class RunFolder:
     events: list[dict[str, Any]]
     evaluations: list[dict[str, Any]] = field(default_factory=list)
     retests: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> retest/<name>.json (chime retest)
+
+    @property
+    def folder(self) -> RunFolder:
+        """Where each file of the run is."""
+        return RunFolder(self.path)
 
     @property
     def name(self) -> str:
@@ -56,17 +59,9 @@ class RunFolder:
             d += 1
         return d
 
-    def episode_files(self) -> list[tuple[int, str, Path]]:
+    def episode_files(self) -> list[EpisodeFile]:
         """``(iteration, model, path)`` of every saved evaluation episode, in iteration order."""
-        folder = self.path / "evaluation"
-        if not folder.is_dir():
-            return []
-        found = []
-        for path in folder.iterdir():
-            match = EPISODE_PATTERN.match(path.name)
-            if match:
-                found.append((int(match.group("iteration")), match.group("model"), path))
-        return sorted(found)
+        return self.folder.episode_files()
 
     def load_episode(self, path: Path) -> dict[str, Any]:
         """One episode pickle (trusted: written by this run's own evaluation)."""
@@ -102,32 +97,35 @@ def _lines(path: Path) -> list[dict[str, Any]]:
         raise ChimeError(str(exc)) from None
 
 
-def load_run(run_dir: str | Path) -> RunFolder:
+def load_run(run_dir: str | Path) -> FinishedRun:
     """Load and check the run folder ``run_dir``."""
     path = Path(run_dir)
+    folder = RunFolder(path)
     if not path.exists():
         raise ChimeError(f"run folder {path} does not exist")
     if not path.is_dir():
         raise ChimeError(f"{path} is a file, not a run folder (give the folder `chime run -o` wrote)")
-    if not (path / "spec.json").exists():
-        raise ChimeError(f"{path} is not a run folder: no spec.json (give the folder `chime run -o` wrote)")
-    if not (path / "summary.json").exists():
+    if not folder.spec.exists():
         raise ChimeError(
-            f"run in {path} is unfinished: no summary.json yet (still running, or interrupted; "
+            f"{path} is not a run folder: no {folder.spec.name} (give the folder `chime run -o` wrote)"
+        )
+    if not folder.is_finished:
+        raise ChimeError(
+            f"run in {path} is unfinished: no {folder.summary.name} yet (still running, or interrupted; "
             "resume it or wait for it to finish)"
         )
-    spec = _json(path / "spec.json", "the resolved spec")
-    summary = _json(path / "summary.json", "the run summary")
+    spec = _json(folder.spec, "the resolved spec")
+    summary = _json(folder.summary, "the run summary")
     for key in ("iterations", "models"):
         if key not in summary:
-            raise ChimeError(f"{path / 'summary.json'} lacks {key!r}: not a summary written by `chime run`")
-    events = _lines(path / "events.jsonl") or list(summary.get("events", []))
-    return RunFolder(
+            raise ChimeError(f"{folder.summary} lacks {key!r}: not a summary written by `chime run`")
+    events = _lines(folder.events) or list(summary.get("events", []))
+    return FinishedRun(
         path=path,
         spec=spec,
         summary=summary,
-        metrics=_lines(path / "metrics.jsonl"),
+        metrics=_lines(folder.metrics),
         events=events,
-        evaluations=_lines(path / "evaluation.jsonl"),
-        retests={p.stem: _json(p, "a retest record") for p in sorted((path / "retest").glob("*.json"))},
+        evaluations=_lines(folder.evaluation),
+        retests={p.stem: _json(p, "a retest record") for p in folder.retest_files()},
     )
