@@ -19,6 +19,7 @@ from chime_core.errors import SpecError
 from chime_core.experiment import pool
 from chime_core.experiment.ablation import Job, SeedCount, expand, load_ablation, run_seeds
 from chime_core.experiment.atomic import append_jsonl, write_json_atomic
+from chime_core.experiment.run_folder import AblationFolder, RunFolder
 from chime_core.experiment.summary import bootstrap_ci, write_summary
 
 BASE = """\
@@ -146,36 +147,37 @@ def local_ablation(tmp_path_factory, registry):
 
 def test_local_pool_runs_every_variant_and_records_the_failing_one(local_ablation):
     folder, status = local_ablation
-    out = folder / "out"
+    out = AblationFolder(folder / "out")
     assert status == 1  # a run failed
+    assert json.loads(out.record.read_text())["ablation"]["name"] == "tiny-ablation"
     for variant in ("chime", "flat"):
         for index in (0, 1):
-            run = out / "runs" / variant / f"seed{index}"
-            summary = json.loads((run / "summary.json").read_text())
-            spec = json.loads((run / "spec.json").read_text())
+            run = out.run(variant, index)
+            summary = json.loads(run.summary.read_text())
+            spec = json.loads(run.spec.read_text())
             assert summary["iterations"] == 120 and spec["name"] == variant
             assert spec["seed"] == run_seeds(SeedCount(count=2, root=7))[index]
-    flat = json.loads((out / "runs" / "flat" / "seed0" / "spec.json").read_text())
+    flat = json.loads(out.run("flat", 0).spec.read_text())
     assert flat["learner"]["hierarchy"]["policies"] == "primitive"
     for index in (0, 1):
-        run = out / "runs" / "crowded" / f"seed{index}"
-        assert not (run / "summary.json").exists()
-        error = json.loads((run / "error.json").read_text())
+        run = out.run("crowded", index)
+        assert not run.summary.exists() and run.status() == "failed"
+        error = json.loads(run.error.read_text())
         assert error["error"].startswith("ChimeError: room: no free place") and "Traceback" in error["traceback"]
-    runs = json.loads((out / "summary" / "summary.json").read_text())["runs"]
+    runs = json.loads(out.summary.pivot.read_text())["runs"]
     statuses = {(r["variant"], r["seed_index"]): r for r in runs}
     assert statuses[("crowded", 1)]["status"] == "failed" and "too crowded" in statuses[("crowded", 1)]["error"]
     assert sum(r["status"] == "finished" for r in statuses.values()) == 4
-    markdown = (out / "summary" / "summary.md").read_text()
+    markdown = out.summary.markdown.read_text()
     assert "| crowded | 0 |" in markdown and "too crowded" in markdown
-    pivot = json.loads((out / "summary" / "summary.json").read_text())["pivot"]
+    pivot = json.loads(out.summary.pivot.read_text())["pivot"]
     assert pivot["truth.exact"]["chime"]["n"] == 2  # the room declares its ground truth: every run scored
 
 
 def test_running_again_skips_finished_runs_and_retries_failed_ones(local_ablation, registry, capsys):
     folder, _ = local_ablation
     out = folder / "out"
-    finished = sorted(out.glob("runs/*/seed*/summary.json"))
+    finished = [AblationFolder(out).run(variant, index).summary for variant in ("chime", "flat") for index in (0, 1)]
     stamps = [p.stat().st_mtime_ns for p in finished]
     capsys.readouterr()
     status = main(["ablate", str(folder / "ablation.yaml"), "-o", str(out), "--executor", "serial"],
@@ -206,15 +208,15 @@ def test_a_changed_ablation_does_not_mix_with_old_runs(local_ablation, registry,
 
 def test_summary_only_rebuilds_the_summary_from_finished_runs(local_ablation, registry):
     folder, _ = local_ablation
-    summary = folder / "out" / "summary"
-    before = (summary / "metrics.csv").read_text()
-    for path in summary.iterdir():
+    summary = AblationFolder(folder / "out").summary
+    before = summary.table.read_text()
+    for path in summary.path.iterdir():
         path.unlink()
     assert main(["ablate", str(folder / "ablation.yaml"), "-o", str(folder / "out"), "--summary-only"],
                 registry_factory=lambda: registry) == 1
-    assert (summary / "metrics.csv").read_text() == before
-    assert (summary / "competence.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert (summary / "models.png").exists()
+    assert summary.table.read_text() == before
+    assert summary.competence_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert summary.models_png.exists()
 
 
 def test_dask_local_cluster_gives_the_runs_the_local_pool_gave(local_ablation, registry, tmp_path):
@@ -227,8 +229,8 @@ def test_dask_local_cluster_gives_the_runs_the_local_pool_gave(local_ablation, r
         status = main(["ablate", str(two), "-o", str(tmp_path / "dask"), "--executor", "dask",
                        "--scheduler", cluster.scheduler_address, "--no-progress"], registry_factory=lambda: registry)
     assert status == 0
-    local = _without_wall([r for r in _rows(folder / "out" / "summary" / "metrics.csv") if r["variant"] != "crowded"])
-    assert local and _without_wall(_rows(tmp_path / "dask" / "summary" / "metrics.csv")) == local
+    local = _without_wall([r for r in _rows(AblationFolder(folder / "out").summary.table) if r["variant"] != "crowded"])
+    assert local and _without_wall(_rows(AblationFolder(tmp_path / "dask").summary.table)) == local
 
 
 # --------------------------------------------------------------------------- summary
@@ -236,14 +238,14 @@ def test_dask_local_cluster_gives_the_runs_the_local_pool_gave(local_ablation, r
 
 def _fake_run(folder: Path, variant: str, index: int, seed: int, competence: float, create_at: int,
               evaluation: bool) -> Job:
-    run = folder / "runs" / variant / f"seed{index}"
+    run = AblationFolder(folder).run(variant, index).path
     for it in (50, 100):
         models = {"robot": {"competence": competence * it / 100}} if it >= create_at else {}
-        append_jsonl(run / "metrics.jsonl", {"iteration": it, "models": models, "wall_s": 1.0})
+        append_jsonl(RunFolder(run).metrics, {"iteration": it, "models": models, "wall_s": 1.0})
         if evaluation:
-            append_jsonl(run / "evaluation.jsonl", {"iteration": it, "mean": competence / 2, "models": {}})
-    write_json_atomic(run / "spec.json", {"seed": seed})
-    write_json_atomic(run / "summary.json", {
+            append_jsonl(RunFolder(run).evaluation, {"iteration": it, "mean": competence / 2, "models": {}})
+    write_json_atomic(RunFolder(run).spec, {"seed": seed})
+    write_json_atomic(RunFolder(run).summary, {
         "iterations": 100, "wall_s": 2.0 + index, "models": {"robot": {"competence": competence}},
         "events": [{"iteration": create_at, "action": "create", "outcome": "robot"},
                    {"iteration": 90, "action": "add_context", "outcome": "robot"}]})
@@ -282,8 +284,8 @@ def test_summary_counts_exact_hierarchies_and_dates_their_discovery(tmp_path):
     missed = {"exact": False, "recall": 0.75, "distractors": ["noise_3"], "discovered_at": None}
     for i, truth in enumerate([found, {**found, "discovered_at": 2500}, missed]):
         job = _fake_run(tmp_path, "a", i, 100 + i, 0.5, 50, evaluation=False)
-        summary = json.loads((Path(job.run_dir) / "summary.json").read_text())
-        write_json_atomic(Path(job.run_dir) / "summary.json", {**summary, "truth": truth})
+        summary = json.loads(RunFolder(job.run_dir).summary.read_text())
+        write_json_atomic(RunFolder(job.run_dir).summary, {**summary, "truth": truth})
         jobs.append(job)
     jobs.append(_fake_run(tmp_path, "b", 0, 100, 0.5, 50, evaluation=False))  # no ground truth: no truth.* metrics
     written = write_summary(tmp_path / "summary", "fake", jobs, ["a", "b"], plots=False)
@@ -324,9 +326,10 @@ def test_an_interrupted_ablation_keeps_finished_runs_and_resumes_the_others(tmp_
     monkeypatch.setattr(runner, "checkpoint_and_reload", interrupt_second_run)
     argv = ["ablate", str(path), "-o", str(tmp_path / "out"), "--executor", "serial"]
     assert main(argv, registry_factory=lambda: registry) == 130
-    first = tmp_path / "out" / "runs" / "chime" / "seed0" / "summary.json"
+    out = AblationFolder(tmp_path / "out")
+    first = out.run("chime", 0).summary
     stamp = first.stat().st_mtime_ns
-    assert not (tmp_path / "out" / "runs" / "chime" / "seed1" / "summary.json").exists()
+    assert not out.run("chime", 1).summary.exists() and out.run("chime", 1).status() == "interrupted"
     monkeypatch.setattr(runner, "checkpoint_and_reload", real)
     capsys.readouterr()
     assert main(argv, registry_factory=lambda: registry) == 0

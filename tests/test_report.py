@@ -24,6 +24,7 @@ from chime_core.experiment.hierarchy_metrics import (
     space_of,
     structures_at,
 )
+from chime_core.experiment.run_folder import ReportFolder, RunFolder
 from chime_core.interfaces import BenchmarkEnvironment, DrawableEnvironment, GroundTruth, TrueEdge, ground_truth_of
 from chime_core.registry import load_registry
 from chime_core.report import build_report
@@ -251,15 +252,15 @@ def run_dir(tmp_path_factory, registry):
     }
     folder = tmp_path_factory.mktemp("runs") / "tiny"
     run_from_spec(validate_spec(data, registry), registry, folder, progress=False)
-    summary = json.loads((folder / "summary.json").read_text())
+    summary = json.loads(RunFolder(folder).summary.read_text())
     assert summary["models"], "the tiny run should discover some models"
     # An evaluation record per 100 iterations and one recorded push of object 1 (the scripted pusher).
-    with open(folder / "evaluation.jsonl", "w") as f:
+    with open(RunFolder(folder).evaluation, "w") as f:
         for it in (100, 200, 300):
             models = {n: {"competence": 0.1 * it / 100, "goals": 5, "present": m["created_at"] <= it}
                       for n, m in summary["models"].items()}
             f.write(json.dumps({"iteration": it, "models": models, "mean": 0.05 * it / 100}) + "\n")
-    spec = json.loads((folder / "spec.json").read_text())
+    spec = json.loads(RunFolder(folder).spec.read_text())
     env = registry.build("environment", "room", spec["environment"])
     start = env.get_state()
     goal = np.array([60.0, 180.0])  # onto spot 1, as the room tests push it
@@ -271,8 +272,8 @@ def run_dir(tmp_path_factory, registry):
     episode = {"iteration": 300, "model": "object1", "goal": goal, "observations": np.array(observations),
                "primitives": [("wheels", c) for c in commands], "env_state": start, "reached": True,
                "competence": 0.9}
-    (folder / "evaluation").mkdir()
-    (folder / "evaluation" / "iter_000300_object1.pkl").write_bytes(pickle.dumps(episode))
+    RunFolder(folder).episodes_folder.mkdir()
+    RunFolder(folder).episode(300, "object1").write_bytes(pickle.dumps(episode))
     return folder
 
 
@@ -293,8 +294,8 @@ def test_report_writes_figures_and_summary(run_dir, registry):
 
         pixels = matplotlib.image.imread(run_dir / "report" / png)
         assert pixels[..., :3].std() > 0.05  # not blank
-    text = (run_dir / "report" / "summary.md").read_text()
-    summary = json.loads((run_dir / "summary.json").read_text())
+    text = RunFolder(run_dir).report.markdown.read_text()
+    summary = json.loads(RunFolder(run_dir).summary.read_text())
     for name, model in summary["models"].items():
         assert f"| {name} ← {model['structure']['policy']}" in text
     assert "tiny-room" in text and "recall" in text and "![" in text
@@ -302,7 +303,7 @@ def test_report_writes_figures_and_summary(run_dir, registry):
     recorded = summary["truth"]  # the run scored itself against the room's ground truth when it finished
     assert recorded["recall"] == report.comparison["recall"] and recorded["exact"] == report.comparison["exact"]
     assert recorded["discovered_at"] == report.discovery
-    assert not list((run_dir / "report").glob(".*.tmp"))  # atomic writes leave no temp files
+    assert not list(RunFolder(run_dir).report.path.glob(".*.tmp"))  # atomic writes leave no temp files
 
 
 def test_report_command_prints_what_it_wrote(run_dir, registry, tmp_path, capsys):
@@ -311,7 +312,7 @@ def test_report_command_prints_what_it_wrote(run_dir, registry, tmp_path, capsys
     args = parser.parse_args([str(run_dir), "-o", str(tmp_path / "out")])
     assert run_report(args, SimpleNamespace(registry=registry)) == 0
     out = capsys.readouterr().out
-    assert f"wrote {tmp_path / 'out' / 'summary.md'}" in out and "vs ground truth: recall" in out
+    assert f"wrote {ReportFolder(tmp_path / 'out').markdown}" in out and "vs ground truth: recall" in out
     assert "finished run" in HELP
 
 
@@ -319,8 +320,8 @@ def test_report_without_registry_still_has_curves_and_graph(run_dir, tmp_path):
     report = build_report(run_dir, None, tmp_path / "bare")
     assert sorted(p.name for p in report.files) == ["competence.png", "hierarchy.png", "summary.md"]
     assert "no ground truth" in report.notes[0] and "the one the run recorded" in report.notes[1]
-    text = (tmp_path / "bare" / "summary.md").read_text()
-    assert report.comparison == json.loads((run_dir / "summary.json").read_text())["truth"]
+    text = ReportFolder(tmp_path / "bare").markdown.read_text()
+    assert report.comparison == json.loads(RunFolder(run_dir).summary.read_text())["truth"]
     assert "## Comparison with the ground truth" in text and "does not declare" not in text
     assert f"recall {report.comparison['recall']:.2f} (true edges found)" in text
 
@@ -332,7 +333,7 @@ def test_training_competence_when_there_is_no_evaluation(run_dir, registry, tmp_
     shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("evaluation*", "report"))
     report = build_report(copy, registry)
     assert any("no evaluation episodes" in n for n in report.notes)
-    assert (copy / "report" / "competence.png").exists()
+    assert RunFolder(copy).report.competence_png.exists()
 
 
 def test_summary_says_when_test_cases_were_cut_short(run_dir, registry, tmp_path):
@@ -341,13 +342,13 @@ def test_summary_says_when_test_cases_were_cut_short(run_dir, registry, tmp_path
     copy = tmp_path / "cut"
     shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("report"))
     build_report(copy, registry)
-    assert "cut short" not in (copy / "report" / "summary.md").read_text()
-    records = [json.loads(line) for line in (copy / "evaluation.jsonl").read_text().splitlines()]
+    assert "cut short" not in RunFolder(copy).report.markdown.read_text()
+    records = [json.loads(line) for line in RunFolder(copy).evaluation.read_text().splitlines()]
     name = next(iter(records[-1]["models"]))
     records[-1]["models"][name]["interrupted"] = 3
-    (copy / "evaluation.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    RunFolder(copy).evaluation.write_text("".join(json.dumps(r) + "\n" for r in records))
     build_report(copy, registry)
-    text = (copy / "report" / "summary.md").read_text()
+    text = RunFolder(copy).report.markdown.read_text()
     assert f"cut short by the environment changing on its own (a periodic reset) before their step budget " \
            f"was spent: {name} 3 of 5" in text
 
@@ -359,12 +360,12 @@ def test_the_trajectory_is_drawn_in_the_testbench_s_own_room(run_dir, registry, 
 
     copy = tmp_path / "own-room"
     shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("report"))
-    spec = json.loads((copy / "spec.json").read_text())
+    spec = json.loads(RunFolder(copy).spec.read_text())
     spec["environment"]["reset_every"] = 10
     spec["evaluation"]["environment"] = {"reset_every": 0}
-    (copy / "spec.json").write_text(json.dumps(spec))
+    RunFolder(copy).spec.write_text(json.dumps(spec))
     report = build_report(copy, registry)
-    assert (copy / "report" / "trajectory.png").exists(), report.notes
+    assert RunFolder(copy).report.trajectory_png.exists(), report.notes
     assert not any("trajectory" in note for note in report.notes), report.notes
 
 
@@ -373,10 +374,10 @@ def test_a_broken_episode_costs_only_the_trajectory(run_dir, registry, tmp_path)
 
     copy = tmp_path / "broken"
     shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("report"))
-    (copy / "evaluation" / "iter_000300_object1.pkl").write_bytes(b"not a pickle")
+    RunFolder(copy).episode(300, "object1").write_bytes(b"not a pickle")
     report = build_report(copy, registry)
     assert any("iter_000300_object1.pkl" in n for n in report.notes)
-    assert (copy / "report" / "hierarchy.png").exists() and not (copy / "report" / "trajectory.png").exists()
+    assert RunFolder(copy).report.hierarchy_png.exists() and not RunFolder(copy).report.trajectory_png.exists()
 
 
 def test_bad_folders_give_clear_errors(tmp_path, run_dir):
@@ -390,13 +391,13 @@ def test_bad_folders_give_clear_errors(tmp_path, run_dir):
         build_report(tmp_path / "empty")
     unfinished = tmp_path / "unfinished"
     unfinished.mkdir()
-    (unfinished / "spec.json").write_text((run_dir / "spec.json").read_text())
+    RunFolder(unfinished).spec.write_text(RunFolder(run_dir).spec.read_text())
     with pytest.raises(ChimeError, match="unfinished: no summary.json"):
         build_report(unfinished)
-    (unfinished / "summary.json").write_text("{not json")
+    RunFolder(unfinished).summary.write_text("{not json")
     with pytest.raises(ChimeError, match="summary.json: the run summary is not valid JSON"):
         build_report(unfinished)
-    (unfinished / "summary.json").write_text("{}")
+    RunFolder(unfinished).summary.write_text("{}")
     with pytest.raises(ChimeError, match="lacks 'iterations'"):
         build_report(unfinished)
 

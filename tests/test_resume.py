@@ -18,13 +18,13 @@ import chime_core.experiment.runner as runner
 from chime_core.cli import main
 from chime_core.errors import ChimeError
 from chime_core.experiment.checkpoint import (
-    CHECKPOINT_FILE,
     Checkpoint,
     detached_callbacks,
     dumps_learner,
     load_checkpoint,
     loads_learner,
 )
+from chime_core.experiment.run_folder import METRICS_FILE, RunFolder
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -67,29 +67,31 @@ def _records(path: Path) -> list[dict]:
 
 def assert_same_run(a: Path, b: Path) -> None:
     """Everything but wall-clock fields is identical."""
-    for name in ("metrics.jsonl", "events.jsonl", "evaluation.jsonl"):
-        assert _records(a / name) == _records(b / name), name
-    assert [r["iteration"] for r in _records(a / "evaluation.jsonl")] == [0, *_boundaries(a, (150, 300)), 400]
-    sa, sb = json.loads((a / "summary.json").read_text()), json.loads((b / "summary.json").read_text())
+    fa, fb = RunFolder(a), RunFolder(b)
+    for log_a, log_b in [(fa.metrics, fb.metrics), (fa.events, fb.events), (fa.evaluation, fb.evaluation)]:
+        assert _records(log_a) == _records(log_b), log_a.name
+    assert [r["iteration"] for r in _records(fa.evaluation)] == [0, *_boundaries(a, (150, 300)), 400]
+    sa, sb = json.loads(fa.summary.read_text()), json.loads(fb.summary.read_text())
     sa.pop("wall_s"), sb.pop("wall_s")
     assert sa == sb
     assert sa["models"], "the reference run should have found models, or the test proves little"
-    da, db = np.load(a / "dataset.npz"), np.load(b / "dataset.npz")
+    da, db = np.load(fa.dataset), np.load(fb.dataset)
     assert sorted(da) == sorted(db)
     for key in da:
         np.testing.assert_array_equal(da[key], db[key], err_msg=key)
-    for sub in ("hierarchy", "evaluation"):  # snapshots, recorded test episodes
-        files_a, files_b = sorted((a / sub).iterdir()), sorted((b / sub).iterdir())
-        assert files_a and [p.name for p in files_a] == [p.name for p in files_b], sub
+    # snapshots, recorded test episodes
+    for sub_a, sub_b in [(fa.hierarchy_folder, fb.hierarchy_folder), (fa.episodes_folder, fb.episodes_folder)]:
+        files_a, files_b = sorted(sub_a.iterdir()), sorted(sub_b.iterdir())
+        assert files_a and [p.name for p in files_a] == [p.name for p in files_b], sub_a.name
         for p, q in zip(files_a, files_b):
             assert _same(_load(p), _load(q)), p.name
-    assert not (a / CHECKPOINT_FILE).exists() and not (b / CHECKPOINT_FILE).exists()  # removed when finished
+    assert not fa.checkpoint.exists() and not fb.checkpoint.exists()  # removed when finished
 
 
 def _boundaries(run_dir: Path, due: tuple[int, ...]) -> list[int]:
     """The iterations at which what was due at ``due`` happened: the first episode boundary on or
     after each (a metrics record falls on every one, as do checkpoints and test-bench scores)."""
-    recorded = [r["iteration"] for r in _records(run_dir / "metrics.jsonl")]
+    recorded = [r["iteration"] for r in _records(RunFolder(run_dir).metrics)]
     return [min(i for i in recorded if i >= d) for d in due]
 
 
@@ -125,7 +127,7 @@ def test_a_run_killed_after_a_checkpoint_resumes_to_the_same_result(tmp_path, re
     deadline = time.monotonic() + 60
     try:
         # Kill it for real once the first checkpoint exists and it has logged past it.
-        while not ((run_dir / CHECKPOINT_FILE).exists() and _lines(run_dir / "metrics.jsonl") >= 13):
+        while not (RunFolder(run_dir).checkpoint.exists() and _lines(RunFolder(run_dir).metrics) >= 13):
             assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read().decode()}"
             assert time.monotonic() < deadline, "no checkpoint within 60 s"
             time.sleep(0.005)
@@ -133,10 +135,10 @@ def test_a_run_killed_after_a_checkpoint_resumes_to_the_same_result(tmp_path, re
     finally:
         proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    assert not (run_dir / "summary.json").exists()
+    assert not RunFolder(run_dir).summary.exists()
     checkpoint = load_checkpoint(run_dir)
     assert checkpoint.iteration >= 100
-    assert _lines(run_dir / "metrics.jsonl") > checkpoint.jsonl_lines["metrics.jsonl"]  # records to rewind
+    assert _lines(RunFolder(run_dir).metrics) > checkpoint.jsonl_lines[METRICS_FILE]  # records to rewind
 
     status = main(["resume", str(run_dir), "--no-progress"], registry_factory=lambda: registry)
     out = capsys.readouterr().out
@@ -164,7 +166,7 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
 
     def failing_append(path, record, **kwargs):
         real_append(path, record, **kwargs)
-        if len(checkpoints) == 3 and Path(path).name == "metrics.jsonl" and record["iteration"] >= 330:
+        if len(checkpoints) == 3 and Path(path).name == METRICS_FILE and record["iteration"] >= 330:
             raise RuntimeError("injected crash")
 
     monkeypatch.setattr(runner, "checkpoint_and_reload", counting_checkpoint)
@@ -176,12 +178,14 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
     monkeypatch.setattr(runner, "append_jsonl", real_append)
     checkpoint = load_checkpoint(run_dir)
     assert checkpoints == due and checkpoint.iteration == due[2]
-    recorded = [r["iteration"] for r in _records(uninterrupted / "metrics.jsonl")]
+    recorded = [r["iteration"] for r in _records(RunFolder(uninterrupted).metrics)]
     written_past = [i for i in recorded if due[2] < i <= min(i for i in recorded if i >= 330)]
     assert len(written_past) >= 2
-    assert _lines(run_dir / "metrics.jsonl") == checkpoint.jsonl_lines["metrics.jsonl"] + len(written_past)
-    assert _lines(run_dir / "evaluation.jsonl") == checkpoint.jsonl_lines["evaluation.jsonl"] + 1
-    assert f"evaluation/iter_{due[2]:06d}_robot.pkl" not in checkpoint.files and (run_dir / "evaluation").exists()
+    layout = RunFolder(run_dir)
+    assert _lines(layout.metrics) == checkpoint.jsonl_lines[layout.metrics.name] + len(written_past)
+    assert _lines(layout.evaluation) == checkpoint.jsonl_lines[layout.evaluation.name] + 1
+    episode = layout.episode(due[2], "robot").relative_to(run_dir).as_posix()
+    assert episode not in checkpoint.files and layout.episodes_folder.exists()
 
     folder, start = runner.resume_run(run_dir, registry, progress=False)
     assert (folder, start) == (run_dir, due[2])
@@ -190,11 +194,11 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
 
 def test_a_run_killed_before_its_first_checkpoint_starts_again(tmp_path, registry, uninterrupted, capsys):
     run_dir = tmp_path / "run"
-    (run_dir / "hierarchy").mkdir(parents=True)
-    (run_dir / "spec.json").write_text((uninterrupted / "spec.json").read_text())
-    metrics = (uninterrupted / "metrics.jsonl").read_text().splitlines(keepends=True)
-    (run_dir / "metrics.jsonl").write_text("".join(metrics[:4]) + metrics[4][:20])  # a torn last line
-    (run_dir / "events.jsonl").write_text((uninterrupted / "events.jsonl").read_text().splitlines()[0] + "\n")
+    RunFolder(run_dir).hierarchy_folder.mkdir(parents=True)
+    RunFolder(run_dir).spec.write_text(RunFolder(uninterrupted).spec.read_text())
+    metrics = RunFolder(uninterrupted).metrics.read_text().splitlines(keepends=True)
+    RunFolder(run_dir).metrics.write_text("".join(metrics[:4]) + metrics[4][:20])  # a torn last line
+    RunFolder(run_dir).events.write_text(RunFolder(uninterrupted).events.read_text().splitlines()[0] + "\n")
     assert main(["resume", str(run_dir), "--no-progress"], registry_factory=lambda: registry) == 0
     assert "no checkpoint yet: ran again from the start" in capsys.readouterr().out
     assert_same_run(uninterrupted, run_dir)
@@ -205,12 +209,13 @@ def test_resume_refuses_what_it_cannot_resume(tmp_path, registry, uninterrupted,
     assert "holds a finished run (summary.json); nothing to resume" in capsys.readouterr().err
     assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
     assert "is not a run folder: it has no spec.json" in capsys.readouterr().err
-    (tmp_path / "spec.json").write_text((uninterrupted / "spec.json").read_text())
-    (tmp_path / CHECKPOINT_FILE).write_bytes(b"not a pickle")
+    RunFolder(tmp_path).spec.write_text(RunFolder(uninterrupted).spec.read_text())
+    RunFolder(tmp_path).checkpoint.write_bytes(b"not a pickle")
     assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
     assert "not a readable checkpoint" in capsys.readouterr().err
     # a checkpoint of an earlier format (the learner's state had another shape): refused by name
-    (tmp_path / CHECKPOINT_FILE).write_bytes(pickle.dumps(Checkpoint(iteration=10, wall_s=0.0, learner=b"", format=1)))
+    old = Checkpoint(iteration=10, wall_s=0.0, learner=b"", format=1)
+    RunFolder(tmp_path).checkpoint.write_bytes(pickle.dumps(old))
     assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
     assert "not a checkpoint of this version of CHIME" in capsys.readouterr().err
 
@@ -256,7 +261,29 @@ def test_checkpoint_every_zero_takes_no_checkpoint(tmp_path, registry, monkeypat
                                      .replace("checkpoint_every: 100", "checkpoint_every: 0"))
     assert main(["run", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "r"), "--no-progress"],
                 registry_factory=lambda: registry) == 0
-    assert taken == [] and (tmp_path / "r" / "summary.json").exists()
+    assert taken == [] and RunFolder(tmp_path / "r").summary.exists()
+
+
+def test_a_finished_run_folder_holds_the_documented_files(uninterrupted):
+    """The layout users and scripts rely on (docs, ``chime_core.experiment.run_folder``), by name."""
+    names = sorted(p.name for p in uninterrupted.iterdir())
+    assert names == ["dataset.npz", "evaluation", "evaluation.jsonl", "events.jsonl", "hierarchy", "learner.pkl",
+                     "metrics.jsonl", "spec.json", "summary.json"]
+    folder = RunFolder(uninterrupted)
+    assert {folder.dataset, folder.episodes_folder, folder.evaluation, folder.events, folder.hierarchy_folder,
+            folder.learner, folder.metrics, folder.spec, folder.summary} == set(uninterrupted.iterdir())
+    assert folder.status() == "finished" and folder.logs() == [folder.evaluation, folder.events, folder.metrics]
+    first = json.loads(folder.events.read_text().splitlines()[0])["iteration"]
+    assert folder.hierarchy_snapshot(first) == uninterrupted / "hierarchy" / f"iter_{first:06d}.json"
+    assert folder.hierarchy_snapshot(first).exists()
+    episodes = folder.episode_files()
+    assert episodes and episodes == sorted(episodes)
+    assert all(folder.episode(e.iteration, e.model) == e.path for e in episodes)
+    iteration, model, path = episodes[0]
+    assert path == uninterrupted / "evaluation" / f"iter_{iteration:06d}_{model}.pkl"
+    assert folder.checkpoint.name == "checkpoint.pkl" and folder.error.name == "error.json"
+    assert folder.retest("x") == uninterrupted / "retest" / "x.json" and folder.retest_files() == []
+    assert folder.report.markdown == uninterrupted / "report" / "summary.md"
 
 
 def test_a_real_learner_with_an_unpicklable_part_is_named(registry):
@@ -288,10 +315,10 @@ def test_where_a_run_pauses_does_not_change_what_it_learns(tmp_path, registry, u
         assert learner.iteration >= until
     learner.run()
     assert learner.iteration == 400
-    reference = np.load(uninterrupted / "dataset.npz")
+    reference = np.load(RunFolder(uninterrupted).dataset)
     state = learner.dataset.state_dict()
     assert sorted(state) == sorted(reference)
     for key in reference:
         np.testing.assert_array_equal(state[key], reference[key], err_msg=key)
-    assert [e.as_dict() for e in learner.events] == _records(uninterrupted / "events.jsonl")
-    assert learner.evaluations == _records(uninterrupted / "evaluation.jsonl")
+    assert [e.as_dict() for e in learner.events] == _records(RunFolder(uninterrupted).events)
+    assert learner.evaluations == _records(RunFolder(uninterrupted).evaluation)

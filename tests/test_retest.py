@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from chime_core.cli import main
-from chime_core.experiment.checkpoint import LEARNER_FILE
+from chime_core.experiment.run_folder import LEARNER_FILE, ReportFolder, RunFolder
 
 # The plain room with a small hierarchy interval: by iteration 300 it has models
 # whose tests really execute (robot and offsets), scored at 0, 150 and 300.
@@ -37,16 +37,16 @@ def _retest(registry, *args: str) -> int:
 
 
 def _last_evaluation(run: Path) -> dict:
-    return json.loads((run / "evaluation.jsonl").read_text().splitlines()[-1])
+    return json.loads(RunFolder(run).evaluation.read_text().splitlines()[-1])
 
 
 def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, room_registry, capsys):
-    assert (finished / LEARNER_FILE).exists()
-    assert json.loads((finished / "summary.json").read_text())["platform"]["numpy_simd"] == "portable"
+    assert RunFolder(finished).learner.exists()
+    assert json.loads(RunFolder(finished).summary.read_text())["platform"]["numpy_simd"] == "portable"
     logs = {name: (finished / name).read_bytes() for name in ("evaluation.jsonl", "summary.json", "events.jsonl")}
     assert _retest(room_registry, str(finished), "--name", "same") == 0
     out = capsys.readouterr().out
-    result = json.loads((finished / "retest" / "same.json").read_text())
+    result = json.loads(RunFolder(finished).retest("same").read_text())
     last = _last_evaluation(finished)
     assert any(m["present"] and m["goals"] for m in last["models"].values()), "nothing was tested: proves little"
     assert result["evaluation"] == last  # the kept learner is the one the run scored last, bit for bit
@@ -58,7 +58,7 @@ def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, ro
 def test_a_retest_applies_the_changed_protocol(finished, room_registry):
     assert _retest(room_registry, str(finished), "--name", "longer", "--set", "evaluation.goals=2",
                    "--set", "evaluation.step_budget=4", "--set", "evaluation.environment={reset_every: 0}") == 0
-    result = json.loads((finished / "retest" / "longer.json").read_text())
+    result = json.loads(RunFolder(finished).retest("longer").read_text())
     assert result["evaluation_spec"]["goals"] == 2 and result["evaluation_spec"]["step_budget"] == 4
     assert result["evaluation_spec"]["environment"] == {"reset_every": 0}
     tested = [m for m in result["evaluation"]["models"].values() if m["present"]]
@@ -71,7 +71,7 @@ def test_a_retest_can_pursue_its_goals_differently(finished, room_registry):
     for name, tolerance in (("strict", 0.0001), ("loose", 2.0)):
         assert _retest(room_registry, str(finished), "--name", name, "--set",
                        f"evaluation.execution={{tolerance: {tolerance}}}") == 0
-        result = json.loads((finished / "retest" / f"{name}.json").read_text())
+        result = json.loads(RunFolder(finished).retest(name).read_text())
         assert result["evaluation_spec"]["execution"] == {"tolerance": tolerance}
         robot[name] = result["evaluation"]["models"]["robot"]
     assert robot["strict"]["reached"] == 0  # no pose is ever that close
@@ -86,16 +86,16 @@ def test_retest_refuses_what_would_not_be_the_same_run(finished, room_registry, 
     assert "retest name '../escape'" in capsys.readouterr().err
     assert _retest(room_registry, str(tmp_path)) == 2
     assert "is not a run folder: it has no spec.json" in capsys.readouterr().err
-    (tmp_path / "spec.json").write_text((finished / "spec.json").read_text())
+    RunFolder(tmp_path).spec.write_text(RunFolder(finished).spec.read_text())
     assert _retest(room_registry, str(tmp_path)) == 2
     assert "holds no finished run (no summary.json)" in capsys.readouterr().err
-    (tmp_path / "summary.json").write_text((finished / "summary.json").read_text())
+    RunFolder(tmp_path).summary.write_text(RunFolder(finished).summary.read_text())
     assert _retest(room_registry, str(tmp_path)) == 2
     assert f"has no {LEARNER_FILE}" in capsys.readouterr().err
-    (tmp_path / LEARNER_FILE).write_bytes(b"not a pickle")
+    RunFolder(tmp_path).learner.write_bytes(b"not a pickle")
     assert _retest(room_registry, str(tmp_path)) == 2
     assert "not a readable learner file" in capsys.readouterr().err
-    assert not (tmp_path / "retest").exists()
+    assert not RunFolder(tmp_path).retest_folder.exists()
 
 
 def test_keep_learner_false_keeps_no_learner(tmp_path, room_registry):
@@ -103,14 +103,14 @@ def test_keep_learner_false_keeps_no_learner(tmp_path, room_registry):
     spec.write_text(TINY.replace("iterations: 300", "iterations: 30\nkeep_learner: false"))
     assert main(["run", str(spec), "-o", str(tmp_path / "run"), "--no-progress"],
                 registry_factory=lambda: room_registry) == 0
-    assert (tmp_path / "run" / "summary.json").exists()
-    assert not (tmp_path / "run" / LEARNER_FILE).exists()
+    assert RunFolder(tmp_path / "run").summary.exists()
+    assert not RunFolder(tmp_path / "run").learner.exists()
 
 
 def test_the_report_sets_the_retests_beside_the_runs_own_scores(finished, room_registry, tmp_path):
     assert _retest(room_registry, str(finished), "--name", "goals2", "--set", "evaluation.goals=2") == 0
     assert main(["report", str(finished), "-o", str(tmp_path / "report")], registry_factory=lambda: room_registry) == 0
-    summary = (tmp_path / "report" / "summary.md").read_text()
+    summary = ReportFolder(tmp_path / "report").markdown.read_text()
     section = summary.split("## Retests of the final learner", 1)[1].split("\n## ", 1)[0]
     assert "- `goals2`: `evaluation.goals=2`" in section
     own = _last_evaluation(finished)["models"]["robot"]["competence"]
@@ -125,5 +125,5 @@ def test_one_command_retests_several_runs(finished, room_registry, tmp_path, cap
     assert _retest(room_registry, str(finished), str(other), "--name", "both", "--set", "evaluation.goals=1") == 0
     out = capsys.readouterr().out
     for run in (finished, other):
-        assert json.loads((run / "retest" / "both.json").read_text())["evaluation_spec"]["goals"] == 1
+        assert json.loads(RunFolder(run).retest("both").read_text())["evaluation_spec"]["goals"] == 1
         assert f"wrote {run / 'retest' / 'both.json'}" in out
