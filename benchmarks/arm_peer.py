@@ -10,7 +10,7 @@ one command executed, the Euclidean hand error measured in the arm's units
 (total length 1); the snapshot is restored after every goal, and nothing is
 written to the learner's dataset or models.
 
-The engine's data convention (DESIGN §4) makes the outcome the *change* of
+The engine's data convention makes the outcome the *change* of
 the hand over the iteration and the context the hand *before* it; the arm is
 a position-controlled (absolute-angle) system where the hand depends on the
 command only. To show what that convention costs, the same rows are also

@@ -5,9 +5,11 @@ the engine does. Outcome dim 3, policy 2, context 2 (normalised units). For
 each starting size the model is pre-filled, then ``ITERATIONS`` iterations
 are timed one by one; the median is the typical iteration, the mean includes
 the amortised KD-tree rebuilds (and GP refits; the GP is timed in steady
-state, after its first cold hyperparameter fit, ≈ 0.3–0.7 s at 100 points). Also timed: ``forward`` on
-a 64-row batch (random-shooting MPC), one add between calls, and as the engine's shooting calls it:
-15 batches of 128 rows per add (the mean per call, rebuilds of the KD-tree included).
+state, after its first cold hyperparameter fit:
+``docs/decisions/0032-gp-timed-in-steady-state.md``). Also timed: ``forward``
+on a 64-row batch (random-shooting MPC), one add between calls, and as the
+engine's shooting calls it: 15 batches of 128 rows per add (the mean per
+call, rebuilds of the KD-tree included).
 
 Run: ``/work/venv/bin/python benchmarks/bench_knn.py``
 """

@@ -5,7 +5,7 @@
 Times every call into the environment, the inverse models, the planner, the
 interest models and the hierarchy update by wrapping those objects' methods,
 then compares each seed's final hierarchy with the environment's ground truth
-(DESIGN §6) and prints the last testbench score. The evaluation's cost is
+and prints the last testbench score. The evaluation's cost is
 reported apart (it is not part of learning). Ends with ``paper_run_5000_wall_s: X`` (for the default budget).
 """
 

@@ -10,8 +10,8 @@ through ``chime run``'s own runner (one run folder each, testbench scored every
 ``evaluation.every`` iterations), then an adaptation run per seed in which
 object 1 is taken out of the room and later put back (the room's world-change
 schedule), its testbench cases starting from the run's world as it is
-(``evaluation.start=current``) so that the absence shows. Prints, seed by seed, the hierarchy against the room's ground truth
-(DESIGN §6), the first iteration of full discovery, the final testbench
+(``evaluation.start=current``) so that the absence shows. Prints, seed by seed,
+the hierarchy against the room's ground truth, the first iteration of full discovery, the final testbench
 competence of every ground-truth model and what SAGG-RIAC learned; then the
 adaptation figures; and ends with the headline lines::
 
@@ -30,8 +30,8 @@ from the run's world, with its resets, so they have one reset period
 ``evaluation.environment``).
 
 ``--room-set KEY=VALUE`` changes the room of every run, the adaptation runs
-included (``environment.KEY``): DESIGN §6 asks the results to hold in a
-rearranged room, e.g. ``--room-set "obstacle_positions=[[55,60],[185,185]]"
+included (``environment.KEY``): the results should hold in a rearranged
+room too, not only where the paper put things, e.g. ``--room-set "obstacle_positions=[[55,60],[185,185]]"
 --room-set "spot_positions=[[120,185],[185,60]]"`` (``docs/results.md``, *A
 rearranged room*).
 
@@ -72,7 +72,8 @@ REMOVED_AT, ADDED_AT = 3000, 3500  # adaptation: object 1 leaves the room, then 
 # A case from the run's world starts wherever the run is in its reset period and keeps the run's room:
 # the adaptation's tests have one period, not the spec's two without a reset.
 ADAPTATION_TESTS = ["evaluation.step_budget=10", "evaluation.environment={}"]
-LEARNED = 0.2  # testbench competence from which a model counts as learned (CHIME's objects: 0.3-0.5)
+# Testbench competence from which a model counts as learned (docs/decisions/0031-testbench-reference-levels.md).
+LEARNED = 0.2
 
 
 def _run(job: tuple[str, list[str], str]) -> str:
@@ -160,7 +161,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=0,
-                    help="first seed of the CHIME and SAGG-RIAC runs (held-out seeds: e.g. 10)")
+                    help="first seed of the CHIME and SAGG-RIAC runs (past the seeds already studied: held-out seeds)")
     ap.add_argument("--iterations", type=int, default=5000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/reproduce")

@@ -19,8 +19,8 @@ the first budget (``chime retest``'s loading: learning is not repeated)
 and splits each object's cases by whether the scripted pusher scores 0.8
 or more on them within that budget: the cases a good push fits in, and
 the cases it does not. Ends with one line per object and budget, e.g.
-``scripted_object1_competence_10: 0.795``, and with ``--runs`` the learned
-means on both kinds of case.
+``scripted_object1_competence_10: X``, and with ``--runs`` the learned
+means on both kinds of case (``docs/decisions/0031-testbench-reference-levels.md``).
 """
 
 from __future__ import annotations

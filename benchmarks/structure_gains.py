@@ -14,12 +14,9 @@ each outcome named is scored too, first. Ends with one line per structure::
 
     gain[<label>]: X
 
-On seed 38 of the paper room (``runs/heldout30/chime-seed38``) the object 1
-model ended as ``object1 <- robot[0,1] | object2_offset`` (0.409 ± 0.009),
-though its own offset scores 0.477 ± 0.007 on the same rows: a replacement
-the refinement did not make. On seed 8 the reward model on the robot and
-``r_spots <- object1 | object1, r_spots`` tie (0.19 and 0.20, ± 0.03 on 31
-changes); a single subsample put them at 0.11 and 0.28, hence the average.
+Two structures can tie within the spread between subsamples, and a single
+subsample can order them either way, hence the average
+(``docs/decisions/0030-structure-gains-averaged-over-subsamples.md``).
 """
 
 from __future__ import annotations
