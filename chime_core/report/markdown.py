@@ -60,20 +60,8 @@ def _retest_lines(run: FinishedRun, order: list[str]) -> list[str]:
     return lines + [""]
 
 
-def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str, Any] | None,
-                     discovery: int | None, figures: dict[str, str], notes: list[str]) -> str:
-    """The text of ``summary.md``. ``figures``: caption → file name inside the report folder."""
-    s, spec = run.summary, run.spec
-    lines = [f"# Run report: {run.name}", ""]
-    lines += [
-        f"- run folder: `{run.path}`",
-        f"- seed {s.get('seed', spec.get('seed', '?'))}, {s['iterations']} iterations, "
-        f"{s.get('episodes', '?')} episodes, wall time {_wall(float(s.get('wall_s', 0.0)))}",
-        "- " + ", ".join(f"{kind.replace('_', ' ')} {_component(spec, kind)}" for kind in _COMPONENTS),
-        "",
-        "## Discovered hierarchy",
-        "",
-    ]
+def _hierarchy_table(run: FinishedRun, order: list[str], truth_result: dict[str, Any] | None) -> list[str]:
+    """One row per model of the final hierarchy, with its test score and verdict where there are some."""
     created = {e["outcome"]: e["iteration"] for e in run.events if e.get("action") == "create"}
     last_eval = run.evaluations[-1]["models"] if run.evaluations else {}
     header = "| model (outcome ← policy) | contexts | created at | training competence |"
@@ -84,12 +72,12 @@ def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str,
     if truth_result is not None:
         header += " vs ground truth |"
         rule += "---|"
-    lines += [header, rule]
+    lines = [header, rule]
     for name in order:
         structure = run.structures.get(name)
         if structure is None:
             continue
-        record = s["models"][name]
+        record = run.summary["models"][name]
         policy = structure["policy"]
         if structure.get("policy_dims"):
             policy += f"[{','.join(map(str, structure['policy_dims']))}]"
@@ -104,35 +92,64 @@ def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str,
         lines.append(row)
     if not run.structures:
         lines.append("| (no model was created) | | | |")
-    lines.append("")
-    if run.evaluations and run.evaluations[-1].get("mean") is not None:
-        lines += [f"Mean test-bench competence at iteration {run.evaluations[-1]['iteration']}: "
-                  f"{run.evaluations[-1]['mean']:.2f}.", ""]
-        cut = {name: m.get("interrupted", 0) for name, m in last_eval.items() if m.get("interrupted")}
-        if cut:
-            listing = ", ".join(f"{name} {n} of {last_eval[name].get('goals', '?')}" for name, n in cut.items())
-            lines += [f"Test cases cut short by the environment changing on its own (a periodic reset) "
-                      f"before their step budget was spent: {listing}. They are scored where they got; "
-                      "`evaluation.environment` can switch the reset off for the testbench.", ""]
-    lines += _retest_lines(run, order)
-    lines += ["## Comparison with the ground truth", ""]
+    return lines + [""]
+
+
+def _testbench_lines(run: FinishedRun) -> list[str]:
+    """The last testbench mean, and the cases a change of the world cut short."""
+    if not run.evaluations or run.evaluations[-1].get("mean") is None:
+        return []
+    last_eval = run.evaluations[-1]["models"]
+    lines = [f"Mean test-bench competence at iteration {run.evaluations[-1]['iteration']}: "
+             f"{run.evaluations[-1]['mean']:.2f}.", ""]
+    cut = {name: m.get("interrupted", 0) for name, m in last_eval.items() if m.get("interrupted")}
+    if cut:
+        listing = ", ".join(f"{name} {n} of {last_eval[name].get('goals', '?')}" for name, n in cut.items())
+        lines += [f"Test cases cut short by the environment changing on its own (a periodic reset) "
+                  f"before their step budget was spent: {listing}. They are scored where they got; "
+                  "`evaluation.environment` can switch the reset off for the testbench.", ""]
+    return lines
+
+
+def _truth_lines(truth_result: dict[str, Any] | None, discovery: int | None) -> list[str]:
+    """The final hierarchy against the environment's ground truth."""
+    lines = ["## Comparison with the ground truth", ""]
     if truth_result is None:
-        lines += ["The environment does not declare a ground-truth hierarchy.", ""]
-    else:
-        r = truth_result
-        yes = lambda flag: "yes" if flag else "no"  # noqa: E731
-        lines += [
-            f"- recall {r['recall']:.2f} (true edges found), precision {r['precision']:.2f} "
-            f"(models that are not wrong), recall with contexts {r['context_recall']:.2f}",
-            f"- exact: {yes(r['exact'])}; exact with the expected contexts: {yes(r['exact_contexts'])}",
-            f"- missing true edges: {', '.join(r['missing']) or 'none'}",
-            f"- wrong models: {', '.join(f'{o} ← {p}' for p, o in r['wrong']) or 'none'}",
-            f"- distractor spaces used: {', '.join(r['distractors']) or 'none'}",
-            f"- legitimate extras: {', '.join(r['extra']) or 'none'}",
-            "- hierarchy first complete and exact at iteration "
-            + (f"{discovery}" if discovery is not None else "— (not within this run)"),
-            "",
-        ]
+        return lines + ["The environment does not declare a ground-truth hierarchy.", ""]
+    r = truth_result
+    yes = lambda flag: "yes" if flag else "no"  # noqa: E731
+    return lines + [
+        f"- recall {r['recall']:.2f} (true edges found), precision {r['precision']:.2f} "
+        f"(models that are not wrong), recall with contexts {r['context_recall']:.2f}",
+        f"- exact: {yes(r['exact'])}; exact with the expected contexts: {yes(r['exact_contexts'])}",
+        f"- missing true edges: {', '.join(r['missing']) or 'none'}",
+        f"- wrong models: {', '.join(f'{o} ← {p}' for p, o in r['wrong']) or 'none'}",
+        f"- distractor spaces used: {', '.join(r['distractors']) or 'none'}",
+        f"- legitimate extras: {', '.join(r['extra']) or 'none'}",
+        "- hierarchy first complete and exact at iteration "
+        + (f"{discovery}" if discovery is not None else "— (not within this run)"),
+        "",
+    ]
+
+
+def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str, Any] | None,
+                     discovery: int | None, figures: dict[str, str], notes: list[str]) -> str:
+    """The text of ``summary.md``. ``figures``: caption → file name inside the report folder."""
+    s, spec = run.summary, run.spec
+    lines = [f"# Run report: {run.name}", ""]
+    lines += [
+        f"- run folder: `{run.path}`",
+        f"- seed {s.get('seed', spec.get('seed', '?'))}, {s['iterations']} iterations, "
+        f"{s.get('episodes', '?')} episodes, wall time {_wall(float(s.get('wall_s', 0.0)))}",
+        "- " + ", ".join(f"{kind.replace('_', ' ')} {_component(spec, kind)}" for kind in _COMPONENTS),
+        "",
+        "## Discovered hierarchy",
+        "",
+    ]
+    lines += _hierarchy_table(run, order, truth_result)
+    lines += _testbench_lines(run)
+    lines += _retest_lines(run, order)
+    lines += _truth_lines(truth_result, discovery)
     lines += ["## Figures", ""]
     for caption, file in figures.items():
         lines += [f"### {caption}", "", f"![{caption}]({file})", ""]
