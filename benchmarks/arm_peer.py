@@ -125,7 +125,7 @@ def main() -> None:
     model = models["hand"]
 
     goals = testbench(spec.environment.n_joints, learner.env.lengths)
-    n_shoot = spec.learner.execution.shooting_samples
+    n_shoot = spec.learner.execution.learning.shooting.samples
     shoot_rng = np.random.default_rng(BENCH_SEED + 1)
     absolute = absolute_model(learner, spec, registry)
     def query(g, h):  # what the model is asked: the hand's change, or its value for an absolute model

@@ -22,11 +22,11 @@ adaptation figures; and ends with the headline lines::
     sagg_riac_models_learned: X
 
 ``--set`` changes the CHIME and SAGG-RIAC specs alike, e.g. a testbench that
-gives a push time to finish: ``--set evaluation.step_budget=20 --set
+gives a push time to finish: ``--set learner.execution.testing.step_budget=20 --set
 "evaluation.environment={reset_every: 0}" --adaptation-seeds 0``. The
 adaptation runs keep the spec as it is but for its tests: their cases start
 from the run's world, with its resets, so they have one reset period
-(``evaluation.step_budget=10``) and the run's room (no
+(``learner.execution.testing.step_budget=10``) and the run's room (no
 ``evaluation.environment``).
 
 ``--room-set KEY=VALUE`` changes the room of every run, the adaptation runs
@@ -38,7 +38,7 @@ rearranged room*).
 ``--retest NAME --retest-set KEY=VALUE ...`` then scores every finished CHIME
 run's learner again under a changed testbench (``chime retest``: learning is
 not repeated) and prints those scores seed by seed, e.g. the tests with time
-to finish: ``--retest finish --retest-set evaluation.step_budget=20
+to finish: ``--retest finish --retest-set learner.execution.testing.step_budget=20
 --retest-set "evaluation.environment={reset_every: 0}"``. Each goes to
 ``RUN/retest/NAME.json``; ``benchmarks/compare_testbenches.py OUT@NAME`` sets
 them beside the runs' own scores.
@@ -71,7 +71,7 @@ SPECS = {"chime": "specs/paper-chime.yaml", "sagg_riac": "specs/paper-sagg-riac.
 REMOVED_AT, ADDED_AT = 3000, 3500  # adaptation: object 1 leaves the room, then comes back
 # A case from the run's world starts wherever the run is in its reset period and keeps the run's room:
 # the adaptation's tests have one period, not the spec's two without a reset.
-ADAPTATION_TESTS = ["evaluation.step_budget=10", "evaluation.environment={}"]
+ADAPTATION_TESTS = ["learner.execution.testing.step_budget=10", "evaluation.environment={}"]
 # Testbench competence from which a model counts as learned (docs/decisions/0031-testbench-reference-levels.md).
 LEARNED = 0.2
 

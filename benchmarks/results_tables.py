@@ -122,7 +122,7 @@ def read_rows(roots: list[Path], retests: list[str], scores: str | None = None) 
             models = run.retests[name]["evaluation"]["models"]
             row.retests[name] = {o: float(models.get(o, {}).get("competence", 0.0)) for o in truth.outcomes}
         rows.append(row)
-    return rows, truth, int(spec.learner.hierarchy.min_events)
+    return rows, truth, int(spec.learner.hierarchy.statistics.min_events)
 
 
 def _median(values: list[float]) -> float:

@@ -61,7 +61,7 @@ class _LastObservation:
 
 
 def _overrides(budget: int, goals: int) -> list[str]:
-    overrides = [f"evaluation.goals={goals}", f"evaluation.step_budget={budget}"]
+    overrides = [f"evaluation.goals={goals}", f"learner.execution.testing.step_budget={budget}"]
     return overrides + (["evaluation.environment={reset_every: 0}"] if budget > 10 else [])
 
 

@@ -277,7 +277,8 @@ def _configure_retest(parser: argparse.ArgumentParser) -> None:
                         help=f"folder of a finished run (with {LEARNER_FILE}); several, e.g. the runs of an ablation")
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-        help="change the testbench, e.g. --set evaluation.step_budget=20 (repeatable; only evaluation.* keys)",
+        help="change the testbench, e.g. --set learner.execution.testing.step_budget=20 (repeatable; only "
+        "evaluation.* and learner.execution.testing.* keys)",
     )
     parser.add_argument("--name", default="retest", help=f"the record goes to RUN_DIR/{RETEST_FOLDER}/NAME.json "
                         "(default: retest)")

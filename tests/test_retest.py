@@ -57,9 +57,9 @@ def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, ro
 
 def test_a_retest_applies_the_changed_protocol(finished, room_registry):
     assert _retest(room_registry, str(finished), "--name", "longer", "--set", "evaluation.goals=2",
-                   "--set", "evaluation.step_budget=4", "--set", "evaluation.environment={reset_every: 0}") == 0
+                   "--set", "learner.execution.testing.step_budget=4", "--set", "evaluation.environment={reset_every: 0}") == 0
     result = json.loads(RunFolder(finished).retest("longer").read_text())
-    assert result["evaluation_spec"]["goals"] == 2 and result["evaluation_spec"]["step_budget"] == 4
+    assert result["evaluation_spec"]["goals"] == 2 and result["testing_execution"]["step_budget"] == 4
     assert result["evaluation_spec"]["environment"] == {"reset_every": 0}
     tested = [m for m in result["evaluation"]["models"].values() if m["present"]]
     assert tested and all(m["goals"] == 2 for m in tested)
@@ -70,9 +70,9 @@ def test_a_retest_can_pursue_its_goals_differently(finished, room_registry):
     robot = {}
     for name, tolerance in (("strict", 0.0001), ("loose", 2.0)):
         assert _retest(room_registry, str(finished), "--name", name, "--set",
-                       f"evaluation.execution={{tolerance: {tolerance}}}") == 0
+                       f"learner.execution.testing.tolerance={tolerance}") == 0
         result = json.loads(RunFolder(finished).retest(name).read_text())
-        assert result["evaluation_spec"]["execution"] == {"tolerance": tolerance}
+        assert result["testing_execution"]["tolerance"] == tolerance
         robot[name] = result["evaluation"]["models"]["robot"]
     assert robot["strict"]["reached"] == 0  # no pose is ever that close
     assert robot["loose"]["reached"] == robot["loose"]["goals"] == 3  # every pose is within 2 of its goal

@@ -7,9 +7,10 @@ how many goals, from which seed. Since the testbench never touches the run
 under another protocol afterwards, and gives the numbers the run would have
 recorded with that protocol, without learning again.
 
-Only ``evaluation.*`` may change: anything else would describe another run.
-The record goes to ``retest/<name>.json`` in the run folder, written
-atomically, with the overrides and the resolved evaluation section beside it.
+Only ``evaluation.*`` and ``learner.execution.testing.*`` may change: anything
+else would describe another run. The record goes to ``retest/<name>.json`` in
+the run folder, written atomically, with the overrides, the resolved
+evaluation section and the tests' execution settings beside it.
 """
 
 from __future__ import annotations
@@ -29,14 +30,19 @@ from chime_core.registry import Registry
 __all__ = ["RETEST_FOLDER", "check_testbench_overrides", "load_for_retest", "retest_run"]
 
 
+#: The sections of a spec that describe the test protocol, not learning.
+TESTBENCH_SECTIONS = ("evaluation", "learner.execution.testing")
+
+
 def check_testbench_overrides(overrides: list[str]) -> None:
-    """Refuse any ``--set`` that is not under ``evaluation.``, by name."""
+    """Refuse any ``--set`` outside :data:`TESTBENCH_SECTIONS`, by name."""
     for item in overrides:
         key = item.partition("=")[0].strip()
-        if key != "evaluation" and not key.startswith("evaluation."):
+        if not any(key == section or key.startswith(f"{section}.") for section in TESTBENCH_SECTIONS):
             raise ChimeError(
-                f"retest changes only the testbench: {key!r} is not under 'evaluation.' (a change of "
-                f"learning is another run: `chime run RUN_DIR/{SPEC_FILE} --set ...`)"
+                f"retest changes only the testbench: {key!r} is not under 'evaluation.' or "
+                f"'learner.execution.testing.' (a change of learning is another run: "
+                f"`chime run RUN_DIR/{SPEC_FILE} --set ...`)"
             )
 
 
@@ -77,6 +83,7 @@ def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: st
         "run": run_dir.name,
         "overrides": list(overrides),
         "evaluation_spec": resolved_spec_dict(spec)["evaluation"],
+        "testing_execution": resolved_spec_dict(spec)["learner"]["execution"]["testing"],
         "evaluation": record,
     }
     path = write_json_atomic(RunFolder(run_dir).retest(name), result)
