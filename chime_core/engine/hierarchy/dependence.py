@@ -1,17 +1,20 @@
 """Stage 1 of candidate evaluation: a cheap, vectorised dependence screen.
 
 With ~110 spaces there are ~10⁴ (outcome, policy) pairs; only the few that
-show *any* dependence deserve the k-NN evaluation. DESIGN §9 measured that
-bias-corrected distance correlation (Székely & Rizzo 2014) on a 300-row
-subsample enriched with the rows where rare outcomes change separates every
-true edge from all live distractor pairs at a cut of ≈ 0.03.
+show *any* dependence deserve the k-NN evaluation of stage 2. The screen is
+the bias-corrected squared distance correlation (Székely & Rizzo 2014) of a
+policy space's changes with each outcome's, on a small subsample enriched
+with the rows where rare outcomes change (:mod:`.subsample`); pairs under
+``screen_threshold`` are not evaluated (docs/decisions/0017).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["u_centered", "distance_correlations", "enriched_subsample"]
+__all__ = ["u_centered", "distance_correlations"]
+
+MIN_ROWS = 8  # rows below which every correlation is reported as 0: too few to U-centre meaningfully
 
 
 def _pairwise(x: np.ndarray) -> np.ndarray:
@@ -47,7 +50,7 @@ def distance_correlations(feature: np.ndarray, outcomes: list[np.ndarray], chunk
     outcome, clipped to [0, 1]; 0 for a constant outcome.
     """
     n = feature.shape[0]
-    if n < 8:
+    if n < MIN_ROWS:
         return np.zeros(len(outcomes))
     a = u_centered(_pairwise(feature[None]))[0]
     aa = float(np.sum(a.astype(np.float64) ** 2))
@@ -68,29 +71,3 @@ def distance_correlations(feature: np.ndarray, outcomes: list[np.ndarray], chunk
             val = np.divide(ab, denom, out=np.zeros_like(ab), where=denom > 1e-300)
             out[part] = np.clip(val, 0.0, 1.0)
     return out
-
-
-def enriched_subsample(
-    candidates: np.ndarray, event_masks: list[np.ndarray], size: int, rng: np.random.Generator
-) -> np.ndarray:
-    """Up to ``size`` rows of ``candidates``: rare-event rows first, then random ones.
-
-    ``event_masks`` flag, over ``candidates``, the rows where a rare outcome
-    changed. Half the budget goes to those rows (shared fairly), the rest is
-    uniform, so that an object pushed in 1 % of iterations is still seen.
-    """
-    if len(candidates) <= size:
-        return candidates
-    chosen: set[int] = set()
-    if event_masks:
-        per_mask = max(1, (size // 2) // len(event_masks))
-        for mask in event_masks:
-            hits = np.flatnonzero(mask)
-            if len(hits) > per_mask:
-                hits = rng.choice(hits, per_mask, replace=False)
-            chosen.update(hits.tolist())
-    rest = np.setdiff1d(np.arange(len(candidates)), np.fromiter(chosen, int, len(chosen)))
-    need = size - len(chosen)
-    if need > 0 and len(rest):
-        chosen.update(rng.choice(rest, min(need, len(rest)), replace=False).tolist())
-    return candidates[np.sort(np.fromiter(chosen, int, len(chosen)))]

@@ -2,14 +2,13 @@
 
 The reward changes when an object reaches a spot, and the object moves when
 the robot pushes it, so the robot's motion explains the reward about as well
-as the object's (DESIGN §9), and parsimony, which prefers the space closest
-to the primitives, picks the robot (seed 7 of the reproduction created
-``r_spots ← robot[0,1]`` at 5,200). k-NN gains cannot tell the two apart;
-the rows can. If the robot acts on the reward only through the object, then
-on the rows where the robot moved and the object did not, the reward (almost)
-never changes, while it does change on a fair share of the rows where the
-object moved: the object *screens off* the robot. That is DESIGN §9's
-add/remove test (does F still help once F' is there?) asked of the data
+as the object's, and parsimony, which prefers the space closest to the
+primitives, picks the robot (docs/decisions/0013). k-NN gains cannot tell the
+two apart; the rows can. If the robot acts on the reward only through the
+object, then on the rows where the robot moved and the object did not, the
+reward (almost) never changes, while it does change on a fair share of the
+rows where the object moved: the object *screens off* the robot. That is the
+add/remove question (does F still help once F' is there?) asked of the data
 directly.
 
 The outcome may have other direct parents (object 1 moves the reward too),
@@ -30,6 +29,7 @@ __all__ = ["SCREEN_RATIO", "screens_off"]
 
 SCREEN_RATIO = 0.25  # outcome-change rate without the deep space / with it, at most
 MIN_SHALLOW_ONLY = 50  # rows where only the shallow space changed, for a rate worth comparing
+WINDOW = 5000  # the latest rows of D the rates are counted on
 
 
 def screens_off(
@@ -38,7 +38,7 @@ def screens_off(
     shallow: tuple[str, tuple[int, ...] | None],
     deep: tuple[str, tuple[int, ...] | None],
     min_events: int,
-    window: int = 5000,
+    window: int = WINDOW,
 ) -> bool:
     """Does ``deep`` screen off ``shallow`` from ``outcome`` over the last ``window`` rows?
 

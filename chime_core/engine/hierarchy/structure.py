@@ -1,0 +1,76 @@
+"""H itself: the set of models keyed by the outcome each controls, seen as a graph of spaces.
+
+The graph has the spaces as nodes and an edge from each model's policy and
+contexts into its outcome. Every change of H must keep it acyclic; the depth
+of a space (how many models stand between it and the primitives) orders
+explanations by parsimony.
+"""
+
+from __future__ import annotations
+
+import networkx as nx
+
+from chime_core.engine.model import LearnedModel, ModelStructure
+
+__all__ = ["Hierarchy"]
+
+UNSCORED_GAIN = 1.0  # the gain a space without a recorded one (a primitive) counts with in parsimony
+
+
+class Hierarchy:
+    """The set of models, keyed by the outcome space each controls."""
+
+    def __init__(self) -> None:
+        self.models: dict[str, LearnedModel] = {}
+        self.gains: dict[str, float] = {}  # last data competence of each model
+
+    def parsimony_key(self, space: str) -> tuple[int, float]:
+        """Smaller is simpler: closer to the primitives, then better controlled."""
+        return (self.depth(space), -self.gains.get(space, UNSCORED_GAIN))
+
+    def __contains__(self, outcome: str) -> bool:
+        return outcome in self.models
+
+    def __len__(self) -> int:
+        return len(self.models)
+
+    def structures(self) -> list[ModelStructure]:
+        return [m.structure for m in self.models.values()]
+
+    def graph(self, structures: list[ModelStructure] | None = None) -> nx.DiGraph:
+        """Spaces as nodes; policy and context edges into each model's outcome."""
+        g = nx.DiGraph()
+        for s in structures if structures is not None else self.structures():
+            g.add_edge(s.policy, s.outcome, role="policy", model=s.label)
+            for c in s.contexts:  # a policy's own value as context must not relabel the policy edge
+                if c.space != s.outcome and not g.has_edge(c.space, s.outcome):
+                    g.add_edge(c.space, s.outcome, role="context", model=s.label)
+        return g
+
+    def depth(self, space: str) -> int:
+        """0 for a primitive (no model), else 1 + the depth of its model's policy."""
+        seen: set[str] = set()
+        d = 0
+        while space in self.models and space not in seen:
+            seen.add(space)
+            space = self.models[space].structure.policy
+            d += 1
+        return d
+
+    def below(self, space: str) -> set[str]:
+        """The spaces down the chain of policies under ``space``: object 2 → {robot, wheels}."""
+        found: set[str] = set()
+        while space in self.models:
+            space = self.models[space].structure.policy
+            if space in found:
+                break
+            found.add(space)
+        return found
+
+    def acyclic_with(self, structure: ModelStructure) -> bool:
+        """Would H stay acyclic with ``structure`` in place of its outcome's model (if any)?"""
+        others = [s for s in self.structures() if s.outcome != structure.outcome]
+        return nx.is_directed_acyclic_graph(self.graph([*others, structure]))
+
+    def node_link(self) -> dict:
+        return nx.node_link_data(self.graph(), edges="edges")
