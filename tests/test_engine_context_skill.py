@@ -12,6 +12,7 @@ import numpy as np
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
+from chime_core.engine.hierarchy.events import REPLACE_CONTEXT
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.registry import load_registry
@@ -55,7 +56,7 @@ def test_the_gain_prefers_a_stand_in_context_where_the_skill_prefers_the_right_o
     updater = _updater()
     own = ModelStructure("object", "move", (ContextRef("offset"),))
     stand_in = own.with_contexts((ContextRef("other_offset"),))
-    with updater._decision():
+    with updater.decision():
         gains = [updater.evaluate(s, data)[0] for s in (own, stand_in)]
         skills = [updater.skill(s, data) for s in (own, stand_in)]
     assert gains[1] > gains[0], gains  # the failure the gain makes
@@ -67,7 +68,7 @@ def test_refinement_replaces_a_stand_in_context_with_the_right_one():
     updater = _updater()
     hierarchy = Hierarchy()
     stand_in = ModelStructure("object", "move", (ContextRef("other_offset"),))
-    with updater._decision():
-        replaced = updater._replaced(stand_in, updater.skill(stand_in, data), data, hierarchy, ["offset"])
+    with updater.decision():
+        replaced = updater.contexts.replaced(stand_in, updater.skill(stand_in, data), data, hierarchy, ["offset"])
     assert replaced is not None
-    assert replaced[0].contexts == (ContextRef("offset"),) and replaced[2] == "replace_context"
+    assert replaced.structure.contexts == (ContextRef("offset"),) and replaced.action == REPLACE_CONTEXT

@@ -64,10 +64,11 @@ def test_a_failed_creation_is_tried_again_after_ten_percent_more_changes():
                                np.random.default_rng(0))
     world.run_until(20)
     assert updater.update(len(world.data), world.data, Hierarchy(), _build) == []
-    tried = updater._tried_at["light"]
+    tried = updater.retries.last_failure("light")
+    assert tried == (len(world.data), 20)
     world.run_until(21)
     updater.update(len(world.data), world.data, Hierarchy(), _build)
-    assert updater._tried_at["light"] == tried  # one more change of 20: not yet
+    assert updater.retries.last_failure("light") == tried  # one more change of 20: not yet
     world.run_until(22)
     updater.update(len(world.data), world.data, Hierarchy(), _build)
-    assert updater._tried_at["light"] == (len(world.data), 22)
+    assert updater.retries.last_failure("light") == (len(world.data), 22)

@@ -8,7 +8,9 @@ import pytest
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, ModelStructure, model_arrays, model_rows
-from chime_core.engine.screening import distance_correlations, enriched_subsample
+from chime_core.engine.hierarchy.dependence import distance_correlations
+from chime_core.engine.hierarchy.proxies import is_proxy
+from chime_core.engine.hierarchy.subsample import enriched_subsample
 from chime_core.spaces import Space
 
 
@@ -92,9 +94,6 @@ def test_a_feature_that_restates_another_is_a_proxy_a_push_is_not():
     """While object 1 is pushed, object 2 rests: its offset moves exactly as minus the robot
     (between rare jumps) — a proxy of the robot. A pushed object does not move as an affine
     function of the robot: for the reward it pushes, it is no proxy."""
-    from chime_core.engine.config import HierarchyConfig
-    from chime_core.engine.hierarchy import HierarchyUpdater
-
     floor = ((0, 0), (100, 100))
     lay = SpaceLayout(
         [Space("wheels", "primitive", (-1, -1), (1, 1))],
@@ -116,10 +115,9 @@ def test_a_feature_that_restates_another_is_a_proxy_a_push_is_not():
         if rng.random() < 0.03:  # the nearest pillar switches: the offset jumps
             jump = rng.normal(0, 30, 2)
         data.append("wheels", rng.uniform(-1, 1, 2), before, observe())
-    updater = HierarchyUpdater(HierarchyConfig(), competence=None, rng=rng)
-    assert updater.is_proxy(ModelStructure("object", "other_offset"), ModelStructure("object", "robot"), data)
-    assert not updater.is_proxy(ModelStructure("reward", "object"), ModelStructure("reward", "robot"), data)
-    assert not updater.is_proxy(ModelStructure("object", "wheels"), ModelStructure("object", "robot"), data)
+    assert is_proxy(ModelStructure("object", "other_offset"), ModelStructure("object", "robot"), data)
+    assert not is_proxy(ModelStructure("reward", "object"), ModelStructure("reward", "robot"), data)
+    assert not is_proxy(ModelStructure("object", "wheels"), ModelStructure("object", "robot"), data)
 
 
 def test_a_model_of_an_observable_policy_learns_only_the_changes_its_policy_made():

@@ -6,9 +6,12 @@ import numpy as np
 
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
-from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
+from chime_core.engine.hierarchy import Candidate, Evaluation, Hierarchy, HierarchyUpdater
+from chime_core.engine.hierarchy.events import CREATE
+from chime_core.engine.hierarchy.mediation import screens_off
+from chime_core.engine.hierarchy.proxies import is_proxy
+from chime_core.engine.hierarchy.variants import default_structure, swap_candidates
 from chime_core.engine.layout import SpaceLayout
-from chime_core.engine.mediation import screens_off
 from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.registry import load_registry
 from chime_core.spaces import Space
@@ -60,13 +63,6 @@ def _room_hierarchy() -> tuple[Hierarchy, HierarchyUpdater]:
     return hierarchy, updater
 
 
-def _judged_outcomes(updater: HierarchyUpdater) -> list[str]:
-    """Record which model each refinement picks, instead of refining it."""
-    judged: list[str] = []
-    updater._refine_model = lambda iteration, dataset, h, build, outcome, model: judged.append(outcome) or []
-    return judged
-
-
 def test_each_object_screens_off_the_robot_from_the_reward_but_not_from_the_other_object():
     data = _room_rows()
     robot = ("robot", None)
@@ -90,15 +86,15 @@ def test_parsimony_keeps_the_reward_on_the_object_not_on_the_robot_that_pushes_i
     by_robot = ModelStructure("reward", "robot", (ContextRef("reward"),), (0, 1))
     by_object = ModelStructure("reward", "object2", (ContextRef("reward"),))
     for object_gain in (0.28, 0.15):  # within the parsimony margin, and well below it
-        scored = [(by_robot, 0.30, 3000), (by_object, object_gain, 3000)]
-        assert updater._parsimonious(scored, data, hierarchy)[0] == by_object
-    assert updater.is_direct_over(by_object, by_robot, data, hierarchy)
-    assert not updater.is_direct_over(by_robot, by_object, data, hierarchy)
+        scored = [Candidate(by_robot, 0.30, CREATE, 3000), Candidate(by_object, object_gain, CREATE, 3000)]
+        assert updater.choice.parsimonious(scored, data, hierarchy).structure == by_object
+    assert updater.proxies.is_direct_over(by_object, by_robot, data, hierarchy)
+    assert not updater.proxies.is_direct_over(by_robot, by_object, data, hierarchy)
     # what a swap away from object 2 must also pass: object 1 screens the robot off, object 1's
     # offset (which moves with the robot, so covers both objects' pushes) does not
     hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "robot", ()))
-    assert updater.is_direct_over(by_object.with_policy("object1"), by_robot, data, hierarchy)
-    assert not updater.is_direct_over(by_object.with_policy("offset"), by_robot, data, hierarchy)
+    assert updater.proxies.is_direct_over(by_object.with_policy("object1"), by_robot, data, hierarchy)
+    assert not updater.proxies.is_direct_over(by_object.with_policy("offset"), by_robot, data, hierarchy)
 
 
 def test_a_direct_parent_the_screen_left_out_is_created_instead_of_the_robot():
@@ -106,10 +102,10 @@ def test_a_direct_parent_the_screen_left_out_is_created_instead_of_the_robot():
     off and explains the reward, so creation takes object 2."""
     data = _room_rows(pushed_right=True)
     hierarchy, updater = _room_hierarchy()
-    by_robot = updater.default_structure("reward", "robot", data, (0, 1))
-    with updater._decision():
-        found = updater._direct_instead((by_robot, 0.2, 3000), ["robot"], data, hierarchy)
-    assert found is not None and found[0].policy == "object2", found
+    by_robot = default_structure("reward", "robot", data, (0, 1))
+    with updater.decision():
+        found = updater.choice.direct_instead(Candidate(by_robot, 0.2, CREATE, 3000), ["robot"], data, hierarchy)
+    assert found is not None and found.structure.policy == "object2", found
 
 
 def test_a_model_keeps_the_value_of_its_whole_policy_space_as_context():
@@ -122,12 +118,12 @@ def test_a_model_keeps_the_value_of_its_whole_policy_space_as_context():
     assert own.sees_own_policy(ContextRef("object2"))
     assert not own.sees_own_policy(ContextRef("object2", (0,)))
     assert not ModelStructure("reward", "robot", (ContextRef("robot"),), (0, 1)).sees_own_policy(ContextRef("robot"))
-    with updater._decision():
-        assert updater._replaced(own, -np.inf, data, hierarchy, ["robot"]) is None
+    with updater.decision():
+        assert updater.contexts.replaced(own, -np.inf, data, hierarchy, ["robot"]) is None
         other = own.with_contexts((ContextRef("offset"),))
-        replaced = updater._replaced(other, -np.inf, data, hierarchy, ["robot"])
-        assert replaced is not None and replaced[0].contexts == (ContextRef("robot"),)
-        swaps = updater._swap_candidates(own, "object1", None, data)
+        replaced = updater.contexts.replaced(other, -np.inf, data, hierarchy, ["robot"])
+        assert replaced is not None and replaced.structure.contexts == (ContextRef("robot"),)
+    swaps = swap_candidates(own, "object1", None, data)
     assert [s.contexts for s in swaps] == [(ContextRef("object1"),)]
 
 
@@ -137,17 +133,17 @@ def test_a_context_tried_in_place_of_the_defaults_keeps_the_policy_value():
     tell where object 2 lies)."""
     data = _room_rows(pushed_right=True)
     hierarchy, updater = _room_hierarchy()
-    default = updater.default_structure("reward", "object2", data)
+    default = default_structure("reward", "object2", data)
     assert set(default.contexts) == {ContextRef("reward"), ContextRef("object2")}
     tried = []
 
     def evaluate(structure, dataset, baseline=True, **_):
         if not baseline:  # the contexts are chosen by skill()
             tried.append(structure)
-        return 1.0, 3000, 100
+        return Evaluation(1.0, 3000, 100)
 
-    updater.evaluate = evaluate
-    updater._with_best_context([(default, 0.1, 3000)], data, hierarchy)
+    updater.evaluator.evaluate = evaluate
+    updater.choice.with_best_context([Candidate(default, 0.1, CREATE, 3000)], data, hierarchy)
     assert len(tried) >= 2
     assert all(ContextRef("object2") in s.contexts for s in tried), [s.label for s in tried]
     assert any(ContextRef("reward") not in s.contexts for s in tried)  # the defaults were replaced
@@ -161,9 +157,7 @@ def test_a_settled_model_whose_outcome_has_not_changed_since_is_not_refined_agai
     data = _room_rows(2000)
     hierarchy, updater = _room_hierarchy()
     del hierarchy.models["object2"], hierarchy.models["robot"]
-    hierarchy.gains = {}
-    judged = _judged_outcomes(updater)
-    updater._settled_at["object1"] = (len(data), updater.changes_of("object1", data))
+    updater.schedule.settled("object1", len(data), updater.counter.changes_of("object1", data))
     state = data.column("after")[-1].copy()
     rng = np.random.default_rng(1)
     for _ in range(1000):  # the robot drives, object 1 stays where it is
@@ -171,34 +165,33 @@ def test_a_settled_model_whose_outcome_has_not_changed_since_is_not_refined_agai
         after[0:2] = np.clip(after[0:2] + rng.normal(0, 0.01, 2), 0.0, 1.0)
         data.append("wheels", rng.uniform(-1, 1, 2), state, after)
         state = after
-    assert updater._refine(3000, data, hierarchy, build=None) == [] and judged == []
+    assert updater.schedule.next_model(data, hierarchy) is None
     after = state.copy()
     after[2] += 0.01  # pushed once more
     data.append("wheels", rng.uniform(-1, 1, 2), state, after)
-    updater._refine(3001, data, hierarchy, build=None)
-    assert judged == ["object1"]
+    assert updater.schedule.next_model(data, hierarchy) == "object1"
 
 
 def test_refinement_goes_to_the_model_judged_longest_ago_even_while_others_are_unsettled():
-    """New models keep changing at their first refinements; when they went first outright, the robot
-    waited from 500 to 1,400 iterations for the refinement that gives it its heading."""
+    """New models keep changing at their first refinements; when they went first outright, a model
+    settled long ago waited many updates for the refinement it was due (docs/decisions/0016)."""
     data = _room_rows(2000)
     hierarchy, updater = _room_hierarchy()
-    hierarchy.gains = {}
-    judged = _judged_outcomes(updater)
-    updater._unsettled = {"object1", "object2"}
-    updater._settled_at["robot"] = (500, 0)  # settled long ago, its data grew since
-    updater._judged_at.update({"robot": 500, "object1": 1900, "object2": 1950})
-    updater._refine(2000, data, hierarchy, build=None)
-    updater._refine(2000, data, hierarchy, build=None)  # the robot was judged just now: an unsettled one
-    assert judged == ["robot", "object1"]
+    schedule = updater.schedule
+    schedule.changed("object1")
+    schedule.changed("object2")
+    schedule.settled("robot", 500, 0)  # settled long ago, its data grew since
+    for outcome, rows in (("robot", 500), ("object1", 1900), ("object2", 1950)):
+        schedule.judged(outcome, rows)
+    # the second time, the robot was judged just now: an unsettled one goes
+    assert [schedule.next_model(data, hierarchy) for _ in range(2)] == ["robot", "object1"]
 
 
 def test_a_proxy_goes_to_the_direct_parent_above_the_space_it_restates():
     """``reward <- offset``: the offset (object 1 minus the robot) moves exactly as the robot does on
     every reward row, so it restates the robot; but object 2, above the robot, screens the robot off
     (the reward changes exactly when object 2 is pushed right). The refinement takes the reward to
-    object 2, not to the robot for good (seed 9)."""
+    object 2, not to the robot for good (docs/decisions/0013)."""
     data = _room_rows(pushed_right=True)
     hierarchy, updater = _room_hierarchy()
     hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "wheels", ()))
@@ -206,25 +199,25 @@ def test_a_proxy_goes_to_the_direct_parent_above_the_space_it_restates():
     hierarchy.models["reward"] = SimpleNamespace(structure=current, created_at=0)
     hierarchy.gains = {"robot": 0.9, "offset": 0.5}  # the robot is the better controlled: the simpler space
     by_robot = current.with_policy("robot", (0, 1))
-    gains = {"offset": 0.44, "robot": 0.22, "object2": 0.41}  # seed 9 at 3,250: the proxy scored best
+    gains = {"offset": 0.44, "robot": 0.22, "object2": 0.41}  # the proxy scores best
 
     def evaluate(structure, dataset, **kw):  # the proxy as it stands scores best; changing its contexts does not pay
         gain = gains.get(structure.policy, 0.0) if structure.policy != "offset" or structure == current else 0.3
-        return gain, 3000, 100
+        return Evaluation(gain, 3000, 100)
 
-    updater.evaluate = evaluate
-    with updater._decision():
-        assert updater.is_proxy(current, by_robot, data)  # what sent seed 9's reward to the robot
-        events = updater._refine_model(3000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
+    updater.evaluator.evaluate = evaluate
+    with updater.decision():
+        assert is_proxy(current, by_robot, data)  # what would send the reward to the robot
+        events = updater.refine_model(3000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
             structure=s, created_at=created), "reward", hierarchy.models["reward"])
     assert [e.action for e in events] == ["swap_policy"]
     assert hierarchy.models["reward"].structure.policy == "object2", events[0].model
 
 
 def test_creation_sent_back_from_a_proxy_takes_the_candidate_that_screens_the_restated_space_off():
-    """Seed 20 at 4,350: ``r_spots <- object1_offset`` scored best, the offset restates the robot, so
-    creation went to ``r_spots <- robot[0,1]``; all 25 reward changes came with object 2, which was a
-    candidate and screens the robot off. Creation takes object 2."""
+    """``reward <- offset`` scores best and the offset restates the robot, so creation would go to
+    ``reward <- robot``; but object 2, a candidate too, screens the robot off: every reward change
+    comes with object 2 pushed. Creation takes object 2 (docs/decisions/0013)."""
     data = _room_rows(pushed_right=True)
     hierarchy, updater = _room_hierarchy()
     hierarchy.models["offset"] = SimpleNamespace(structure=ModelStructure("offset", "robot", ()))
@@ -232,13 +225,13 @@ def test_creation_sent_back_from_a_proxy_takes_the_candidate_that_screens_the_re
     gains = {"offset": 0.45, "robot": 0.29, "object2": 0.36}
 
     def evaluate(structure, dataset, permute_policy=False, trial=0, **_):
-        return (0.0 if permute_policy else gains.get(structure.policy, -1.0)), 3000, 100
+        return Evaluation(0.0 if permute_policy else gains.get(structure.policy, -1.0), 3000, 100)
 
-    updater.evaluate = evaluate
-    with updater._decision():
-        assert updater.is_proxy(ModelStructure("reward", "offset", ()), ModelStructure("reward", "robot", ()), data)
-        best = updater._best_creation("reward", ["offset", "robot", "object2"], data, hierarchy)
-    assert best is not None and best[0].policy == "object2", best[0].label
+    updater.evaluator.evaluate = evaluate
+    with updater.decision():
+        assert is_proxy(ModelStructure("reward", "offset", ()), ModelStructure("reward", "robot", ()), data)
+        best = updater.creation.best("reward", ["offset", "robot", "object2"], data, hierarchy)
+    assert best is not None and best.structure.policy == "object2", best.structure.label
 
 
 def _refined(updater, hierarchy, data, current, own_gain: float, other_gain, skill=None) -> list:
@@ -247,30 +240,30 @@ def _refined(updater, hierarchy, data, current, own_gain: float, other_gain, ski
     hierarchy.models[current.outcome] = SimpleNamespace(structure=current, created_at=1000)
 
     def evaluate(structure, dataset, **kw):
-        return (own_gain if structure == current else other_gain(structure)), 2000, 66
+        return Evaluation(own_gain if structure == current else other_gain(structure), 2000, 66)
 
-    updater.evaluate = evaluate
+    updater.evaluator.evaluate = evaluate
     if skill is not None:
-        updater.skill = skill
-    with updater._decision():
-        return updater._refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
+        updater.evaluator.skill = skill
+    with updater.decision():
+        return updater.refine_model(2000, data, hierarchy, lambda s, created, previous=None: SimpleNamespace(
             structure=s, created_at=created), current.outcome, hierarchy.models[current.outcome])
 
 
 def test_a_model_that_no_longer_passes_hears_every_policy_again_and_predicts_the_change():
-    """Seed 1 of the rearranged room B (docs/results.md) created ``object2 <- wheels (absolute)``
-    at 1,000: from the reset pose the wheels alone say where object 2 goes, and the robot's screen
-    (taken at 800 rows, before object 2 had a model, and never again) was under the threshold. By
-    2,000 its gain was -0.006 and ``object2 <- robot[0,1] | object2_offset`` gained 0.247, but the
-    stale screen kept the robot from being tried, to the end of the run. A model whose gain no
-    longer passes creation's test is judged against every policy; one that passes still trusts the
-    screen. A swap predicts the change: a value after the iteration is for a primitive that may set it."""
+    """``object2 <- wheels (absolute)``: created early, when from the reset pose the wheels alone
+    said where object 2 goes, while the robot's screen, taken before object 2 had a model and never
+    again, was under the threshold. Its gain has fallen under creation's test and the robot's
+    model would now gain well, but a stale screen would keep the robot from ever being tried. A
+    model whose gain no longer passes creation's test is judged against every policy; one that
+    passes still trusts the screen. A swap predicts the change: a value after the iteration is for a
+    primitive that may set it (docs/decisions/0018)."""
     data = _room_rows()
     hierarchy, updater = _room_hierarchy()
     current = ModelStructure("object2", "wheels", (ContextRef("object2"),), absolute=True)
     assert current.with_policy("robot", (0, 1)).absolute is False
 
-    updater._screen[("object2", "robot")] = (800, 0.026)  # under screen_threshold (0.03)
+    updater.screen.remember("object2", "robot", 800, 0.026)  # under screen_threshold (0.03)
 
     def refined(own_gain: float) -> list:
         return _refined(updater, hierarchy, data, current, own_gain,
@@ -284,12 +277,10 @@ def test_a_model_that_no_longer_passes_hears_every_policy_again_and_predicts_the
 
 
 def test_a_model_that_no_longer_passes_looks_for_another_policy_before_changing_its_contexts():
-    """Seed 8 with the aim-past screen (docs/engine.md, Known limits) created ``r_spots <- robot[1,2]``
-    and swapped it to ``robot[0,1]``. Its gain then fell under creation's test while
-    ``r_spots <- object2 | object2, r_spots`` gained 0.13, but every refinement to the end of the run
-    added or took out a pillar's context instead (each pays a little in skill), and a swap is looked
-    for only when no context change is. A model that no longer passes looks for a policy first; one
-    that passes still settles its contexts first."""
+    """``reward <- robot`` no longer passes creation's test while ``reward <- object2`` would gain
+    well, but each refinement can find a context to add or take out (each pays a little in skill),
+    and a swap used to be looked for only when no context change was. A model that no longer passes
+    looks for a policy first; one that passes still settles its contexts first (docs/decisions/0018)."""
     data = _room_rows(pushed_right=True)
     hierarchy, updater = _room_hierarchy()
     current = ModelStructure("reward", "robot", (ContextRef("reward"),))

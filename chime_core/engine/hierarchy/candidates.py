@@ -65,7 +65,7 @@ def deeper_margin(base: float, epsilon: float) -> float:
 class Evaluator:
     """Scores structures on D with the competence measure; owns the random numbers of every decision."""
 
-    def __init__(self, config: HierarchyConfig, competence: CompetenceMeasure, rng: np.random.Generator):
+    def __init__(self, config: HierarchyConfig, competence: CompetenceMeasure, rng: np.random.Generator) -> None:
         self.config = config
         self.competence = competence
         self.rng = rng

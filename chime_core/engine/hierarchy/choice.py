@@ -28,7 +28,7 @@ TOP_POLICIES = 5  # the best policy spaces whose best candidate is tried with on
 class CreationChoice:
     """Picks, from the accepted creation candidates of an outcome, the one to create."""
 
-    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, proxies: ProxyJudge, memo: DatasetMemo):
+    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, proxies: ProxyJudge, memo: DatasetMemo) -> None:
         self.config = config
         self.evaluator = evaluator
         self.proxies = proxies

@@ -28,15 +28,13 @@ from chime_core.engine.model import ContextRef, ModelStructure
 
 __all__ = ["ContextRefinement", "WHOLE_SPACES_SPLIT"]
 
-# Single dimensions are tried only of this many whole spaces that helped most (a dimension rarely
-# helps when its whole space does not): ~16 evaluations instead of ~30.
-WHOLE_SPACES_SPLIT = 2
+WHOLE_SPACES_SPLIT = 2  # the whole spaces that helped most whose single dimensions are tried too
 
 
 class ContextRefinement:
     """Finds the best change of a model's form or contexts."""
 
-    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, memo: DatasetMemo):
+    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, memo: DatasetMemo) -> None:
         self.config = config
         self.evaluator = evaluator
         self.memo = memo
@@ -147,7 +145,8 @@ class ContextRefinement:
         """The best context feature to add, and the whole spaces that helped most when added.
 
         Whole spaces first; single dimensions only of the ``WHOLE_SPACES_SPLIT`` whole spaces that
-        helped most, and of spaces the model already sees some dimensions of.
+        helped most, and of spaces the model already sees some dimensions of: a dimension rarely
+        helps when its whole space does not, and this takes ~16 evaluations instead of ~30.
         """
         candidates = context_candidates(current, dataset, self.memo.stateful_observables(dataset))
         best: Candidate | None = None

@@ -34,7 +34,7 @@ class Creation:
     """Creates the models of the outcomes that have none yet."""
 
     def __init__(self, config: HierarchyConfig, evaluator: Evaluator, screen: ScreenCache, proxies: ProxyJudge,
-                 choice: CreationChoice, retries: CreationSchedule, schedule: RefinementSchedule):
+                 choice: CreationChoice, retries: CreationSchedule, schedule: RefinementSchedule) -> None:
         self.config = config
         self.evaluator = evaluator
         self.screen = screen

@@ -59,7 +59,7 @@ class _Standing:
 class PolicySwap:
     """Finds the best other policy for a model, or none."""
 
-    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, screen: ScreenCache, proxies: ProxyJudge):
+    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, screen: ScreenCache, proxies: ProxyJudge) -> None:
         self.config = config
         self.evaluator = evaluator
         self.screen = screen

@@ -67,7 +67,7 @@ def is_proxy(policy: ModelStructure, other: ModelStructure, dataset: Dataset) ->
 class ProxyJudge:
     """Proxy and direct-parent verdicts on D, the screening-off ones kept while D keeps its length."""
 
-    def __init__(self, config: HierarchyConfig, memo: DatasetMemo):
+    def __init__(self, config: HierarchyConfig, memo: DatasetMemo) -> None:
         self.config = config
         self.memo = memo
 

@@ -5,7 +5,7 @@ model that no longer passes creation's test looks for another policy (heard
 from every space) before changing its contexts; otherwise its form and
 contexts are settled first (:mod:`.contexts`) and a swap (trusting the
 creation screen) is looked for only when no context change is. A refinement
-that changes nothing settles the model (:mod:`.schedule`).
+that changes nothing settles the model (:mod:`.schedule`; docs/decisions/0018).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ class Refinement:
 
     def __init__(self, config: HierarchyConfig, evaluator: Evaluator, proxies: ProxyJudge,
                  contexts: ContextRefinement, swaps: PolicySwap, schedule: RefinementSchedule,
-                 counter: ChangeCounter):
+                 counter: ChangeCounter) -> None:
         self.config = config
         self.evaluator = evaluator
         self.proxies = proxies

@@ -44,7 +44,7 @@ class ChangeCounter:
 class CreationSchedule:
     """When creating a model for an outcome is (re)tried (docs/decisions/0011)."""
 
-    def __init__(self, config: HierarchyConfig, counter: ChangeCounter):
+    def __init__(self, config: HierarchyConfig, counter: ChangeCounter) -> None:
         self.config = config
         self.counter = counter
         self._failed_at: dict[str, tuple[int, int]] = {}  # (rows of D, rows where the outcome had changed)
@@ -79,7 +79,7 @@ class RefinementSchedule:
     offset frozen) would talk a push model out of the context it pushes from.
     """
 
-    def __init__(self, counter: ChangeCounter):
+    def __init__(self, counter: ChangeCounter) -> None:
         self.counter = counter
         self._unsettled: set[str] = set()  # models changed at their last refinement: eligible until they settle
         # (rows of D, rows where the outcome had changed) when a model's refinement last changed nothing

@@ -28,7 +28,7 @@ MIN_ROWS = 20  # rows of a policy space below which nothing is screened
 class ScreenCache:
     """Distance-correlation scores per (outcome, policy space), with the rows each was taken on."""
 
-    def __init__(self, config: HierarchyConfig, rng: np.random.Generator):
+    def __init__(self, config: HierarchyConfig, rng: np.random.Generator) -> None:
         self.config = config
         self.rng = rng  # the updater's generator: the screen's subsamples are drawn from it
         self._scores: dict[tuple[str, str], tuple[int, float]] = {}  # (outcome, feature) -> (rows, score)

@@ -11,6 +11,8 @@ import numpy as np
 
 __all__ = ["enriched_subsample"]
 
+RARE_BUDGET_DIVISOR = 2  # the rows of rare events get at most 1/this of the budget, shared by the outcomes
+
 
 def enriched_subsample(
     candidates: np.ndarray, event_masks: list[np.ndarray], size: int, rng: np.random.Generator
@@ -25,7 +27,7 @@ def enriched_subsample(
         return candidates
     chosen: set[int] = set()
     if event_masks:
-        per_mask = max(1, (size // 2) // len(event_masks))
+        per_mask = max(1, (size // RARE_BUDGET_DIVISOR) // len(event_masks))
         for mask in event_masks:
             hits = np.flatnonzero(mask)
             if len(hits) > per_mask:

@@ -40,7 +40,7 @@ MIN_ROWS = 20  # rows of D below which an update changes nothing
 class HierarchyUpdater:
     """Runs Algorithm 1 on the dataset; its parts own the caches that keep it cheap."""
 
-    def __init__(self, config: HierarchyConfig, competence: CompetenceMeasure, rng: np.random.Generator):
+    def __init__(self, config: HierarchyConfig, competence: CompetenceMeasure, rng: np.random.Generator) -> None:
         self.config = config
         self.evaluator = Evaluator(config, competence, rng)
         self.memo = DatasetMemo()
