@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from chime_core.engine.dataset import Dataset
+from chime_core.engine.hierarchy.variants import PolicyDims
 
 __all__ = ["DatasetMemo", "stateful_now"]
 
@@ -17,7 +18,7 @@ STATE_WINDOW = 2000  # the latest rows the autocorrelation is measured on
 MIN_STATE_ROWS = 20  # rows below which no observable counts as stateful
 MIN_AUTOCORRELATION = 0.5  # mean lag-1 autocorrelation of a space's columns above which it carries state
 
-DirectOverKey = tuple  # (outcome, deep policy, its dims, shallow policy, its dims)
+DirectOverKey = tuple[str, str, PolicyDims, str, PolicyDims]  # outcome, deep policy and dims, shallow ones
 
 
 def stateful_now(dataset: Dataset) -> list[str]:

@@ -29,7 +29,7 @@ __all__ = ["PolicySwap"]
 
 
 @dataclass
-class _Swap:
+class _SwapDecision:
     """What one swap decision knows about the current model, asked of every candidate policy."""
 
     current: ModelStructure
@@ -71,7 +71,7 @@ class PolicySwap:
         spaces whose creation screen fell under the threshold (taken while the outcome had no model,
         and not again); a model that no longer passes creation's test hears every policy
         (docs/engine.md, swap policy)."""
-        swap = self._swap(current, base, dataset, hierarchy)
+        swap = self._swap_decision(current, base, dataset, hierarchy)
         best = None
         for feature in controllable(self.config.policies, dataset, hierarchy):
             if feature == current.outcome:
@@ -88,20 +88,23 @@ class PolicySwap:
                     best = self._best_form(swap, feature, dims, standing, best)
         return best
 
-    def _swap(self, current: ModelStructure, base: float, dataset: Dataset, hierarchy: Hierarchy) -> _Swap:
+    def _swap_decision(self, current: ModelStructure, base: float, dataset: Dataset,
+                       hierarchy: Hierarchy) -> _SwapDecision:
+        """What every candidate of this decision is asked against: the spaces the current policy
+        screens off and those it restates."""
         screened = [current.with_policy(space) for space in sorted(hierarchy.below(current.policy))
                     if self.proxies.is_direct_over(current, current.with_policy(space), dataset, hierarchy)]
         restated = [current.with_policy(space, dims) for space in controllable(self.config.policies, dataset, hierarchy)
                     if hierarchy.parsimony_key(space) < hierarchy.parsimony_key(current.policy)
                     for dims in policy_options(space, dataset)
                     if is_proxy(current, current.with_policy(space, dims), dataset)]
-        return _Swap(current, base, dataset, hierarchy, screened, restated)
+        return _SwapDecision(current, base, dataset, hierarchy, screened, restated)
 
-    def _over_restated(self, swap: _Swap, option: ModelStructure) -> bool:
+    def _over_restated(self, swap: _SwapDecision, option: ModelStructure) -> bool:
         """Does ``option`` screen off one of the simpler spaces the current policy restates?"""
         return any(self.proxies.is_direct_over(option, r, swap.dataset, swap.hierarchy) for r in swap.restated)
 
-    def _screened_out(self, swap: _Swap, feature: str, deeper: bool) -> bool:
+    def _screened_out(self, swap: _SwapDecision, feature: str, deeper: bool) -> bool:
         """Did the creation screen rule ``feature`` out, with no evidence from the data against it?"""
         score = self.screen.score(swap.current.outcome, feature)
         option = swap.current.with_policy(feature)
@@ -109,7 +112,7 @@ class PolicySwap:
             deeper and self.proxies.is_direct_over(option, swap.current, swap.dataset, swap.hierarchy)
         ) and not self._over_restated(swap, option)
 
-    def _standing(self, swap: _Swap, option: ModelStructure, simpler: bool, deeper: bool) -> _Standing | None:
+    def _standing(self, swap: _SwapDecision, option: ModelStructure, simpler: bool, deeper: bool) -> _Standing | None:
         """How ``option`` stands against the current policy, or None if it may not replace it.
 
         Whether a policy restates another depends on the policies alone, not on the contexts:
@@ -137,7 +140,7 @@ class PolicySwap:
             return ref - eps * SLACK
         return ref + (deeper_margin(ref, eps) if standing.deeper else eps)
 
-    def _current_with(self, swap: _Swap, cand: ModelStructure) -> float:
+    def _current_with(self, swap: _SwapDecision, cand: ModelStructure) -> float:
         """The better of the current policy's gain and its gain with ``cand``'s contexts."""
         same = swap.current.with_contexts(cand.contexts)
         if same not in swap.same_context:
@@ -145,7 +148,7 @@ class PolicySwap:
                 same, swap.dataset).gain
         return max(swap.base, swap.same_context[same])
 
-    def _best_form(self, swap: _Swap, feature: str, dims: PolicyDims, standing: _Standing,
+    def _best_form(self, swap: _SwapDecision, feature: str, dims: PolicyDims, standing: _Standing,
                    best: Candidate | None) -> Candidate | None:
         """The better of ``best`` and the forms of the swap to ``feature`` (``dims`` of it) that pass."""
         for cand in swap_candidates(swap.current, feature, dims, swap.dataset):

@@ -100,8 +100,10 @@ class RefinementSchedule:
         self._judged_at[outcome] = rows
 
     def _due(self, outcome: str, dataset: Dataset) -> bool:
+        """Has D grown enough since ``outcome``'s model settled, and its outcome changed since?"""
         rows, changes = self._settled_at.get(outcome, NEVER)
-        return len(dataset) >= REFINE_ROW_GROWTH * rows + REFINE_ROWS and self.counter.changes_of(outcome, dataset) > changes
+        grown = len(dataset) >= REFINE_ROW_GROWTH * rows + REFINE_ROWS
+        return grown and self.counter.changes_of(outcome, dataset) > changes
 
     def next_model(self, dataset: Dataset, hierarchy: Hierarchy) -> str | None:
         """The outcome whose model to refine now (recorded as judged), or None if none is eligible."""
