@@ -73,7 +73,7 @@ def main() -> None:
     gains = np.zeros((args.decisions, len(structures)))
     for d in range(args.decisions):
         # As the updater compares candidates: one subsample per decision, shared by all (common random numbers)
-        with learner.updater._decision():
+        with learner.updater.decision():
             for j, s in enumerate(structures):
                 gains[d, j], n_rows, n_events = learner.updater.evaluate(s, learner.dataset)
     print(f"{args.run_dir} at iteration {learner.iteration}, {args.decisions} subsamples (own models first):")

@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from chime_core.engine.config import HierarchyConfig
+from chime_core.engine.config import HierarchyConfig, StatisticsConfig
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
@@ -45,7 +45,7 @@ def _build(structure, created_at, previous=None):
 
 def test_a_rare_outcome_gets_its_model_once_its_changes_suffice_not_after_ten_percent_more_rows():
     world = _Switch()
-    updater = HierarchyUpdater(HierarchyConfig(min_events=20), load_registry().build("competence", "knn_gain"),
+    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=20)), load_registry().build("competence", "knn_gain"),
                                np.random.default_rng(0))
     hierarchy = Hierarchy()
     world.run_until(19)
@@ -60,14 +60,15 @@ def test_a_rare_outcome_gets_its_model_once_its_changes_suffice_not_after_ten_pe
 def test_a_failed_creation_is_tried_again_after_ten_percent_more_changes():
     world = _Switch(seed=1)
     # a floor no gain reaches on these rows: every attempt fails, and is recorded
-    updater = HierarchyUpdater(HierarchyConfig(min_events=20, beta=1.0), load_registry().build("competence", "knn_gain"),
+    updater = HierarchyUpdater(HierarchyConfig(beta=1.0, statistics=StatisticsConfig(min_events=20)), load_registry().build("competence", "knn_gain"),
                                np.random.default_rng(0))
     world.run_until(20)
     assert updater.update(len(world.data), world.data, Hierarchy(), _build) == []
-    tried = updater._tried_at["light"]
+    tried = updater.retries.last_failure("light")
+    assert tried == (len(world.data), 20)
     world.run_until(21)
     updater.update(len(world.data), world.data, Hierarchy(), _build)
-    assert updater._tried_at["light"] == tried  # one more change of 20: not yet
+    assert updater.retries.last_failure("light") == tried  # one more change of 20: not yet
     world.run_until(22)
     updater.update(len(world.data), world.data, Hierarchy(), _build)
-    assert updater._tried_at["light"] == (len(world.data), 22)
+    assert updater.retries.last_failure("light") == (len(world.data), 22)

@@ -137,8 +137,8 @@ def test_one_coordinate_of_a_context_gives_way_to_the_whole_space():
     narrow = ModelStructure("object", "robot", (ContextRef("offset", (1,)),))
     hierarchy.models["object"] = SimpleNamespace(structure=narrow, created_at=0)
     build = lambda structure, created, previous=None: SimpleNamespace(structure=structure, created_at=created)  # noqa: E731
-    with updater._decision():
-        events = updater._refine_model(100, data, hierarchy, build, "object", hierarchy.models["object"])
+    with updater.decision():
+        events = updater.refine_model(100, data, hierarchy, build, "object", hierarchy.models["object"])
     assert [e.action for e in events] == ["add_context"]
     assert hierarchy.models["object"].structure.contexts == (ContextRef("offset"),)
 
@@ -170,12 +170,12 @@ def test_a_context_that_stands_in_for_the_right_one_is_replaced_by_it():
     updater = HierarchyUpdater(HierarchyConfig(), competence, np.random.default_rng(0))
     hierarchy = Hierarchy()
     wrong = ModelStructure("object", "robot", (ContextRef("landmark"),))
-    with updater._decision():
+    with updater.decision():
         base = updater.evaluate(wrong, data)[0]
-        best = updater._replaced(wrong, base, data, hierarchy, ["offset"])
-        assert best is not None and best[2] == "replace_context"
-        assert best[0].contexts == (ContextRef("offset"),) and best[1] > base + 0.1
-        assert updater._replaced(wrong, base, data, hierarchy, ["other"]) is None
+        best = updater.contexts.replaced(wrong, base, data, hierarchy, ["offset"])
+        assert best is not None and best.action == "replace_context"
+        assert best.structure.contexts == (ContextRef("offset"),) and best.score > base + 0.1
+        assert updater.contexts.replaced(wrong, base, data, hierarchy, ["other"]) is None
 
 
 def test_an_absolute_model_of_a_driven_point_gives_way_to_the_change_model():
@@ -199,8 +199,8 @@ def test_an_absolute_model_of_a_driven_point_gives_way_to_the_change_model():
     for name, expected in (("driven", ["predict_change"]), ("placed", [])):
         hierarchy = Hierarchy()
         hierarchy.models[name] = SimpleNamespace(structure=ModelStructure(name, "wheels", absolute=True), created_at=0)
-        with updater._decision():
-            events = updater._refine_model(100, data, hierarchy, build, name, hierarchy.models[name])
+        with updater.decision():
+            events = updater.refine_model(100, data, hierarchy, build, name, hierarchy.models[name])
         assert [e.action for e in events][:1] == expected, name
         assert hierarchy.models[name].structure.absolute is (name == "placed")
 

@@ -298,13 +298,23 @@ def test_a_real_learner_with_an_unpicklable_part_is_named(registry):
         dumps_learner(learner, spec, registry)
 
 
+@pytest.fixture(scope="module")
+def without_checkpoints(tmp_path_factory, registry) -> Path:
+    """The reference run with no checkpoint: it never goes on from a reloaded copy of its world (a
+    restored physics space may order simultaneous contacts otherwise, see ``checkpoint.py``)."""
+    folder = tmp_path_factory.mktemp("without-checkpoints")
+    (folder / "tiny.yaml").write_text(TINY.replace("checkpoint_every: 100", "checkpoint_every: 0"))
+    assert main(["run", str(folder / "tiny.yaml"), "-o", str(folder / "run"), "--no-progress"],
+                registry_factory=lambda: registry) == 0
+    return folder / "run"
+
+
 @pytest.mark.parametrize("pauses", [(), (37, 38, 151, 152, 299)], ids=["one call", "odd pauses"])
-def test_where_a_run_pauses_does_not_change_what_it_learns(tmp_path, registry, uninterrupted, pauses):
+def test_where_a_run_pauses_does_not_change_what_it_learns(tmp_path, registry, without_checkpoints, pauses):
     """The runner pauses every report interval (10 iterations here) to record metrics; a learner
     run in one ``run()`` call, or paused anywhere else, learns the same dataset, events and scores.
-
-    Pausing used to cut the episode in progress, so a run's path hung on its metrics interval.
     """
+    uninterrupted = without_checkpoints
     from chime_core.experiment.compose import build_learner
     from chime_core.spec import load_spec
 
