@@ -30,10 +30,12 @@ import argparse
 import time
 from pathlib import Path
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
-import numpy as np
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
 
+# isort: split
+import numpy as np
 from chime_arm.environment import JOINT_LIMIT, hand_position
+
 from chime_core.engine.learner import Learner
 from chime_core.experiment.compose import build_learner
 from chime_core.registry import load_registry

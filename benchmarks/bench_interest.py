@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import time
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
 
 from chime_interest.sagg_riac import SaggRiac

@@ -19,12 +19,15 @@ from __future__ import annotations
 import sys
 import time
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
 
 from chime_plugins_sklearn import GpInverseModel, GpParams, KnnInverseModel, KnnParams
 
-P, O, C = 2, 3, 2
+# The dimensions of the benchmarked models' policy, outcome and context spaces.
+POLICY_DIM, OUTCOME_DIM, CONTEXT_DIM = 2, 3, 2
 SIZES = {"1k": 1_000, "10k": 10_000, "100k": 100_000}
 ITERATIONS = 3_000
 FORWARD_CALLS = 500
@@ -32,8 +35,8 @@ GP_ITERATIONS = 200
 
 
 def _examples(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    policies = rng.uniform(-0.5, 0.5, (n, P))
-    contexts = rng.uniform(-0.5, 0.5, (n, C))
+    policies = rng.uniform(-0.5, 0.5, (n, POLICY_DIM))
+    contexts = rng.uniform(-0.5, 0.5, (n, CONTEXT_DIM))
     outcomes = np.stack(
         [
             np.sin(2 * policies[:, 0]) + 0.3 * contexts[:, 0],
@@ -41,7 +44,7 @@ def _examples(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray,
             0.5 * policies[:, 0] * policies[:, 1],
         ],
         axis=1,
-    ) + rng.normal(0.0, 0.01, (n, O))
+    ) + rng.normal(0.0, 0.01, (n, OUTCOME_DIM))
     return policies, outcomes, contexts
 
 
@@ -63,7 +66,7 @@ def _time_forward(model, rng: np.random.Generator, adds: int, calls: int = 1, ba
     times = np.empty(adds)
     for i in range(adds):
         ctx = np.repeat(contexts[i : i + 1], batch, axis=0)
-        queries = rng.uniform(-0.5, 0.5, (calls, batch, P))
+        queries = rng.uniform(-0.5, 0.5, (calls, batch, POLICY_DIM))
         t0 = time.perf_counter()
         for q in queries:
             model.forward(q, ctx)
@@ -73,7 +76,9 @@ def _time_forward(model, rng: np.random.Generator, adds: int, calls: int = 1, ba
 
 
 def _knn(mode: str, rng: np.random.Generator) -> KnnInverseModel:
-    return KnnInverseModel(KnnParams(mode=mode), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng)
+    return KnnInverseModel(
+        KnnParams(mode=mode), policy_dim=POLICY_DIM, outcome_dim=OUTCOME_DIM, context_dim=CONTEXT_DIM, rng=rng
+    )
 
 
 def _filled(model, rng: np.random.Generator, n: int):
@@ -84,7 +89,10 @@ def _filled(model, rng: np.random.Generator, n: int):
 def main() -> int:
     rng = np.random.default_rng(2026)
     results: dict[str, float] = {}
-    print(f"policy {P}, outcome {O}, context {C}; {ITERATIONS} iterations of predict + add per size")
+    print(
+        f"policy {POLICY_DIM}, outcome {OUTCOME_DIM}, context {CONTEXT_DIM}; "
+        f"{ITERATIONS} iterations of predict + add per size"
+    )
     print(f"{'model':<22}{'start n':>9}{'median µs':>11}{'mean µs':>9}{'p99 µs':>9}")
     for mode in ("local_linear", "nearest"):
         for label, n in SIZES.items():
@@ -110,7 +118,10 @@ def main() -> int:
     gp = GpParams()
     print(f"\ngp (max_points {gp.max_points}, refit_every {gp.refit_every}), {GP_ITERATIONS} iterations")
     for label, n in (("1k", 1_000), ("10k", 10_000)):
-        model = _filled(GpInverseModel(GpParams(), policy_dim=P, outcome_dim=O, context_dim=C, rng=rng), rng, n)
+        gp_model = GpInverseModel(
+            GpParams(), policy_dim=POLICY_DIM, outcome_dim=OUTCOME_DIM, context_dim=CONTEXT_DIM, rng=rng
+        )
+        model = _filled(gp_model, rng, n)
         _time_iterations(model, rng, 2 * GpParams().refit_every)  # cold and first warm fits outside the timing
         t = _time_iterations(model, rng, GP_ITERATIONS)
         print(f"{'gp':<22}{n:>9}{np.median(t):>11.1f}{t.mean():>9.1f}{np.percentile(t, 99):>9.1f}")

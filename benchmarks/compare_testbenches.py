@@ -147,7 +147,8 @@ def main() -> None:
             continue
         before, after = zip(*pairs)
         means[outcome] = (sum(before) / len(before), sum(after) / len(after))
-        print(f"  {outcome:8s} {len(pairs):2d} models: {min(before):.2f}-{max(before):.2f} (mean {means[outcome][0]:.2f})"
+        print(f"  {outcome:8s} {len(pairs):2d} models: "
+              f"{min(before):.2f}-{max(before):.2f} (mean {means[outcome][0]:.2f})"
               f" -> {min(after):.2f}-{max(after):.2f} (mean {means[outcome][1]:.2f})")
     reward = [b["r_spots"]["competence"] for _, _, b in rows if b.get("r_spots", {}).get("present")]
     if args.figure:

@@ -21,6 +21,7 @@ from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
+
 def timed(obj, methods, bucket, totals):
     for name in methods:
         fn = getattr(obj, name)
@@ -33,6 +34,18 @@ def timed(obj, methods, bucket, totals):
                 totals[bucket] += time.perf_counter() - t
 
         setattr(obj, name, wrapper)
+
+
+def timed_builder(build_model, totals):
+    """``build_model`` wrapped so that each model it builds has its inverse model and interest model timed."""
+
+    def build(*a, **k):
+        model = build_model(*a, **k)
+        timed(model.inverse, ["add", "predict", "forward"], "inverse_models", totals)
+        timed(model.interest, ["sample", "update"], "interest", totals)
+        return model
+
+    return build
 
 
 def main() -> None:
@@ -52,15 +65,7 @@ def main() -> None:
         timed(learner.env, ["step", "observe"], "environment", totals)
         timed(learner.executor.planner, ["plan"], "planning", totals)
         timed(learner.updater, ["update"], "hierarchy_update", totals)
-        original_build = learner.build_model
-
-        def build(*a, **k):
-            model = original_build(*a, **k)
-            timed(model.inverse, ["add", "predict", "forward"], "inverse_models", totals)
-            timed(model.interest, ["sample", "update"], "interest", totals)
-            return model
-
-        learner.build_model = build
+        learner.build_model = timed_builder(learner.build_model, totals)
         t0 = time.perf_counter()
         learner.run()
         wall = time.perf_counter() - t0
@@ -71,7 +76,7 @@ def main() -> None:
         print(f"seed {seed}: wall {wall:.1f} s, {1000 * wall / learner.iteration:.2f} ms/iteration")
         for bucket in ("environment", "inverse_models", "planning", "interest", "hierarchy_update", "evaluation"):
             print(f"  {bucket:17s} {1000 * totals[bucket] / learner.iteration:7.3f} ms/iteration")
-        for name, m in sorted(learner.hierarchy.models.items()):
+        for _name, m in sorted(learner.hierarchy.models.items()):
             print(f"  model {m.structure.label:70s} created {m.created_at:5d}  competence {m.recent_competence:.2f}")
         print(f"  recall {result['recall']:.2f} precision {result['precision']:.2f} "
               f"distractors {result['distractors']} wrong {result['wrong']} exact {result['exact']} "

@@ -37,13 +37,16 @@ import argparse
 import copy
 import sys
 from pathlib import Path
+from typing import ClassVar
 
-import chime_core  # noqa: F401  (first: it fixes numpy's SIMD loops before numpy is imported)
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
 
-from chime_core.experiment.compose import build_testbench
 from chime_core.engine.execution import Executor
 from chime_core.errors import ChimeError
+from chime_core.experiment.compose import build_testbench
 from chime_core.experiment.retest import load_for_retest
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import load_registry
@@ -54,8 +57,9 @@ OBJECTS = ("object1", "object2")
 class TracingExecutor(Executor):
     """An executor that notes, for each primitive, whether a nested pursuit (an approach) is under way."""
 
-    #: (approaching, normalised observation before, after: what the command led to, before any reset)
-    log: list[tuple[bool, np.ndarray, np.ndarray]] = []
+    #: (approaching, normalised observation before, after: what the command led to, before any reset);
+    #: one log for the class, because the testbench builds its own executors.
+    log: ClassVar[list[tuple[bool, np.ndarray, np.ndarray]]] = []
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)

@@ -59,11 +59,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from chime_core.errors import ChimeError
-from chime_core.experiment.retest import check_testbench_overrides
 from chime_core.experiment.hierarchy_metrics import compare, first_full_discovery
+from chime_core.experiment.retest import check_testbench_overrides
+from chime_core.experiment.run_folder import RunFolder
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
-from chime_core.experiment.run_folder import RunFolder
 from chime_core.report.finished_run import load_run
 from chime_core.spec import load_spec
 
@@ -234,7 +234,8 @@ def main() -> None:
         if score["wrong"]:
             print(f"          wrong edges: {score['wrong']}")
     if args.retest:
-        print(f"\nThe same CHIME learners retested as {args.retest!r} ({' '.join(args.retest_overrides) or 'no change'}):")
+        changes = " ".join(args.retest_overrides) or "no change"
+        print(f"\nThe same CHIME learners retested as {args.retest!r} ({changes}):")
         for s in seeds:
             models = load_run(out / f"chime-seed{s}").retests[args.retest]["evaluation"]["models"]
             comp = "  ".join(f"{o} {models.get(o, {}).get('competence', 0.0):.2f}" for o in outcomes)

@@ -35,16 +35,18 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
 
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.layout import SpaceLayout
 from chime_core.errors import ChimeError
 from chime_core.experiment.hierarchy_metrics import compare, first_found, first_full_discovery
+from chime_core.experiment.run_folder import RunFolder
 from chime_core.interfaces import ground_truth_of
 from chime_core.registry import load_registry
-from chime_core.experiment.run_folder import RunFolder
 from chime_core.report.finished_run import load_run
 from chime_core.spec import load_spec
 

@@ -20,7 +20,9 @@ from __future__ import annotations
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
 
 from chime_core.engine.learner import Learner
@@ -61,7 +63,8 @@ def run(job: tuple[str, int, int, float, list[str]]) -> dict:
     data = learner.dataset.state_dict()
     before, after = data["before"], data["after"]
     reward = learner.layout.by_name["r_spots"].columns
-    moved = {n: int((np.linalg.norm(after[:, learner.layout.by_name[n].columns] - before[:, learner.layout.by_name[n].columns], axis=1) > 0.5).sum())
+    columns = {n: learner.layout.by_name[n].columns for n in OBJECTS}
+    moved = {n: int((np.linalg.norm(after[:, columns[n]] - before[:, columns[n]], axis=1) > 0.5).sum())
              for n in OBJECTS}
     scores = learner.evaluations[-1]["models"] if learner.evaluations else {}
     return {

@@ -30,11 +30,13 @@ import copy
 import sys
 from pathlib import Path
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
 
-from chime_core.experiment.compose import build_learner, build_testbench
 from chime_core.errors import ChimeError
+from chime_core.experiment.compose import build_learner, build_testbench
 from chime_core.experiment.retest import load_for_retest
 from chime_core.registry import Registry, load_registry
 from chime_core.spec import load_spec

@@ -25,8 +25,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import chime_core  # noqa: F401, I001 - first, so numpy runs one SIMD code path on every CPU
+import chime_core  # noqa: F401 - imported first: it pins numpy to one SIMD code path before numpy loads
+
+# isort: split
 import numpy as np
+
 from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.errors import ChimeError
 from chime_core.experiment.checkpoint import load_final_learner

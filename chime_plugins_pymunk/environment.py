@@ -261,7 +261,9 @@ class RoomEnvironment(Environment):
         world = st.world
         rx, ry, _ = world.robot_pose()
         occupied = [((rx, ry), p.robot_radius)]
-        occupied += [(world.object_position(k), p.object_radius) for k, o in enumerate(world.objects) if o.present and k != i]
+        occupied += [
+            (world.object_position(k), p.object_radius) for k, o in enumerate(world.objects) if o.present and k != i
+        ]
         home = tuple(p.object_positions[i])
         if not p.random_placement and all(
             math.dist(home, c) >= p.object_radius + r + PLACEMENT_CLEARANCE for c, r in occupied

@@ -10,11 +10,11 @@ default.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["PAPER_PRESET", "RoomParams", "WorldChange", "Point"]
+__all__ = ["PAPER_PRESET", "Point", "RoomParams", "WorldChange"]
 
 Point = tuple[float, float]
 
@@ -44,7 +44,9 @@ class WorldChange(BaseModel):
         description="Number of steps since reset() after which the change applies: at the end of that step, "
         "after its observation was returned (so the next observe() shows it).",
     )
-    action: Literal["remove", "add"] = Field(..., description="'remove' takes the thing out of the room; 'add' puts it back.")
+    action: Literal["remove", "add"] = Field(
+        ..., description="'remove' takes the thing out of the room; 'add' puts it back."
+    )
     target: Literal["object1", "object2", "spot1", "spot2"] = Field(..., description="What is removed or added.")
 
 

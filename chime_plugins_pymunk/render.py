@@ -31,7 +31,9 @@ def _tracks(env: RoomEnvironment, trajectory: Any) -> dict[str, np.ndarray]:
         return {k: np.asarray(v, dtype=float)[:, :2] for k, v in trajectory.items()}
     arr = np.asarray(trajectory, dtype=float)
     if arr.ndim != 2 or arr.shape[1] < 2:
-        raise ValueError(f"trajectory must be (T, 2), (T, observation dim) or a mapping of tracks, got shape {arr.shape}")
+        raise ValueError(
+            f"trajectory must be (T, 2), (T, observation dim) or a mapping of tracks, got shape {arr.shape}"
+        )
     dim = sum(s.dim for s in env.observable_spaces)
     if arr.shape[1] == dim:
         sl = env.observation_slices()
@@ -62,7 +64,8 @@ def draw_room(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str 
         pos = world.object_position(i)
         ax.add_patch(Circle(pos, p.object_radius, facecolor=_OBJECT_COLOURS[i] if obj.present else "none",
                             edgecolor=_OBJECT_COLOURS[i], linestyle="-" if obj.present else "--", zorder=4))
-        ax.annotate(str(i + 1), pos, ha="center", va="center", fontsize=7, color="white" if obj.present else "k", zorder=5)
+        ax.annotate(str(i + 1), pos, ha="center", va="center", fontsize=7,
+                    color="white" if obj.present else "k", zorder=5)
     x, y, heading = world.robot_pose()
     r = p.robot_radius
     ax.add_patch(Circle((x, y), r, facecolor="tab:red", edgecolor="darkred", zorder=4))

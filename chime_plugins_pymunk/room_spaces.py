@@ -13,7 +13,7 @@ import math
 from chime_core.spaces import Space
 from chime_plugins_pymunk.params import RoomParams
 
-__all__ = ["WHEELS", "REAL_OBSERVABLES", "primitive_spaces", "observable_spaces", "constant_values"]
+__all__ = ["REAL_OBSERVABLES", "WHEELS", "constant_values", "observable_spaces", "primitive_spaces"]
 
 WHEELS = "wheels"
 #: Names of the observables that are not distractors, in observation order.
@@ -62,7 +62,8 @@ def observable_spaces(p: RoomParams) -> list[Space]:
         ),
         Space("object1", "observable", *floor, "object 1 centre x, y (cm, world frame); frozen while removed"),
         Space("object2", "observable", *floor, "object 2 centre x, y (cm, world frame); frozen while removed"),
-        Space("obstacle", "observable", *floor, "centre x, y (cm, world frame) of the fixed obstacle nearest the robot"),
+        Space("obstacle", "observable", *floor,
+              "centre x, y (cm, world frame) of the fixed obstacle nearest the robot"),
         Space(
             "spot",
             "observable",
@@ -76,8 +77,10 @@ def observable_spaces(p: RoomParams) -> list[Space]:
             (1.0,),
             "fraction of the present objects whose centre lies on a present spot (0, 0.5 or 1; 0 if none present)",
         ),
-        Space("object1_offset", "observable", *offset, "object 1 centre minus robot centre (cm, world frame); frozen while removed"),
-        Space("object2_offset", "observable", *offset, "object 2 centre minus robot centre (cm, world frame); frozen while removed"),
+        Space("object1_offset", "observable", *offset,
+              "object 1 centre minus robot centre (cm, world frame); frozen while removed"),
+        Space("object2_offset", "observable", *offset,
+              "object 2 centre minus robot centre (cm, world frame); frozen while removed"),
         Space("obstacle_offset", "observable", *offset, "nearest obstacle centre minus robot centre (cm, world frame)"),
     ]
     spaces += [

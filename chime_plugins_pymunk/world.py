@@ -23,7 +23,7 @@ import pymunk
 
 from chime_plugins_pymunk.params import Point, RoomParams
 
-__all__ = ["RoomWorld", "MovableObject", "GRAVITY"]
+__all__ = ["GRAVITY", "MovableObject", "RoomWorld"]
 
 #: Standard gravity (cm/s²), only used to turn friction coefficients into forces.
 GRAVITY = 981.0

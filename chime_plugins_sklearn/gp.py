@@ -50,7 +50,7 @@ from chime_core.interfaces import InverseModel, Prediction
 from chime_plugins_sklearn._arrays import as_rows, as_vector, check_dims, check_rng
 from chime_plugins_sklearn.knn import KnnInverseModel, KnnParams
 
-__all__ = ["GpParams", "GpInverseModel"]
+__all__ = ["GpInverseModel", "GpParams"]
 
 _LENGTH_SCALE_BOUNDS = (1e-2, 1e1)  # normalised units: spaces span ≈ 1
 _AMPLITUDE_BOUNDS = (1e-3, 1e3)  # outcomes are standardised before the fit

@@ -45,7 +45,7 @@ from chime_plugins_sklearn._local_linear import (
     solve_policy_step,
 )
 
-__all__ = ["KnnParams", "KnnInverseModel"]
+__all__ = ["KnnInverseModel", "KnnParams"]
 
 _NO_DATA = "the {kind} model holds no example yet: add (policy, outcome, context) data before calling {call}()"
 
@@ -206,7 +206,9 @@ class KnnInverseModel(InverseModel):
         about the prediction (about the local linear fit, in ``local_linear`` mode)."""
         return self._forward(policies, contexts, spread=True)
 
-    def _forward(self, policies: np.ndarray, contexts: np.ndarray, spread: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    def _forward(
+        self, policies: np.ndarray, contexts: np.ndarray, spread: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Predictions, and with ``spread`` the neighbours' weighted variance about them (else None)."""
         self._require_data("forward")
         policies = as_rows("policies", policies, self.policy_dim)

@@ -49,9 +49,11 @@ MALFORMED = [
                  "spec.txt: unsupported spec format '.txt'; use one of .yaml, .yml, .toml, .json", id="wrong-format"),
     pytest.param(None, None, [], "nothere.yaml: spec file not found", id="missing-file"),
     pytest.param("spec.yaml", "environment: {type: line\niterations: 10\n", [],
-                 "spec.yaml:2:11: YAML syntax error: expected ',' or '}', but got ':' (while parsing a flow mapping)", id="yaml-syntax"),
+                 "spec.yaml:2:11: YAML syntax error: expected ',' or '}', but got ':' (while parsing a flow mapping)",
+                 id="yaml-syntax"),
     pytest.param("spec.yaml", "- environment: {type: line}\n", [],
-                 "spec.yaml: the top level of a spec must be a mapping of field: value, got a list", id="top-level-list"),
+                 "spec.yaml: the top level of a spec must be a mapping of field: value, got a list",
+                 id="top-level-list"),
     pytest.param("spec.yaml", "environment: {type: line}\niterations: lots\n", [],
                  "spec.yaml: iterations: Input should be a valid integer, unable to parse string as an integer "
                  "(got 'lots')", id="string-for-int"),
@@ -134,7 +136,7 @@ def test_validate_with_overrides_and_resolved_output(chime, fake_registry):
 def test_plugins_lists_every_component_and_visibly_reports_failures(fake_registry, capsys):
     fake_registry.errors.append(PluginLoadError("room", "chime", "ModuleNotFoundError: no pymunk", "Traceback: here"))
     status = main(["plugins"], registry_factory=lambda: fake_registry)
-    out, err = capsys.readouterr()
+    out, _ = capsys.readouterr()
     assert status == 0
     lines = out.splitlines()
     assert lines[0].split() == ["KIND", "NAME", "PLUGIN", "DISTRIBUTION", "VERSION", "SUMMARY"]
@@ -203,7 +205,8 @@ def test_run_validates_then_hands_the_spec_to_the_runner(chime, fake_registry, m
         return tmp_path / "the-run"
 
     monkeypatch.setattr(runner, "run_from_spec", fake_run)
-    status, out, _ = chime("run", SPECS / "valid.yaml", "--set", "iterations=5", "-o", tmp_path / "out", "--no-progress")
+    status, out, _ = chime("run", SPECS / "valid.yaml", "--set", "iterations=5", "-o", tmp_path / "out",
+                           "--no-progress")
     assert status == 0
     assert out == f"run finished: {tmp_path / 'the-run'}\n"
     [(spec, registry, output_dir, progress)] = calls
@@ -236,7 +239,7 @@ def test_help_and_version_exit_0(chime):
 def test_debug_shows_the_traceback_of_a_user_error(chime, tmp_path, where):
     argv = ["--debug", "validate", tmp_path / "nothere.yaml"]
     if where == "after":
-        argv = argv[1:] + ["--debug"]
+        argv = [*argv[1:], "--debug"]
     status, _, err = chime(*argv)
     assert status == 2
     assert "Traceback (most recent call last)" in err and "SpecError" in err

@@ -47,8 +47,8 @@ def _goal_directed_pushes(n: int = 2000, seed: int = 0) -> Dataset:
 
 
 def _updater() -> HierarchyUpdater:
-    return HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=10)), load_registry().build("competence", "knn_gain"),
-                            np.random.default_rng(0))
+    return HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=10)),
+                            load_registry().build("competence", "knn_gain"), np.random.default_rng(0))
 
 
 def test_the_gain_prefers_a_stand_in_context_where_the_skill_prefers_the_right_one():

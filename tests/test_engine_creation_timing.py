@@ -45,8 +45,8 @@ def _build(structure, created_at, previous=None):
 
 def test_a_rare_outcome_gets_its_model_once_its_changes_suffice_not_after_ten_percent_more_rows():
     world = _Switch()
-    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=20)), load_registry().build("competence", "knn_gain"),
-                               np.random.default_rng(0))
+    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=20)),
+                               load_registry().build("competence", "knn_gain"), np.random.default_rng(0))
     hierarchy = Hierarchy()
     world.run_until(19)
     assert updater.update(len(world.data), world.data, hierarchy, _build) == []
@@ -60,8 +60,8 @@ def test_a_rare_outcome_gets_its_model_once_its_changes_suffice_not_after_ten_pe
 def test_a_failed_creation_is_tried_again_after_ten_percent_more_changes():
     world = _Switch(seed=1)
     # a floor no gain reaches on these rows: every attempt fails, and is recorded
-    updater = HierarchyUpdater(HierarchyConfig(beta=1.0, statistics=StatisticsConfig(min_events=20)), load_registry().build("competence", "knn_gain"),
-                               np.random.default_rng(0))
+    updater = HierarchyUpdater(HierarchyConfig(beta=1.0, statistics=StatisticsConfig(min_events=20)),
+                               load_registry().build("competence", "knn_gain"), np.random.default_rng(0))
     world.run_until(20)
     assert updater.update(len(world.data), world.data, Hierarchy(), _build) == []
     tried = updater.retries.last_failure("light")

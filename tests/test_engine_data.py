@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from chime_core.engine.dataset import Dataset
-from chime_core.engine.layout import SpaceLayout
-from chime_core.engine.model import ContextRef, ModelStructure, model_arrays, model_rows
 from chime_core.engine.hierarchy.dependence import distance_correlations
 from chime_core.engine.hierarchy.proxies import is_proxy
 from chime_core.engine.hierarchy.subsample import enriched_subsample
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import ContextRef, ModelStructure, model_arrays, model_rows
 from chime_core.spaces import Space
 
 

@@ -1,4 +1,5 @@
-"""Execution and refinement details: cross-entropy shooting, chained pushes, widening a context, asking for where the evidence ended."""
+"""Execution and refinement details: cross-entropy shooting, chained pushes, widening a context,
+asking for where the evidence ended."""
 
 import pickle
 from contextlib import ExitStack
@@ -440,7 +441,11 @@ class _StraightDrives(Unicycle):
         return Prediction(policy=np.array([0.8, 0.8]), source_context=np.array([0.75]), distance=0.0)
 
 
-def _pusher(strategy=Exploiting(free_tolerance=0.08), **config):
+# The testbench's strategy with a free-context tolerance wide enough for the pusher's heading (a frozen value).
+PUSHER_STRATEGY = Exploiting(free_tolerance=0.08)
+
+
+def _pusher(strategy=PUSHER_STRATEGY, **config):
     """Facing +x, asked by a push model (whose context is in place) to move north, heading left free."""
     executor, pose = _executor(0, 0)
     executor.config = _config(**config)
@@ -449,7 +454,8 @@ def _pusher(strategy=Exploiting(free_tolerance=0.08), **config):
     pose.context_now = lambda layout, obs: obs[2:3]
     executor.hierarchy.models["pose"] = pose
     turns = []
-    executor.pursue = lambda model, target, **kw: turns.append((model, np.asarray(target), kw)) or SimpleNamespace(steps=1)
+    executor.pursue = lambda model, target, **kw: (turns.append((model, np.asarray(target), kw))
+                                                   or SimpleNamespace(steps=1))
     executor.budget = 10
     return executor, pose, turns
 
@@ -469,7 +475,8 @@ def test_before_a_push_the_robot_turns_to_the_heading_its_evidence_drove_in():
 
     push = SimpleNamespace(inverse=_Evidence(policy=[0.0, 0.06], source=[0.5, 0.5]), outcome="object",
                            context_now=lambda layout, obs: obs[:2],  # it sees where the robot stands
-                           structure=ModelStructure("object", "pose", (ContextRef("pose", (0, 1)),), policy_dims=(0, 1)))
+                           structure=ModelStructure("object", "pose", (ContextRef("pose", (0, 1)),),
+                                                    policy_dims=(0, 1)))
     # the push's own context is in place (its evidence was gathered where the robot stands): no approach
     assert executor.act(push, np.array([0.0, 0.05]), np.ones(2), 0) == 1
     assert len(turns) == 2 and turns[1][0] is pose
@@ -494,7 +501,8 @@ def test_a_heading_turned_past_half_a_turn_is_scored_near_its_goal_not_a_turn_aw
 
     layout = SpaceLayout([Space("wheels", "primitive", (-1, -1), (1, 1))],
                          [Space("pose", "observable", (0, 0, -np.pi), (1, 1, np.pi), periodic=(False, False, True))])
-    start, target, end = np.array([0.5, 0.5, 0.5]), np.array([0.5, 0.5, 0.5 + 179 / 360]), np.array([0.5, 0.5, 0.5 - 179 / 360])
+    start = np.array([0.5, 0.5, 0.5])
+    target, end = np.array([0.5, 0.5, 0.5 + 179 / 360]), np.array([0.5, 0.5, 0.5 - 179 / 360])
     goal, reached, remaining = (layout.wrap(v, "pose") for v in (target - start, end - start, target - end))
     result = PursuitResult(start, end, goal, reached, 3, True, remaining)
     np.testing.assert_allclose(result.reached, [0.0, 0.0, -179 / 360])
@@ -524,7 +532,11 @@ class _OffsetFollowsRobot:
         return -policies
 
 
-def _chained_pusher(gap_x: float, strategy=Exploiting(), pushes: bool = True, **config):
+# The testbench's strategy as it is built by default (a frozen value).
+TESTBENCH_STRATEGY = Exploiting()
+
+
+def _chained_pusher(gap_x: float, strategy=TESTBENCH_STRATEGY, pushes: bool = True, **config):
     """Robot facing +x, the object ``gap_x`` ahead; a push model ``object <- pose[0,1] | offset``."""
     layout = SpaceLayout(
         [Space("wheels", "primitive", (-1, -1), (1, 1))],
@@ -582,7 +594,7 @@ def test_exploiting_a_push_is_chosen_through_the_robot_offset_and_object_models_
 
 
 def test_a_chained_push_acts_through_the_primitive_and_gives_way_when_no_push_is_in_sight():
-    executor, push, pose = _chained_pusher(0.12)
+    executor, push, _ = _chained_pusher(0.12)
     executed = []
     executor.execute_primitive = lambda name, value: executed.append((name, np.asarray(value)))
     assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1
@@ -652,7 +664,8 @@ def test_a_test_that_sees_no_push_looks_twice_as_far_and_then_ends(monkeypatch):
     asked, horizons, executed = _asks_inverse(push), [], []
     shoot = ChainShooter.first_command
     monkeypatch.setattr(ChainShooter, "first_command",
-                        lambda self, *args, horizon=None: horizons.append(horizon) or shoot(self, *args, horizon=horizon))
+                        lambda self, *args, horizon=None: (horizons.append(horizon)
+                                                           or shoot(self, *args, horizon=horizon)))
     executor.execute_primitive = lambda name, value: executed.append(name)
     assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 0
     assert horizons == [None, 16] and executed == [] and asked == []

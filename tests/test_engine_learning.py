@@ -163,7 +163,8 @@ def test_testbench_evaluation_never_changes_the_run(start):
     }
     runs = {}
     for every in (0, 200):
-        learner = build_learner(validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start}}, reg), reg)
+        spec = validate_spec({**base, "evaluation": {"every": every, "goals": 4, "start": start}}, reg)
+        learner = build_learner(spec, reg)
         learner.run()
         runs[every] = learner
     off, on = runs[0], runs[200]

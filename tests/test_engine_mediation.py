@@ -58,8 +58,8 @@ def _room_hierarchy() -> tuple[Hierarchy, HierarchyUpdater]:
     hierarchy = Hierarchy()
     for outcome, policy in (("robot", "wheels"), ("object1", "robot"), ("object2", "robot")):
         hierarchy.models[outcome] = SimpleNamespace(structure=ModelStructure(outcome, policy, (ContextRef(outcome),)))
-    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=10)), load_registry().build("competence", "knn_gain"),
-                               np.random.default_rng(0))
+    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=10)),
+                               load_registry().build("competence", "knn_gain"), np.random.default_rng(0))
     return hierarchy, updater
 
 

@@ -270,7 +270,7 @@ def test_incremental_index_is_exact_across_rebuilds():
     rng = np.random.default_rng(9)
     index = IncrementalKnnIndex(4, min_tail=16, tail_factor=1.0)
     rebuilds = set()
-    for step in range(60):
+    for _step in range(60):
         index.add(rng.normal(size=(int(rng.integers(1, 40)), 4)))
         for m, k in ((1, 1), (1, 7), (5, 3), (300, 6)):  # 300 rows: the tail is searched by its own tree
             queries = rng.normal(size=(m, 4))
@@ -403,7 +403,7 @@ def test_jitter_gives_tied_examples_their_own_neighbour_lists():
 def test_a_handful_of_examples_give_finite_answers(mode):
     rng = np.random.default_rng(16)
     model = _knn(3, 2, 2, mode=mode)
-    for n in range(1, 6):
+    for _ in range(5):  # one example more each time, up to five
         model.add(rng.normal(size=(1, 3)), rng.normal(size=(1, 2)), rng.normal(size=(1, 2)))
         prediction = model.predict(rng.normal(size=2), rng.normal(size=2))
         assert np.all(np.isfinite(prediction.policy)) and np.isfinite(prediction.distance)
@@ -464,7 +464,7 @@ def test_same_seed_same_answers(make):
 def test_predict_without_data_says_so(make):
     model = make()
     assert model.n_samples == 0
-    with pytest.raises(ValueError, match="holds no example yet: add .* before calling predict"):
+    with pytest.raises(ValueError, match=r"holds no example yet: add .* before calling predict"):
         model.predict(np.zeros(2), NO_CONTEXT)
     with pytest.raises(ValueError, match="before calling forward"):
         model.forward(np.zeros((3, 2)), np.zeros((3, 0)))
@@ -481,7 +481,7 @@ def test_bad_shapes_name_the_argument():
     model.add(np.zeros((1, 2)), np.zeros((1, 3)), np.zeros((1, 1)))
     with pytest.raises(ValueError, match=r"goal must have shape \(3,\)"):
         model.predict(np.zeros(2), np.zeros(1))
-    with pytest.raises(TypeError, match="numpy.random.Generator"):
+    with pytest.raises(TypeError, match=r"numpy\.random\.Generator"):
         KnnInverseModel(policy_dim=1, outcome_dim=1, rng=0)
 
 

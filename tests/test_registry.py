@@ -34,7 +34,12 @@ class Registers:
     @hookimpl
     def chime_register(self, registry):
         for kind, name in self.pairs:
-            registry.add(kind, name, lambda params, **runtime: (kind, name, params))
+            registry.add(kind, name, self.factory(kind, name))
+
+    @staticmethod
+    def factory(kind: str, name: str):
+        """A factory that builds ``(kind, name, params)``: each registered pair keeps its own kind and name."""
+        return lambda params, **runtime: (kind, name, params)
 
 
 @pytest.fixture(autouse=True)
@@ -201,7 +206,7 @@ def test_same_name_in_different_kinds_is_fine():
 def test_misspelt_hook_fails_loudly():
     class Misspelt:
         @hookimpl
-        def chime_regster(self, registry):  # noqa: D102 - the typo is the point
+        def chime_regster(self, registry):  # the typo is the point
             registry.add("planner", "never", lambda params: None)
 
     with pytest.raises(PluginError, match=r"implements a hook CHIME does not define: unknown hook 'chime_regster'"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import pickle
 import struct
@@ -18,11 +19,11 @@ from chime_core.experiment.hierarchy_metrics import (
     compare,
     first_found,
     first_full_discovery,
-    truth_summary,
     history,
     parse_label,
     space_of,
     structures_at,
+    truth_summary,
 )
 from chime_core.experiment.run_folder import ReportFolder, RunFolder
 from chime_core.interfaces import BenchmarkEnvironment, DrawableEnvironment, GroundTruth, TrueEdge, ground_truth_of
@@ -35,7 +36,6 @@ from chime_plugins_pymunk.params import RoomParams
 from chime_plugins_pymunk.scripted import push_commands
 
 
-
 @pytest.fixture(scope="module")
 def registry():
     return load_registry()
@@ -46,7 +46,7 @@ def truth() -> GroundTruth:
     return RoomEnvironment(RoomParams(preset="paper")).ground_truth()
 
 
-def S(outcome, policy, *contexts, dims=None):  # noqa: N802 - reads like the paper's M(outcome <- policy)
+def S(outcome, policy, *contexts, dims=None):  # capital S: reads like the paper's M(outcome <- policy)
     return {"outcome": outcome, "policy": policy, "policy_dims": dims, "contexts": list(contexts)}
 
 
@@ -223,7 +223,7 @@ def test_layers_follow_depth_and_distractors_show_only_when_used(truth):
     assert pos == layered_positions(hierarchy_graph(structures, truth, spaces))  # no randomness
     for lvl in set(level.values()):
         xs = sorted(x for n, (x, y) in pos.items() if y == lvl)
-        assert all(b - a >= 1.0 for a, b in zip(xs, xs[1:]))  # boxes never overlap
+        assert all(b - a >= 1.0 for a, b in itertools.pairwise(xs))  # boxes never overlap
 
 
 def test_missing_true_edges_become_nodes_and_dashed_edges(truth):
@@ -387,15 +387,15 @@ def test_bad_folders_give_clear_errors(tmp_path, run_dir):
     with pytest.raises(ChimeError, match="is a file, not a run folder"):
         build_report(tmp_path / "file.txt")
     (tmp_path / "empty").mkdir()
-    with pytest.raises(ChimeError, match="not a run folder: no spec.json"):
+    with pytest.raises(ChimeError, match=r"not a run folder: no spec\.json"):
         build_report(tmp_path / "empty")
     unfinished = tmp_path / "unfinished"
     unfinished.mkdir()
     RunFolder(unfinished).spec.write_text(RunFolder(run_dir).spec.read_text())
-    with pytest.raises(ChimeError, match="unfinished: no summary.json"):
+    with pytest.raises(ChimeError, match=r"unfinished: no summary\.json"):
         build_report(unfinished)
     RunFolder(unfinished).summary.write_text("{not json")
-    with pytest.raises(ChimeError, match="summary.json: the run summary is not valid JSON"):
+    with pytest.raises(ChimeError, match=r"summary\.json: the run summary is not valid JSON"):
         build_report(unfinished)
     RunFolder(unfinished).summary.write_text("{}")
     with pytest.raises(ChimeError, match="lacks 'iterations'"):

@@ -292,7 +292,8 @@ def test_a_real_learner_with_an_unpicklable_part_is_named(registry):
 
     spec = validate_spec({"iterations": 10, "environment": {"type": "room"}, "evaluation": {"every": 0}}, registry)
     learner = build_learner(spec, registry)
-    loads_learner(dumps_learner(learner, spec, registry), spec, registry)  # the spec's run-time models and the registry are fine
+    # the spec's run-time models and the registry are fine
+    loads_learner(dumps_learner(learner, spec, registry), spec, registry)
     learner.executor.trajectory_hook = lambda *args: None
     with pytest.raises(ChimeError, match=r"learner\.executor\.trajectory_hook does not pickle"):
         dumps_learner(learner, spec, registry)

@@ -57,7 +57,8 @@ def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, ro
 
 def test_a_retest_applies_the_changed_protocol(finished, room_registry):
     assert _retest(room_registry, str(finished), "--name", "longer", "--set", "evaluation.goals=2",
-                   "--set", "learner.execution.testing.step_budget=4", "--set", "evaluation.environment={reset_every: 0}") == 0
+                   "--set", "learner.execution.testing.step_budget=4",
+                   "--set", "evaluation.environment={reset_every: 0}") == 0
     result = json.loads(RunFolder(finished).retest("longer").read_text())
     assert result["evaluation_spec"]["goals"] == 2 and result["testing_execution"]["step_budget"] == 4
     assert result["evaluation_spec"]["environment"] == {"reset_every": 0}

@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("pymunk")
 
-from chime_plugins_pymunk import RoomEnvironment, RoomParams, WorldChange  # noqa: E402
+from chime_plugins_pymunk import RoomEnvironment, RoomParams, WorldChange
 
 # Facing object1 (90, 120) from the right: [1, 1] pushes it to the left.
 PUSHER = dict(robot_position=(120.0, 120.0), robot_heading=math.pi)
@@ -101,7 +101,8 @@ def test_readded_object_avoids_the_robot_standing_on_its_home():
 
 
 def test_removing_all_objects_gives_zero_reward():
-    changes = [WorldChange(at=1, action="remove", target="object1"), WorldChange(at=1, action="remove", target="object2")]
+    changes = [WorldChange(at=1, action="remove", target="object1"),
+               WorldChange(at=1, action="remove", target="object2")]
     env = room(changes=changes, spot_positions=[(90.0, 120.0), (150.0, 120.0)])
     assert env.observe()[11] == 1.0
     env.step("wheels", [0.0, 0.0])

@@ -13,14 +13,17 @@ import pytest
 
 pytest.importorskip("pymunk")
 
-from chime_plugins_pymunk import RoomEnvironment, RoomParams, WorldChange  # noqa: E402
+from chime_plugins_pymunk import RoomEnvironment, RoomParams, WorldChange
 
 # A busy run: random placement, periodic resets, a world change, distractors of every kind,
 # and commands that push things around (enough contacts for rounding to show if anything drifts).
 BUSY = dict(
     preset="paper",
     random_placement=True,
-    changes=[WorldChange(at=120, action="remove", target="object2"), WorldChange(at=260, action="add", target="object2")],
+    changes=[
+        WorldChange(at=120, action="remove", target="object2"),
+        WorldChange(at=260, action="add", target="object2"),
+    ],
 )
 
 _RUN = """
@@ -50,7 +53,9 @@ def run_hash(env: RoomEnvironment, seed: int, n: int) -> str:
 
 def test_two_processes_give_bit_identical_runs():
     hashes = [
-        subprocess.run([sys.executable, "-c", _RUN], capture_output=True, text=True, check=True, cwd=_repo()).stdout.strip()
+        subprocess.run(
+            [sys.executable, "-c", _RUN], capture_output=True, text=True, check=True, cwd=_repo()
+        ).stdout.strip()
         for _ in range(2)
     ]
     assert len(hashes[0]) == 64

@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("pymunk")
 
-from chime_plugins_pymunk import RoomEnvironment, RoomParams  # noqa: E402
+from chime_plugins_pymunk import RoomEnvironment, RoomParams
 
 
 def room(**kw) -> RoomEnvironment:

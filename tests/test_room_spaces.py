@@ -10,12 +10,13 @@ from pydantic import ValidationError
 
 pytest.importorskip("pymunk")
 
-from chime_core.errors import ChimeError  # noqa: E402
-from chime_core.interfaces import Environment  # noqa: E402
-from chime_core.registry import load_registry  # noqa: E402
-from chime_plugins_pymunk import PAPER_PRESET, RoomEnvironment, RoomParams  # noqa: E402
+from chime_core.errors import ChimeError
+from chime_core.interfaces import Environment
+from chime_core.registry import load_registry
+from chime_plugins_pymunk import PAPER_PRESET, RoomEnvironment, RoomParams
 
-REAL = ["robot", "object1", "object2", "obstacle", "spot", "r_spots", "object1_offset", "object2_offset", "obstacle_offset"]
+REAL = ["robot", "object1", "object2", "obstacle", "spot", "r_spots",
+        "object1_offset", "object2_offset", "obstacle_offset"]
 
 
 def test_observables_in_the_papers_order_with_context_helpers_after():
@@ -87,7 +88,8 @@ def test_registered_as_environment_room_and_builds_from_nothing():
         (dict(object_positions=[(125.0, 120.0), (150.0, 120.0)]), "overlaps"),
         (dict(obstacle_positions=[(300.0, 10.0)]), "does not fit"),
         (dict(primitive_duration=0.51), "whole number of substeps"),
-        (dict(changes=[{"at": 3, "action": "remove", "target": "spot2"}], spot_positions=[(60.0, 60.0)]), "only 1 spot"),
+        (dict(changes=[{"at": 3, "action": "remove", "target": "spot2"}], spot_positions=[(60.0, 60.0)]),
+         "only 1 spot"),
         (dict(changes=[{"at": 0, "action": "remove", "target": "object1"}]), "greater than or equal to 1"),
         (dict(colour="red"), "Extra inputs"),
     ],

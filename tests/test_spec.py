@@ -268,7 +268,8 @@ def test_top_level_must_be_a_mapping(fake_registry):
 
 def test_unknown_suffix(write_spec):
     path = write_spec("iterations: 3\n", "spec.txt")
-    with pytest.raises(SpecError, match=r"spec.txt: unsupported spec format '.txt'; use one of .yaml, .yml, .toml, .json"):
+    with pytest.raises(SpecError,
+                       match=r"spec.txt: unsupported spec format '.txt'; use one of .yaml, .yml, .toml, .json"):
         load_spec_file(path)
 
 
@@ -312,7 +313,8 @@ def test_not_utf8(write_spec, tmp_path):
 @pytest.mark.parametrize(
     ("name", "text", "expected"),
     [
-        ("bad.yaml", "iterations: 3\nplanner:\n  type: rrt\n    step: 1\n", r"bad.yaml:4:9: YAML syntax error: mapping values"),
+        ("bad.yaml", "iterations: 3\nplanner:\n  type: rrt\n    step: 1\n",
+         r"bad.yaml:4:9: YAML syntax error: mapping values"),
         ("bad.yaml", "a: [1, 2\n", r"bad.yaml:2:1: YAML syntax error: expected ',' or ']'"),
         ("dup.yaml", "seed: 1\nseed: 2\n", r"dup.yaml:2:1: YAML syntax error: duplicate key 'seed'"),
         ("bad.toml", "seed = 1\nplanner =\n", r"bad.toml:2:10: TOML syntax error: Invalid value$"),

@@ -27,10 +27,10 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from chime_core.interfaces import CompetenceMeasure
 from chime_competence.screening import _ZERO_VARIANCE, as_columns, knn_skill
+from chime_core.interfaces import CompetenceMeasure
 
-__all__ = ["KnnGainParams", "KnnGain"]
+__all__ = ["KnnGain", "KnnGainParams"]
 
 
 class KnnGainParams(BaseModel):

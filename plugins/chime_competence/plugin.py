@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from chime_core.hookspecs import hookimpl
 from chime_competence.knn_gain import KnnGain, KnnGainParams
+from chime_core.hookspecs import hookimpl
 
 
 @hookimpl

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-__all__ = ["as_columns", "knn_skill", "distance_correlation"]
+__all__ = ["as_columns", "distance_correlation", "knn_skill"]
 
 _ZERO_VARIANCE = 1e-20
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["window_progress", "masked_window_progress"]
+__all__ = ["masked_window_progress", "window_progress"]
 
 
 def window_progress(competences: np.ndarray, window: int, noise: float = 0.0) -> float:

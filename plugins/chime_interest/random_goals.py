@@ -14,7 +14,7 @@ from chime_core.interfaces import InterestModel
 from chime_interest._box import GoalBox
 from chime_interest.progress import window_progress
 
-__all__ = ["RandomGoalsParams", "RandomGoals"]
+__all__ = ["RandomGoals", "RandomGoalsParams"]
 
 
 class RandomGoalsParams(BaseModel):

@@ -27,7 +27,7 @@ from chime_core.interfaces import InterestModel
 from chime_interest._box import GoalBox, Growing
 from chime_interest.region_tree import Region, RegionTree
 
-__all__ = ["SaggRiacParams", "SaggRiac"]
+__all__ = ["SaggRiac", "SaggRiacParams"]
 
 
 class SaggRiacParams(BaseModel):

@@ -11,7 +11,7 @@ import numpy as np
 
 from chime_core.errors import NoPlanError
 
-__all__ = ["STILL", "as_vector", "step_sizes", "require_movable"]
+__all__ = ["STILL", "as_vector", "require_movable", "step_sizes"]
 
 STILL = 1e-9
 """A ``max_step`` at or below this (normalised units) means "never moved"."""

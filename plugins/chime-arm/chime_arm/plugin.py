@@ -1,8 +1,7 @@
 """Registers the arm with CHIME (entry point ``arm`` in group ``chime``)."""
 
-from chime_core.hookspecs import hookimpl
-
 from chime_arm.environment import ArmEnvironment, ArmParams
+from chime_core.hookspecs import hookimpl
 
 
 @hookimpl

@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-
 from chime_arm import ArmEnvironment, ArmParams, hand_position, link_lengths
-from chime_core.testing import check_component, check_environment, parametrize_components
 
+from chime_core.testing import check_component, check_environment, parametrize_components
 
 # 1. The contract, from CHIME's conformance kit ---------------------------------------
 
