@@ -145,6 +145,7 @@ def local_ablation(tmp_path_factory, registry):
     return folder, status
 
 
+@pytest.mark.slow
 def test_local_pool_runs_every_variant_and_records_the_failing_one(local_ablation):
     folder, status = local_ablation
     out = AblationFolder(folder / "out")
@@ -219,6 +220,7 @@ def test_summary_only_rebuilds_the_summary_from_finished_runs(local_ablation, re
     assert summary.models_png.exists()
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_runs_the_local_pool_gave(local_ablation, registry, tmp_path):
     distributed = pytest.importorskip("distributed")
     folder, _ = local_ablation
@@ -311,6 +313,7 @@ def test_bootstrap_interval_is_seeded_and_narrows_with_more_seeds():
     assert bootstrap_ci([0.3], np.random.default_rng(0)) == (0.3, 0.3)
 
 
+@pytest.mark.slow
 def test_an_interrupted_ablation_keeps_finished_runs_and_resumes_the_others(tmp_path, registry, monkeypatch, capsys):
     import chime_core.experiment.runner as runner
 

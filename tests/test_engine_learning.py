@@ -100,6 +100,7 @@ def registry():
     return reg
 
 
+@pytest.mark.slow
 def test_chain_is_found_bottom_up_and_distractors_ignored(registry):
     spec = validate_spec(
         {"seed": 3, "iterations": 1200, "environment": {"type": "chain"},
@@ -138,6 +139,7 @@ SCRIPT = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_same_spec_and_seed_give_identical_history_in_two_processes():
     reg = load_registry()
     if ("environment", "room") not in {(c.kind, c.name) for c in reg.components()}:
@@ -149,6 +151,7 @@ def test_same_spec_and_seed_give_identical_history_in_two_processes():
     assert first["metrics"]["iteration"] == 300
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("start", ["reset", "current"])
 def test_testbench_evaluation_never_changes_the_run(start):
     """Evaluating really executes goals — on copies: the run is the same with it on or off."""
@@ -178,6 +181,7 @@ def test_testbench_evaluation_never_changes_the_run(start):
     assert set(on.evaluations[-1]["models"]) == {"robot", "object1", "object2", "r_spots"}  # the room's truth
 
 
+@pytest.mark.slow
 def test_a_test_budget_longer_than_the_reset_period_is_reported_or_given_room():
     """The room resets every 10 steps; 20-primitive test cases are cut short (warned, counted)
     unless evaluation.environment switches the testbench's own reset off. The run is the same."""
@@ -222,6 +226,7 @@ def test_a_position_controlled_joint_gets_an_absolute_model_a_velocity_one_does_
     assert abs(result.end[0] - 0.9) < 0.05 and result.steps <= 2
 
 
+@pytest.mark.slow
 def test_a_testbench_runs_its_cases_with_the_executor_class_it_is_given():
     """``Testbench.executor_class`` lets a tool trace test cases (push_budget.py): same cases, same scores."""
     reg = load_registry()

@@ -116,6 +116,7 @@ def _lines(path: Path) -> int:
     return path.read_bytes().count(b"\n") if path.exists() else 0
 
 
+@pytest.mark.slow
 def test_a_run_killed_after_a_checkpoint_resumes_to_the_same_result(tmp_path, registry, uninterrupted, capsys):
     (tmp_path / "tiny.yaml").write_text(TINY)
     run_dir = tmp_path / "run"
@@ -147,6 +148,7 @@ def test_a_run_killed_after_a_checkpoint_resumes_to_the_same_result(tmp_path, re
     assert_same_run(uninterrupted, run_dir)
 
 
+@pytest.mark.slow
 def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, registry, uninterrupted, monkeypatch):
     """Fails after the third checkpoint, with records already written past it.
 
@@ -192,6 +194,7 @@ def test_an_exception_mid_run_then_resume_gives_the_same_result(tmp_path, regist
     assert_same_run(uninterrupted, run_dir)
 
 
+@pytest.mark.slow
 def test_a_run_killed_before_its_first_checkpoint_starts_again(tmp_path, registry, uninterrupted, capsys):
     run_dir = tmp_path / "run"
     RunFolder(run_dir).hierarchy_folder.mkdir(parents=True)
@@ -310,6 +313,7 @@ def without_checkpoints(tmp_path_factory, registry) -> Path:
     return folder / "run"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pauses", [(), (37, 38, 151, 152, 299)], ids=["one call", "odd pauses"])
 def test_where_a_run_pauses_does_not_change_what_it_learns(tmp_path, registry, without_checkpoints, pauses):
     """The runner pauses every report interval (10 iterations here) to record metrics; a learner

@@ -40,6 +40,7 @@ def _last_evaluation(run: Path) -> dict:
     return json.loads(RunFolder(run).evaluation.read_text().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_a_retest_on_the_runs_own_testbench_repeats_its_last_record(finished, room_registry, capsys):
     assert RunFolder(finished).learner.exists()
     assert json.loads(RunFolder(finished).summary.read_text())["platform"]["numpy_simd"] == "portable"
