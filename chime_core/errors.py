@@ -9,7 +9,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-__all__ = ["ChimeError", "SpecError", "PluginError", "UnknownComponentError", "NoPlanError", "did_you_mean"]
+__all__ = ["ChimeError", "NoPlanError", "PluginError", "SpecError", "UnknownComponentError", "did_you_mean"]
 
 
 class ChimeError(Exception):

@@ -22,7 +22,7 @@ import pluggy
 if TYPE_CHECKING:
     from chime_core.registry import Registrar
 
-__all__ = ["PROJECT", "ENTRY_POINT_GROUP", "hookimpl", "hookspec", "chime_register"]
+__all__ = ["ENTRY_POINT_GROUP", "PROJECT", "chime_register", "hookimpl", "hookspec"]
 
 PROJECT = "chime"
 ENTRY_POINT_GROUP = "chime"

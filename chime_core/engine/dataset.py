@@ -73,15 +73,19 @@ class Dataset:
         """Normalised change of observable ``name`` over each iteration."""
         return self.column("delta_unit")[rows, self.layout.by_name[name].columns]
 
-    def changed(self, name: str, rows: np.ndarray | slice = slice(None), dims: tuple[int, ...] | None = None) -> np.ndarray:
+    def changed(
+        self, name: str, rows: np.ndarray | slice = slice(None), dims: tuple[int, ...] | None = None
+    ) -> np.ndarray:
         """Per row: did space ``name`` (its ``dims``) change, or, for a primitive space, was it executed?"""
         slot = self.layout.by_name[name]
         if slot.space.kind == "primitive":
-            return self.column("primitive")[rows] == slot.index
+            executed: np.ndarray = self.column("primitive")[rows] == slot.index
+            return executed
         delta = self.deltas(name, rows)
         if dims is not None:
             delta = delta[:, list(dims)]
-        return np.linalg.norm(delta, axis=1) > CHANGE_THRESHOLD
+        moved: np.ndarray = np.linalg.norm(delta, axis=1) > CHANGE_THRESHOLD
+        return moved
 
     def befores(self, name: str, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Normalised value of observable ``name`` before each iteration."""

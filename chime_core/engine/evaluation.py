@@ -66,7 +66,7 @@ class Episode:
     competence: float = 0.0
     interrupted: bool = False  # the world changed on its own before the budget was spent
 
-    def as_dict(self, iteration: int) -> dict:
+    def as_dict(self, iteration: int) -> dict[str, Any]:
         return {
             "iteration": iteration,
             "model": self.outcome,
@@ -160,21 +160,21 @@ class Testbench:
 
     def _random_goal(self, outcome: str, start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         direction = rng.normal(size=len(start))
-        direction /= max(np.linalg.norm(direction), 1e-12)
+        direction /= max(float(np.linalg.norm(direction)), 1e-12)
         goal = start + direction * self.goal_radius * rng.uniform(0.5, 1.0)
         return self.layout.wrap_value(goal, outcome, clip=True)
 
     # -- execution ------------------------------------------------------------------------
     def evaluate(
         self, iteration: int, hierarchy: Hierarchy, planner: Planner, current: Any = None
-    ) -> tuple[dict, list[Episode]]:
+    ) -> tuple[dict[str, Any], list[Episode]]:
         """Score every tested outcome; returns the record and one recorded episode per model.
 
         ``current`` is a snapshot of the run's world, used when cases start from it (``start='current'``).
         """
         models = copy.deepcopy(hierarchy)  # predictions may draw from a model's generator
         planner = copy.deepcopy(planner)
-        record: dict = {"iteration": iteration, "models": {}}
+        record: dict[str, Any] = {"iteration": iteration, "models": {}}
         episodes = []
         scores = []
         for outcome in self.tested(hierarchy):
@@ -219,12 +219,14 @@ class Testbench:
         by the run's seed, ``iteration``, the outcome and the case's index ``i``: a case replays exactly."""
         env = self.env
         env.set_state(case.state)
-        rng = np.random.default_rng(np.random.SeedSequence([self.seed, iteration, self.layout.by_name[case.outcome].index, i]))
+        outcome_index = self.layout.by_name[case.outcome].index
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, iteration, outcome_index, i]))
         executor = self.executor_class(env, self.layout, Dataset(self.layout, capacity=64), models, planner,
                                        self.execution, rng, on_iteration=lambda row: None,
                                        strategy=Exploiting(free_tolerance=self.execution.contexts.free_tolerance))
         space = self.layout.by_name[case.outcome].space
-        episode = Episode(case.outcome, space.lows + case.goal * space.range, [executor.obs.copy()], env_state=case.state)
+        episode = Episode(case.outcome, space.lows + case.goal * space.range, [executor.obs.copy()],
+                          env_state=case.state)
         def record(name: str, value: np.ndarray, after: np.ndarray) -> None:
             episode.primitives.append((name, value.copy()))
             episode.observations.append(after.copy())

@@ -15,7 +15,7 @@ import numpy as np
 
 from chime_core.spaces import Space
 
-__all__ = ["SpaceLayout", "Slot"]
+__all__ = ["Slot", "SpaceLayout"]
 
 
 @dataclass(frozen=True)
@@ -67,11 +67,12 @@ class SpaceLayout:
 
     def normalise_observation(self, obs: np.ndarray) -> np.ndarray:
         """Absolute observation → ``[0, 1]`` per dimension (any leading shape)."""
-        return (obs - self.obs_low) / self.obs_scale
+        unit: np.ndarray = (obs - self.obs_low) / self.obs_scale
+        return unit
 
     def normalised_delta(self, after: np.ndarray, before: np.ndarray) -> np.ndarray:
         """``after - before`` in normalised units, the short way round on periodic dims."""
-        d = (after - before) / self.obs_scale
+        d: np.ndarray = (after - before) / self.obs_scale
         if self.obs_periodic.any():
             d = np.where(self.obs_periodic, (d + 0.5) % 1.0 - 0.5, d)
         return d
@@ -92,7 +93,9 @@ class SpaceLayout:
 
     def normalise_primitive(self, name: str, value: np.ndarray) -> np.ndarray:
         slot = self.by_name[name]
-        return (np.asarray(value, float) - slot.space.lows) / np.where(slot.space.range == 0, 1.0, slot.space.range)
+        unit: np.ndarray = (np.asarray(value, float) - slot.space.lows) / np.where(slot.space.range == 0, 1.0,
+                                                                                    slot.space.range)
+        return unit
 
     def denormalise_primitive(self, name: str, unit_value: np.ndarray) -> np.ndarray:
         slot = self.by_name[name]

@@ -13,6 +13,7 @@ hierarchy is updated (Algorithm 1), between episodes.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -85,14 +86,16 @@ class Learner:
         self._next_update = self.config.hierarchy.every
         self._models_built = 0
         self.on_event: Callable[[HierarchyEvent], None] | None = None
-        self.evaluations: list[dict] = []
-        self.on_evaluation: Callable[[dict, list[Episode]], None] | None = None
+        self.evaluations: list[dict[str, Any]] = []
+        self.on_evaluation: Callable[[dict[str, Any], list[Episode]], None] | None = None
         self.evaluate_every = evaluate_every if testbench is not None else 0
         self._next_evaluation = 0 if self.evaluate_every > 0 else None
         self.testbench = testbench
 
     # -- models -----------------------------------------------------------------------
-    def build_model(self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None) -> LearnedModel:
+    def build_model(
+        self, structure: ModelStructure, created_at: int, previous: LearnedModel | None = None
+    ) -> LearnedModel:
         """A fresh inverse model trained on all of D for ``structure``; interest carried over."""
         lay = self.layout
         seq = self._model_seq.spawn(1)[0]
@@ -128,7 +131,8 @@ class Learner:
             if self.on_event is not None:
                 self.on_event(event)
         if self.frontier is not None:
-            self.frontier.update_unexplained(self.updater.stateful_observables(self.dataset), set(self.hierarchy.models))
+            stateful = self.updater.stateful_observables(self.dataset)
+            self.frontier.update_unexplained(stateful, set(self.hierarchy.models))
 
     # -- episodes ---------------------------------------------------------------------------
     def run(self, until: int | None = None) -> None:
@@ -145,7 +149,7 @@ class Learner:
             if not self.evaluations or self.evaluations[-1]["iteration"] < self.iteration:
                 self.evaluate()
 
-    def evaluate(self) -> dict:
+    def evaluate(self) -> dict[str, Any]:
         """Score the testbench now (on copies: the run is not changed); notify ``on_evaluation``."""
         if self.testbench is None:
             raise ValueError("this learner has no testbench (evaluation.every = 0)")
@@ -155,7 +159,7 @@ class Learner:
             self.on_evaluation(record, episodes)
         return record
 
-    def score(self, testbench: Testbench) -> tuple[dict, list[Episode]]:
+    def score(self, testbench: Testbench) -> tuple[dict[str, Any], list[Episode]]:
         """``testbench``'s record and episodes for the hierarchy as it is now, recording nothing."""
         current = self.env.get_state() if testbench.start == "current" else None
         return testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner, current)
@@ -230,7 +234,7 @@ class Learner:
         return result
 
     # -- reporting -----------------------------------------------------------------------------
-    def metrics(self) -> dict:
+    def metrics(self) -> dict[str, Any]:
         return {
             "iteration": self.iteration,
             "episodes": self.episodes,

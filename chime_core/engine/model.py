@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from chime_core.engine.dataset import Dataset
 from chime_core.engine.layout import SpaceLayout
 from chime_core.interfaces import InterestModel, InverseModel
 
-__all__ = ["ContextRef", "ModelStructure", "LearnedModel", "model_arrays", "model_rows"]
+__all__ = ["ContextRef", "LearnedModel", "ModelStructure", "model_arrays", "model_rows"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,7 @@ class ModelStructure:
         iteration is offered only at creation, for a primitive that may set it (position control)."""
         return replace(self, policy=policy, policy_dims=dims, absolute=False)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {
             "outcome": self.outcome,
             "policy": self.policy,
@@ -128,7 +129,8 @@ def model_arrays(
     policies = dataset.feature(structure.policy, rows)
     if structure.policy_dims is not None:
         policies = policies[:, list(structure.policy_dims)]
-    outcomes = dataset.afters(structure.outcome, rows) if structure.absolute else dataset.deltas(structure.outcome, rows)
+    outcomes = (dataset.afters(structure.outcome, rows) if structure.absolute
+                else dataset.deltas(structure.outcome, rows))
     if structure.contexts:
         contexts = np.concatenate([c.values(dataset, rows) for c in structure.contexts], axis=1)
     else:
@@ -145,7 +147,7 @@ class LearnedModel:
     interest: InterestModel
     created_at: int
     synced_rows: int = 0
-    competences: deque = field(default_factory=lambda: deque(maxlen=50))
+    competences: deque[float] = field(default_factory=lambda: deque(maxlen=50))
     max_step: np.ndarray | None = None
 
     @property
@@ -180,7 +182,7 @@ class LearnedModel:
     def context_now(self, layout: SpaceLayout, obs_unit: np.ndarray) -> np.ndarray:
         """The context in one normalised observation, or per row of a batch ``(m, columns)``."""
         if not self.structure.contexts:
-            return np.empty(obs_unit.shape[:-1] + (0,))
+            return np.empty((*obs_unit.shape[:-1], 0))
         return np.concatenate([c.current(layout, obs_unit) for c in self.structure.contexts], axis=-1)
 
     @property

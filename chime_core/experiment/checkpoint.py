@@ -183,7 +183,7 @@ def _unpicklable_path(obj: Any, path: str, dump: Any, ancestors: frozenset[int] 
     for sub_path, value in items:
         try:
             dump(value, ancestors)
-        except Exception:  # noqa: BLE001 - any failure: look deeper
+        except Exception:  # any failure: look deeper
             return _unpicklable_path(value, sub_path, dump, ancestors)
     return path
 
@@ -266,7 +266,7 @@ def load_checkpoint(run_dir: Path) -> Checkpoint | None:
         return None
     try:
         checkpoint = pickle.loads(path.read_bytes())
-    except Exception as exc:  # noqa: BLE001 - written atomically, so this is another file or another version
+    except Exception as exc:  # written atomically, so this is another file or another version
         raise ChimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
     if not isinstance(checkpoint, Checkpoint):
         raise ChimeError(f"{path}: not a checkpoint of this version of CHIME")
@@ -294,7 +294,7 @@ def load_final_learner(run_dir: Path, spec: Any, registry: Registry) -> Any:
     try:
         record = pickle.loads(path.read_bytes())
         fmt = record["format"]
-    except Exception as exc:  # noqa: BLE001 - written atomically, so this is another file or another version
+    except Exception as exc:  # written atomically, so this is another file or another version
         raise ChimeError(f"{path}: not a readable learner file ({type(exc).__name__}: {exc})") from None
     if fmt != FORMAT:
         raise ChimeError(f"{path}: written by another version of CHIME (format {fmt}, this version reads format "

@@ -25,10 +25,8 @@ from typing import Any
 
 from chime_core.interfaces.benchmark import GroundTruth
 
-__all__ = [
-    "compare", "first_found", "first_full_discovery", "history", "parse_label", "space_of", "structure_dict",
-    "structures_at", "truth_summary", "TRUTH_SUMMARY_KEYS",
-]
+__all__ = ["TRUTH_SUMMARY_KEYS", "compare", "first_found", "first_full_discovery", "history", "parse_label", "space_of",
+           "structure_dict", "structures_at", "truth_summary"]
 
 ABSOLUTE_MARK = " (absolute)"  # what a model label adds when its outcome is the value after, not the change
 _SELECTION = re.compile(r"^(?P<space>.+?)(?:\[(?P<dims>[\d,\s]*)\])?$")

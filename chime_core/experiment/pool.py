@@ -87,7 +87,7 @@ def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
                 shutil.rmtree(run_dir)
             spec = validate_spec(job.spec, registry, source=job.label)
             run_from_spec(spec, registry, output_dir=run_dir, progress=False)
-    except Exception as exc:  # noqa: BLE001 - one bad run must not stop the ablation
+    except Exception as exc:  # one bad run must not stop the ablation
         result["status"] = "failed"
         result["error"] = f"{type(exc).__name__}: {exc}"
         try:
@@ -112,7 +112,7 @@ class _SerialExecutor(Executor):
         future: Future = Future()
         try:
             future.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # noqa: BLE001 - delivered through the future
+        except BaseException as exc:  # delivered through the future
             if isinstance(exc, KeyboardInterrupt):
                 raise
             future.set_exception(exc)
@@ -272,7 +272,7 @@ def run_jobs(
                             pending.append(number)
                             continue
                         result = _lost(jobs[number], "its worker process died twice")
-                    except Exception as exc:  # noqa: BLE001 - a Dask worker lost, an unpicklable result
+                    except Exception as exc:  # a Dask worker lost, an unpicklable result
                         result = _lost(jobs[number], f"{type(exc).__name__}: {exc}")
                     results[number] = result
                     counts[result["status"]] = counts.get(result["status"], 0) + 1

@@ -19,9 +19,9 @@ from chime_core.experiment.run_folder import ReportFolder
 from chime_core.interfaces.benchmark import DrawableEnvironment, GroundTruth, ground_truth_of
 from chime_core.registry import Registry
 from chime_core.report.figures import competence_figure, model_order
+from chime_core.report.finished_run import FinishedRun, load_run
 from chime_core.report.graph import SpaceInfo, hierarchy_figure
 from chime_core.report.markdown import summary_markdown
-from chime_core.report.finished_run import FinishedRun, load_run
 from chime_core.report.style import model_colours, png_bytes
 from chime_core.report.trajectory import pick_episodes, rebuild_environment, testbench_environment, trajectory_figure
 

@@ -113,7 +113,7 @@ def _draw_events(ax: Any, run: FinishedRun, names: list[str], colours: dict[str,
     for it, name in events["remove"]:
         ax.plot(it, lane[name], marker="x", ms=7, mew=1.6, color=colours[name], ls="none", zorder=3)
         ax.axvline(it, color=colours[name], ls=":", lw=1.0)
-    for name, i in lane.items():
+    for i in lane.values():
         ax.axhline(i, color="0.93", lw=0.6, zorder=0)
     ax.set_yticks(list(lane.values()), list(lane.keys()), fontsize=7)
     ax.tick_params(axis="y", length=0)

@@ -24,7 +24,7 @@ from chime_core.experiment.hierarchy_metrics import space_of
 from chime_core.interfaces.benchmark import GroundTruth
 from chime_core.report.style import new_figure
 
-__all__ = ["SpaceInfo", "hierarchy_graph", "hierarchy_figure", "layered_positions"]
+__all__ = ["SpaceInfo", "hierarchy_figure", "hierarchy_graph", "layered_positions"]
 
 TRUE, EXTRA, WRONG, UNJUDGED, MISSING = "true", "extra", "wrong", "unjudged", "missing"
 EDGE_COLOURS = {TRUE: "#2ca02c", EXTRA: "#1f77b4", WRONG: "#d62728", UNJUDGED: "0.15", MISSING: "#d62728"}

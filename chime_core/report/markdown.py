@@ -57,7 +57,7 @@ def _retest_lines(run: FinishedRun, order: list[str]) -> list[str]:
     for model in models:
         others = [cell(run.retests[n].get("evaluation", {}).get("models", {}).get(model, {})) for n in names]
         lines.append(f"| {model} | {cell(own[model])} | " + " | ".join(others) + " |")
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _hierarchy_table(run: FinishedRun, order: list[str], truth_result: dict[str, Any] | None) -> list[str]:
@@ -92,7 +92,7 @@ def _hierarchy_table(run: FinishedRun, order: list[str], truth_result: dict[str,
         lines.append(row)
     if not run.structures:
         lines.append("| (no model was created) | | | |")
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _testbench_lines(run: FinishedRun) -> list[str]:
@@ -111,17 +111,22 @@ def _testbench_lines(run: FinishedRun) -> list[str]:
     return lines
 
 
+def _yes_no(flag: object) -> str:
+    """``yes`` for a true flag, ``no`` otherwise."""
+    return "yes" if flag else "no"
+
+
 def _truth_lines(truth_result: dict[str, Any] | None, discovery: int | None) -> list[str]:
     """The final hierarchy against the environment's ground truth."""
     lines = ["## Comparison with the ground truth", ""]
     if truth_result is None:
-        return lines + ["The environment does not declare a ground-truth hierarchy.", ""]
+        return [*lines, "The environment does not declare a ground-truth hierarchy.", ""]
     r = truth_result
-    yes = lambda flag: "yes" if flag else "no"  # noqa: E731
-    return lines + [
+    return [
+        *lines,
         f"- recall {r['recall']:.2f} (true edges found), precision {r['precision']:.2f} "
         f"(models that are not wrong), recall with contexts {r['context_recall']:.2f}",
-        f"- exact: {yes(r['exact'])}; exact with the expected contexts: {yes(r['exact_contexts'])}",
+        f"- exact: {_yes_no(r['exact'])}; exact with the expected contexts: {_yes_no(r['exact_contexts'])}",
         f"- missing true edges: {', '.join(r['missing']) or 'none'}",
         f"- wrong models: {', '.join(f'{o} ← {p}' for p, o in r['wrong']) or 'none'}",
         f"- distractor spaces used: {', '.join(r['distractors']) or 'none'}",

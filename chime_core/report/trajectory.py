@@ -50,10 +50,10 @@ def pick_episodes(run: FinishedRun) -> list[tuple[Path, dict[str, Any]]]:
     if not files:
         return []
     by_depth = sorted({run.depth(model) for _, model, _ in files}, reverse=True)
-    first = None
+    first: tuple[Path, dict[str, Any]] | None = None
     loads = 0
     for depth in by_depth:
-        for _, model, path in sorted(((it, m, p) for it, m, p in files if run.depth(m) == depth), reverse=True):
+        for _, _, path in sorted(((it, m, p) for it, m, p in files if run.depth(m) == depth), reverse=True):
             if loads >= _MAX_LOADS:
                 return [first] if first else []
             episode = run.load_episode(path)
@@ -64,7 +64,7 @@ def pick_episodes(run: FinishedRun) -> list[tuple[Path, dict[str, Any]]]:
                 return [first] if first[1] is episode else [first, (path, episode)]
             if depth != by_depth[0] and first is not None:
                 break  # below the top only a reached goal is worth a second panel
-    return [first]
+    return [first] if first else []
 
 
 def _accepts_goal(draw: Any) -> bool:

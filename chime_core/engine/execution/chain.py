@@ -22,7 +22,7 @@ from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel
 
-__all__ = ["CHAIN_ELITE_SCALE", "CHAIN_GAIN", "Chain", "ChainErrors", "ChainShooter", "SEGMENTS", "acting_policy",
+__all__ = ["CHAIN_ELITE_SCALE", "CHAIN_GAIN", "SEGMENTS", "Chain", "ChainErrors", "ChainShooter", "acting_policy",
            "chain_for", "move_observations"]
 
 #: A chained shooting acts when its best sequence is predicted to leave at most this share of the
@@ -140,7 +140,8 @@ class ChainShooter:
         t = np.arange(horizon)[None]
         passed = (t[:, None, :] >= cuts[:, :, None]).sum(axis=1)  # cuts passed by each step
         which = np.minimum(passed, segments[:, None] - 1)  # the command of each step
-        return commands[np.arange(n)[:, None], which]
+        held: np.ndarray = commands[np.arange(n)[:, None], which]
+        return held
 
     def errors(self, model: LearnedModel, chain: Chain, sequences: np.ndarray, wanted: np.ndarray,
                weights: np.ndarray) -> ChainErrors:
@@ -153,7 +154,8 @@ class ChainShooter:
         driver, movers, layout = chain.driver, chain.movers, self.layout
         m, horizon = sequences.shape[:2]
         cfg = self.config
-        step_cost = STEP_COST if cfg.chain.step_cost is None else cfg.chain.step_cost * float(((wanted * weights) ** 2).sum())
+        step_cost = (STEP_COST if cfg.chain.step_cost is None
+                     else cfg.chain.step_cost * float(((wanted * weights) ** 2).sum()))
         obs = np.repeat(self.obs_unit[None], m, axis=0)  # each rollout's world, as the models see it
         total = np.zeros((m, len(wanted)))
         unsure = np.zeros(m)  # the outcome model's summed forward variance (chain.spread)
@@ -166,7 +168,8 @@ class ChainShooter:
                 unsure = unsure + variance
             else:
                 step = model.inverse.forward(acting, context)
-            moved = [mover.inverse.forward(acting_policy(mover, drive), mover.context_now(layout, obs)) for mover in movers]
+            moved = [mover.inverse.forward(acting_policy(mover, drive), mover.context_now(layout, obs))
+                     for mover in movers]
             total = total + step
             mean_error = (((total - wanted) * weights) ** 2).sum(axis=1)
             score = mean_error + cfg.chain.spread * unsure + step_cost * h

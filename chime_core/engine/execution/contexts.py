@@ -132,11 +132,14 @@ def evidence_end(model: LearnedModel, prediction: Prediction, layout: SpaceLayou
     ``p`` spends two pursuits on one object; asking object 1 to end at
     ``c + p`` is one, and it is the same change of the reward.
     """
+    source = prediction.source_context
+    if source is None:  # no example behind the prediction: no evidence to end at
+        return None
     offset = 0
     for ref in model.structure.contexts:
         width = ref.width(layout)
         if model.structure.sees_own_policy(ref):
-            start = prediction.source_context[offset : offset + width]
+            start = source[offset : offset + width]
             return layout.wrap_value(start + prediction.policy, ref.space)
         offset += width
     return None

@@ -70,7 +70,7 @@ def disturbance(guards: Sequence[Guard], change: np.ndarray, layout: SpaceLayout
         context = np.repeat(model.context_now(layout, obs_unit)[None], len(change), axis=0)
         moved = model.inverse.forward(policy, context)
         size = float(np.linalg.norm(wanted)) if wanted is not None else 0.0
-        if size > 0.0:
+        if wanted is not None and size > 0.0:  # a positive size means a wanted change
             way = wanted / size
             moved = moved - np.clip(moved @ way, 0.0, size)[:, None] * way
         total = total + np.maximum(np.linalg.norm(moved, axis=1) - context_tolerance, 0.0) ** 2

@@ -97,7 +97,8 @@ def first_step(ex: Executor, model: LearnedModel, current: np.ndarray, target: n
         waypoints = ex.planner.plan(current, current + remaining, stepper, ex.rng)
         return ex.layout.wrap(waypoints[0] - current, model.outcome)
     except (NoPlanError, ValueError):
-        return np.clip(remaining, -model.max_step, model.max_step)
+        clipped: np.ndarray = np.clip(remaining, -model.max_step, model.max_step)
+        return clipped
 
 
 def act(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray, depth: int) -> int:
@@ -148,11 +149,12 @@ def _act_through_policy_space(ex: Executor, model: LearnedModel, wanted: np.ndar
         prediction = model.inverse.predict(ex.query(model, wanted), context)
     except ValueError:
         return 0
-    planning = ex.config.contexts.planning and prediction.source_context is not None
+    source = prediction.source_context
+    planning = ex.config.contexts.planning and source is not None
     end = evidence_end(model, prediction, ex.layout) if planning else None
-    if planning and depth < MAX_DEPTH:
+    if planning and source is not None and depth < MAX_DEPTH:
         skip = policy_space if end is not None else None  # asked for where the evidence ended instead
-        spent = reach_context(ex, model, prediction.source_context, depth, skip=skip, wanted_change=wanted)
+        spent = reach_context(ex, model, source, depth, skip=skip, wanted_change=wanted)
         if spent:
             return spent  # the world moved: re-plan from the new state
     sub = ex.hierarchy.models.get(policy_space)

@@ -23,7 +23,7 @@ from chime_core.engine.config import PursuitConfig
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel
 
-__all__ = ["CLOSE_SHARE", "GUESS_NOISE", "OwnContext", "SPREAD_FLOOR", "STEP_COST", "Shooter", "candidates",
+__all__ = ["CLOSE_SHARE", "GUESS_NOISE", "SPREAD_FLOOR", "STEP_COST", "OwnContext", "Shooter", "candidates",
            "cross_entropy", "own_context"]
 
 #: Share of ``tolerance`` within which a predicted change is as good as exact: the inverse guess is
@@ -55,7 +55,9 @@ class OwnContext:
 
 def own_context(model: LearnedModel, layout: SpaceLayout) -> OwnContext:
     """The context columns of ``model`` that are its outcome's own value (the pose model's heading)."""
-    cols, dims, col = [], [], 0
+    cols: list[int] = []  # context columns holding the outcome's own value
+    dims: list[int] = []  # the outcome dimension each of those columns holds
+    col = 0
     for ref in model.structure.contexts:
         width = ref.width(layout)
         if ref.space == model.outcome:
@@ -120,15 +122,16 @@ class Shooter:
             return self.rng.uniform(0.0, 1.0, dim)
         if model.structure.absolute:
             return self.absolute_command(model, query, context, weights, guess)
+        unit_guess: np.ndarray = np.clip(guess, 0.0, 1.0)
         if cfg.shooting.samples == 0:
-            return np.clip(guess, 0.0, 1.0)
-        guess = np.clip(guess, 0.0, 1.0)
-        predicted = model.inverse.forward(guess[None], context[None])[0]
+            return unit_guess
+        predicted = model.inverse.forward(unit_guess[None], context[None])[0]
         close = np.sqrt((((predicted - wanted) * weights) ** 2).sum()) <= CLOSE_SHARE * cfg.tolerance
         if close and not np.any(self.disturbance(model, predicted[None])):
-            return guess  # the inverse guess already gets there (and pushes nothing away): no need to search
-        sequence, _ = self.best_sequence(model, wanted, context, weights, guess)
-        return np.clip(sequence[0], 0.0, 1.0)
+            return unit_guess  # the inverse guess already gets there (and pushes nothing away): no need to search
+        sequence, _ = self.best_sequence(model, wanted, context, weights, unit_guess)
+        first: np.ndarray = np.clip(sequence[0], 0.0, 1.0)
+        return first
 
     def best_sequence(self, model: LearnedModel, wanted: np.ndarray, context: np.ndarray, weights: np.ndarray,
                       guess: np.ndarray) -> tuple[np.ndarray, float]:
@@ -167,15 +170,17 @@ class Shooter:
                 moved = context[cols] + total[:, dims]
                 ctx = ctx.copy()
                 ctx[:, cols] = np.where(periodic, np.mod(moved, 1.0), np.clip(moved, 0.0, 1.0))
-        return best + disturbance
+        errors: np.ndarray = best + disturbance
+        return errors
 
     def absolute_command(self, model: LearnedModel, target: np.ndarray, context: np.ndarray, weights: np.ndarray,
                          guess: np.ndarray) -> np.ndarray:
         """One command scored by where the forward model says the outcome ends (any value is one command away)."""
-        guess = np.clip(guess, 0.0, 1.0)
+        unit_guess: np.ndarray = np.clip(guess, 0.0, 1.0)
         if self.config.shooting.samples == 0:
-            return guess
-        first = candidates(guess, self.config.shooting.samples, self.rng)
+            return unit_guess
+        first = candidates(unit_guess, self.config.shooting.samples, self.rng)
         predicted = model.inverse.forward(first, np.repeat(context[None], len(first), axis=0))
         err = ((self.layout.wrap(predicted - target, model.outcome) * weights) ** 2).sum(axis=1)
-        return first[int(np.argmin(err))]
+        best: np.ndarray = first[int(np.argmin(err))]
+        return best

@@ -32,4 +32,5 @@ class ModelStepper:
         wanted = np.clip(np.atleast_2d(targets) - states, -self._max_step, self._max_step)
         policies = np.stack([self._model.inverse.predict(w, self._context).policy for w in wanted])
         contexts = np.repeat(self._context[None], len(states), axis=0)
-        return states + self._model.inverse.forward(policies, contexts)
+        reached: np.ndarray = states + self._model.inverse.forward(policies, contexts)
+        return reached

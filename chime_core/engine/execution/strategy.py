@@ -67,7 +67,8 @@ class Exploring(ExecutionStrategy):
 
     def context_gap(self, gap: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         if self.context_noise > 0.0:  # acting from a neighbouring context tries what no example shows
-            return gap + rng.normal(0.0, self.context_noise, len(gap))
+            noisy: np.ndarray = gap + rng.normal(0.0, self.context_noise, len(gap))
+            return noisy
         return gap
 
 

@@ -26,7 +26,7 @@ from chime_core.engine.hierarchy.subsample import enriched_subsample
 from chime_core.engine.model import ModelStructure, model_arrays, model_rows
 from chime_core.interfaces import CompetenceMeasure
 
-__all__ = ["Candidate", "Evaluation", "Evaluator", "RARE_CHANGE_SHARE", "SLACK", "deeper_margin"]
+__all__ = ["RARE_CHANGE_SHARE", "SLACK", "Candidate", "Evaluation", "Evaluator", "deeper_margin"]
 
 MIN_ROWS = 10  # examples below which a structure is not scored at all (its gain is UNSCORED)
 UNSCORED = -1.0  # the gain of a structure with too few examples: below every floor
@@ -138,4 +138,5 @@ class Evaluator:
     def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
         """Does a gain pass creation's test: the floor, on enough events and examples?"""
         floor = self.floor(n_rows)
-        return gain >= floor and n_events >= self.config.statistics.min_events and n_rows >= self.config.statistics.min_samples
+        statistics = self.config.statistics
+        return gain >= floor and n_events >= statistics.min_events and n_rows >= statistics.min_samples

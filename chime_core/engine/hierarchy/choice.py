@@ -20,7 +20,7 @@ from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.hierarchy.variants import controllable, creation_candidates
 from chime_core.engine.model import ContextRef, ModelStructure
 
-__all__ = ["CreationChoice", "TOP_POLICIES"]
+__all__ = ["TOP_POLICIES", "CreationChoice"]
 
 TOP_POLICIES = 5  # the best policy spaces whose best candidate is tried with one more context
 

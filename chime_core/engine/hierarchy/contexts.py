@@ -26,7 +26,7 @@ from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.hierarchy.variants import context_candidates
 from chime_core.engine.model import ContextRef, ModelStructure
 
-__all__ = ["ContextRefinement", "WHOLE_SPACES_SPLIT"]
+__all__ = ["WHOLE_SPACES_SPLIT", "ContextRefinement"]
 
 WHOLE_SPACES_SPLIT = 2  # the whole spaces that helped most whose single dimensions are tried too
 
@@ -44,10 +44,10 @@ class ContextRefinement:
         """The best change of the model's form or contexts, and the model's own skill (None when
         the form changes: that is judged by the gain ``base``)."""
         best = self.as_change(current, base, dataset)
-        own_skill = None
-        if best is None:
-            own_skill = self.evaluator.skill(current, dataset)
-            best = self.widened(current, own_skill, dataset)
+        if best is not None:
+            return best, None
+        own_skill = self.evaluator.skill(current, dataset)
+        best = self.widened(current, own_skill, dataset)
         if best is None and len(current.contexts) < self.config.max_context_spaces + 1:
             best = self._added_or_replaced(current, own_skill, dataset, hierarchy)
         if best is None:

@@ -25,7 +25,7 @@ from chime_core.engine.hierarchy.screen import ScreenCache
 from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.hierarchy.variants import controllable, creation_candidates
 
-__all__ = ["Creation", "NULL_TRIALS"]
+__all__ = ["NULL_TRIALS", "Creation"]
 
 NULL_TRIALS = 5  # shuffles of the policy a new model's gain must beat, every one
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["u_centered", "distance_correlations"]
+__all__ = ["distance_correlations", "u_centered"]
 
 MIN_ROWS = 8  # rows below which every correlation is reported as 0: too few to U-centre meaningfully
 
@@ -21,7 +21,8 @@ def _pairwise(x: np.ndarray) -> np.ndarray:
     """Euclidean distance matrices: ``x`` (k, n, d) → (k, n, n), float32 for speed."""
     x = x.astype(np.float32, copy=False)
     if x.shape[2] == 1:
-        return np.abs(x[:, :, None, 0] - x[:, None, :, 0])
+        dist: np.ndarray = np.abs(x[:, :, None, 0] - x[:, None, :, 0])
+        return dist
     sq = np.zeros((x.shape[0], x.shape[1], x.shape[1]), dtype=np.float32)
     for d in range(x.shape[2]):
         diff = x[:, :, None, d] - x[:, None, :, d]

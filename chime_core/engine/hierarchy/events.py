@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 __all__ = [
     "ADD_CONTEXT",
     "CREATE",
-    "HierarchyEvent",
     "PREDICT_CHANGE",
     "REMOVE_CONTEXT",
     "REPLACE_CONTEXT",
     "SWAP_POLICY",
+    "HierarchyEvent",
 ]
 
 # The actions of Algorithm 1, as logged in ``events.jsonl``.
@@ -38,5 +39,5 @@ class HierarchyEvent:
     previous_gain: float | None
     samples: int
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return asdict(self)

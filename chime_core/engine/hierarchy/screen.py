@@ -68,5 +68,6 @@ class ScreenCache:
         feat = dataset.feature(feature, rows)
         deltas_o = [dataset.deltas(o, rows) for o in outcomes]
         # a policy may act through some of its dimensions: screen each way, keep the best
-        return np.max([distance_correlations(feat if dims is None else feat[:, list(dims)], deltas_o)
-                       for dims in policy_options(feature, dataset)], axis=0)
+        best: np.ndarray = np.max([distance_correlations(feat if dims is None else feat[:, list(dims)], deltas_o)
+                                   for dims in policy_options(feature, dataset)], axis=0)
+        return best

@@ -8,6 +8,8 @@ explanations by parsimony.
 
 from __future__ import annotations
 
+from typing import Any
+
 import networkx as nx
 
 from chime_core.engine.model import LearnedModel, ModelStructure
@@ -70,7 +72,8 @@ class Hierarchy:
     def acyclic_with(self, structure: ModelStructure) -> bool:
         """Would H stay acyclic with ``structure`` in place of its outcome's model (if any)?"""
         others = [s for s in self.structures() if s.outcome != structure.outcome]
-        return nx.is_directed_acyclic_graph(self.graph([*others, structure]))
+        return bool(nx.is_directed_acyclic_graph(self.graph([*others, structure])))
 
-    def node_link(self) -> dict:
-        return nx.node_link_data(self.graph(), edges="edges")
+    def node_link(self) -> dict[str, Any]:
+        data: dict[str, Any] = nx.node_link_data(self.graph(), edges="edges")
+        return data

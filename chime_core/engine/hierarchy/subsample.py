@@ -37,4 +37,5 @@ def enriched_subsample(
     need = size - len(chosen)
     if need > 0 and len(rest):
         chosen.update(rng.choice(rest, min(need, len(rest)), replace=False).tolist())
-    return candidates[np.sort(np.fromiter(chosen, int, len(chosen)))]
+    subsample: np.ndarray = candidates[np.sort(np.fromiter(chosen, int, len(chosen)))]
+    return subsample

@@ -32,7 +32,7 @@ from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.model import LearnedModel, ModelStructure
 from chime_core.interfaces import CompetenceMeasure
 
-__all__ = ["HierarchyUpdater", "MIN_ROWS"]
+__all__ = ["MIN_ROWS", "HierarchyUpdater"]
 
 MIN_ROWS = 20  # rows of D below which an update changes nothing
 
