@@ -20,6 +20,7 @@ import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from chime_core import __version__
 from chime_core.errors import ChimeError
@@ -83,7 +84,7 @@ def _configure_plugins(parser: argparse.ArgumentParser) -> None:
     pass
 
 
-def _format_table(rows: list[tuple[str, ...]]) -> list[str]:
+def _format_table(rows: Sequence[tuple[str, ...]]) -> list[str]:
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]) - 1)]
     return ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)) + "  " + row[-1] for row in rows]
 
@@ -120,9 +121,9 @@ def _configure_validate(parser: argparse.ArgumentParser) -> None:
 
 def _run_validate(args: argparse.Namespace, context: Context) -> int:
     spec = context.load_spec(args)
-    others = ", ".join(f"{kind} {spec.component(kind).type}" for kind in KINDS if kind != "environment")
+    others = ", ".join(f"{kind} {spec.component_type(kind)}" for kind in KINDS if kind != "environment")
     print(
-        f"{args.spec} is valid: {spec.environment.type}, {spec.iterations} iterations, seed {spec.seed}; "
+        f"{args.spec} is valid: {spec.component_type('environment')}, {spec.iterations} iterations, seed {spec.seed}; "
         f"{others}; run folder {spec.run_folder()}"
     )
     if args.resolved:
@@ -168,7 +169,7 @@ def _run_run(args: argparse.Namespace, context: Context) -> int:
     return 0
 
 
-def _print_hierarchy(summary: dict) -> None:
+def _print_hierarchy(summary: dict[str, Any]) -> None:
     print(f"discovered hierarchy after {summary['iterations']} iterations ({summary['wall_s']:.0f} s):")
     tested = (summary.get("evaluation") or {}).get("models", {})
     for model in summary["models"].values():

@@ -31,6 +31,7 @@ too late for this process; :func:`simd_mode` says so, and the run records it.
 
 from __future__ import annotations
 
+import importlib
 import os
 import platform
 import subprocess
@@ -114,8 +115,10 @@ def blas_mode() -> str:
 def simd_mode() -> str:
     """``'portable'`` (baseline loops only), or ``'native: <targets in use>'``; imports numpy."""
     try:
-        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+        umath = importlib.import_module("numpy._core._multiarray_umath")
     except ImportError:  # numpy 1.x
-        from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
-    active = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+        umath = importlib.import_module("numpy.core._multiarray_umath")
+    dispatch: list[str] = umath.__cpu_dispatch__  # the targets numpy was built to dispatch to
+    features: dict[str, bool] = umath.__cpu_features__  # which CPU features this machine has
+    active = [f for f in dispatch if features.get(f)]
     return f"native: {' '.join(active)}" if active else "portable"

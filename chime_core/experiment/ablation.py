@@ -209,7 +209,7 @@ def check_run_folders(jobs: list[Job], strict: bool = True) -> list[str]:
     """
     problems = []
     for job in jobs:
-        spec_file = RunFolder(job.run_dir).spec
+        spec_file = RunFolder(Path(job.run_dir)).spec
         if not spec_file.exists():
             continue
         try:

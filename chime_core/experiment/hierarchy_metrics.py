@@ -101,7 +101,7 @@ def compare(structures: Any, truth: GroundTruth) -> dict[str, Any]:
     by_outcome = {m["outcome"]: m for m in models}
     used = {s for m in models for s in (m["outcome"], m["policy"], *map(space_of, m["contexts"]))}
     distractors = sorted(used & truth.distractors)
-    edges = []
+    edges: list[dict[str, Any]] = []
     for true in truth.edges:
         model = by_outcome.get(true.outcome)
         found = model is not None and model["policy"] in true.policies
@@ -115,12 +115,12 @@ def compare(structures: Any, truth: GroundTruth) -> dict[str, Any]:
             "contexts_ok": found and not missing_contexts,
             "missing_contexts": missing_contexts if model is not None else list(true.contexts),
         })
-    true_outcomes = set(truth.outcomes)
+    true_policies = {e.outcome: e.policies for e in truth.edges}  # one edge per outcome: GroundTruth checks it
     wrong = sorted(
         (m["policy"], m["outcome"])
         for m in models
-        if (m["outcome"] in true_outcomes and m["policy"] not in truth.edge(m["outcome"]).policies)
-        or (m["outcome"] not in true_outcomes and m["outcome"] not in truth.legitimate_extra)
+        if (m["outcome"] in true_policies and m["policy"] not in true_policies[m["outcome"]])
+        or (m["outcome"] not in true_policies and m["outcome"] not in truth.legitimate_extra)
     )
     n_true = max(len(truth.edges), 1)
     recall = sum(e["found"] for e in edges) / n_true
@@ -142,7 +142,8 @@ def compare(structures: Any, truth: GroundTruth) -> dict[str, Any]:
 
 
 def _event_dict(event: Any) -> Mapping[str, Any]:
-    return event.as_dict() if hasattr(event, "as_dict") else event
+    record: Mapping[str, Any] = event.as_dict() if hasattr(event, "as_dict") else event
+    return record
 
 
 def structures_at(events: Iterable[Any], iteration: int | None = None) -> dict[str, dict[str, Any]]:

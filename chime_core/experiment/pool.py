@@ -37,7 +37,7 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, ParamSpec, TextIO, TypeVar
 
 from chime_core.errors import ChimeError
 from chime_core.experiment.ablation import Job
@@ -50,6 +50,9 @@ __all__ = ["EXECUTORS", "job_status", "open_executor", "run_job", "run_jobs"]
 
 EXECUTORS = ("local", "dask", "serial")
 
+_P = ParamSpec("_P")  # the arguments of a call handed to an executor
+_T = TypeVar("_T")  # what that call returns
+
 
 @lru_cache(maxsize=1)
 def _worker_registry() -> Registry:
@@ -58,7 +61,7 @@ def _worker_registry() -> Registry:
 
 def job_status(run_dir: str | Path) -> str:
     """``finished``, ``failed``, ``interrupted`` (started, not finished) or ``pending``."""
-    return RunFolder(run_dir).status()
+    return RunFolder(Path(run_dir)).status()
 
 
 def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
@@ -108,8 +111,8 @@ def run_job(job: Job, registry: Registry | None = None) -> dict[str, Any]:
 class _SerialExecutor(Executor):
     """Runs each call at submit time, in this process."""
 
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
-        future: Future = Future()
+    def submit(self, fn: Callable[_P, _T], /, *args: _P.args, **kwargs: _P.kwargs) -> Future[_T]:
+        future: Future[_T] = Future()
         try:
             future.set_result(fn(*args, **kwargs))
         except BaseException as exc:  # delivered through the future
@@ -224,7 +227,7 @@ def run_jobs(
     results: dict[int, dict[str, Any]] = {}
     todo = []
     for number, job in enumerate(jobs):
-        if RunFolder(job.run_dir).is_finished:
+        if RunFolder(Path(job.run_dir)).is_finished:
             results[number] = {"label": job.label, "status": "skipped", "error": None, "wall_s": 0.0,
                                "resumed_from": None}
         else:
@@ -235,7 +238,7 @@ def run_jobs(
     def note() -> str:
         return "  ".join(f"{k}: {v}" for k, v in counts.items()) + f"  running: {len(running)}"
 
-    running: dict[Future, int] = {}
+    running: dict[Future[dict[str, Any]], int] = {}
     if progress and results:
         _status_line(stream, f"skipping {len(results)} finished run{'s' if len(results) > 1 else ''}")
     pending = list(reversed(todo))

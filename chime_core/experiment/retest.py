@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from chime_core.errors import ChimeError
 from chime_core.experiment.ablation import NAME_PATTERN
@@ -26,6 +27,10 @@ from chime_core.experiment.compose import build_testbench
 from chime_core.experiment.run_folder import RETEST_FOLDER, SPEC_FILE, RunFolder
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import Registry
+
+if TYPE_CHECKING:
+    from chime_core.engine.learner import Learner
+    from chime_core.spec import RunSpec
 
 __all__ = ["RETEST_FOLDER", "check_testbench_overrides", "load_for_retest", "retest_run"]
 
@@ -46,7 +51,7 @@ def check_testbench_overrides(overrides: list[str]) -> None:
             )
 
 
-def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]):
+def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]) -> tuple[RunSpec, Learner]:
     """The spec of finished run ``run_dir`` with testbench ``overrides``, and its final learner.
 
     Every check a retest needs, with errors that say what is wrong: a tool that
@@ -68,7 +73,7 @@ def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]):
     return spec, load_final_learner(run_dir, spec, registry)
 
 
-def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict]:
+def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict[str, Any]]:
     """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it."""
     from chime_core.spec import resolved_spec_dict
 

@@ -116,7 +116,7 @@ def collect(jobs: Sequence[Job]) -> list[RunResult]:
     """Read every job's run folder."""
     results = []
     for job in jobs:
-        folder = RunFolder(job.run_dir)
+        folder = RunFolder(Path(job.run_dir))
         status = folder.status()
         result = RunResult(job, status)
         if status == "failed":

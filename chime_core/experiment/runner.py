@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from chime_core.engine.evaluation import Episode
 from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError
@@ -52,7 +53,9 @@ __all__ = ["one_blas_thread", "report_interval", "resume_run", "run_from_spec", 
 def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """Compressed arrays, written through :func:`write_bytes_atomic`."""
     buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
+    # mypy matches **arrays against numpy's ``allow_pickle: bool`` keyword as well; the keys are array names
+    # (and numpy 1.26, still supported, has no such keyword to pass by name instead)
+    np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
     write_bytes_atomic(path, buffer.getvalue())
 
 
@@ -90,7 +93,7 @@ class _Recorder:
         learner.on_evaluation = self.on_evaluation
         return learner
 
-    def on_evaluation(self, record: dict, episodes: list) -> None:
+    def on_evaluation(self, record: dict[str, Any], episodes: list[Episode]) -> None:
         """A testbench score: one line of ``evaluation.jsonl``, one recorded episode per model."""
         append_jsonl(self.folder.evaluation, record, fsync=False)
         self.folder.episodes_folder.mkdir(exist_ok=True)
@@ -100,6 +103,7 @@ class _Recorder:
 
     def on_event(self, event: HierarchyEvent) -> None:
         append_jsonl(self.folder.events, event.as_dict(), fsync=False)
+        assert self.learner is not None, "attach() binds this callback to a learner"
         write_json_atomic(self.folder.hierarchy_snapshot(event.iteration), self.learner.hierarchy.node_link())
 
 

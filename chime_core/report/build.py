@@ -8,6 +8,7 @@ an error.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ from chime_core.experiment.atomic import write_bytes_atomic, write_text_atomic
 from chime_core.experiment.hierarchy_metrics import TRUTH_SUMMARY_KEYS, compare, first_full_discovery, history
 from chime_core.experiment.run_folder import ReportFolder
 from chime_core.interfaces.benchmark import DrawableEnvironment, GroundTruth, ground_truth_of
+from chime_core.interfaces.environment import Environment
 from chime_core.registry import Registry
 from chime_core.report.figures import competence_figure, model_order
 from chime_core.report.finished_run import FinishedRun, load_run
@@ -39,7 +41,7 @@ class Report:
     discovery: int | None = None
 
 
-def _environment(run: FinishedRun, registry: Registry | None, notes: list[str]) -> Any:
+def _environment(run: FinishedRun, registry: Registry | None, notes: list[str]) -> Environment | None:
     if registry is None:
         notes.append("no plugin registry given: no ground truth and no trajectory")
         return None
@@ -67,7 +69,8 @@ def _notes_for_nodes(run: FinishedRun) -> dict[str, str]:
     return notes
 
 
-def _trajectory(run: FinishedRun, env: Any, save: Any, path: Path, notes: list[str]) -> None:
+def _trajectory(run: FinishedRun, env: Environment, save: Callable[[Any, Path, str], None], path: Path,
+                notes: list[str]) -> None:
     picked = pick_episodes(run)
     if not picked:
         notes.append("no evaluation episodes saved (evaluation/iter_*_<model>.pkl): no trajectory figure")
@@ -83,7 +86,7 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
     """Read the finished run in ``run_dir``; write PNGs and ``summary.md`` to ``output``
     (default ``run_dir/report``)."""
     run = load_run(run_dir)
-    layout = ReportFolder(output) if output is not None else run.folder.report
+    layout = ReportFolder(Path(output)) if output is not None else run.folder.report
     report = Report(layout.path)
     notes = report.notes
     env = _environment(run, registry, notes)
@@ -125,7 +128,7 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
     save(hierarchy_figure(run.structures, truth, spaces, _notes_for_nodes(run),
                           title=f"Hierarchy discovered by {run.name} after {run.summary['iterations']} iterations"),
          layout.hierarchy_png, "Discovered hierarchy (cf. the paper's Fig. 4, top)")
-    if env is not None:
+    if env is not None and registry is not None:  # (an environment is only rebuilt through a registry)
         try:
             _trajectory(run, testbench_environment(run, registry, env), save, layout.trajectory_png, notes)
         except ChimeError as exc:  # a torn episode file costs this figure only

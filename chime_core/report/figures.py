@@ -13,13 +13,14 @@ truth, a lower panel shows recall and precision of the hierarchy over time.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from chime_core.report.finished_run import FinishedRun
-from chime_core.report.style import new_figure
+from chime_core.report.style import Colour, new_figure
 
 __all__ = ["CompetenceSeries", "competence_figure", "competence_series", "model_label", "model_order"]
 
@@ -58,7 +59,7 @@ def competence_series(run: FinishedRun) -> CompetenceSeries | None:
     return CompetenceSeries(source, iterations, models, mean)
 
 
-def model_order(run: FinishedRun, extra: list[str] = ()) -> list[str]:
+def model_order(run: FinishedRun, extra: Sequence[str] = ()) -> list[str]:
     """Every model of the run (final, removed, in the series), shallow first: the legend's order."""
     names = set(run.structures) | {e["outcome"] for e in run.events} | set(extra)
     return sorted(names, key=lambda n: (run.depth(n) if n in run.structures else 99, n))
@@ -84,7 +85,7 @@ def _events_by_kind(run: FinishedRun) -> dict[str, list[tuple[int, str]]]:
 
 
 def _draw_curves(
-    ax: Any, run: FinishedRun, series: CompetenceSeries, names: list[str], colours: dict[str, str]
+    ax: Any, run: FinishedRun, series: CompetenceSeries, names: list[str], colours: dict[str, Colour]
 ) -> None:
     x = series.iterations
     marker = dict(marker="o", ms=3.5) if len(x) <= 40 else {}  # few evaluations: show where they were taken
@@ -101,7 +102,7 @@ def _draw_curves(
               title="model (outcome ← policy)", title_fontsize=8, alignment="left")
 
 
-def _draw_events(ax: Any, run: FinishedRun, names: list[str], colours: dict[str, str]) -> None:
+def _draw_events(ax: Any, run: FinishedRun, names: list[str], colours: dict[str, Colour]) -> None:
     """One lane per model that ever existed: ▲ created, | structure changed (context or policy), ✕ removed."""
     events = _events_by_kind(run)
     had = {name for kind in events.values() for _, name in kind}
@@ -125,7 +126,7 @@ def _draw_events(ax: Any, run: FinishedRun, names: list[str], colours: dict[str,
             color="0.3", linespacing=1.6)
 
 
-def _draw_discovery(ax: Any, run: FinishedRun, history: list[dict], discovery: int | None) -> None:
+def _draw_discovery(ax: Any, run: FinishedRun, history: list[dict[str, Any]], discovery: int | None) -> None:
     end = int(run.summary["iterations"])
     history = list({h["iteration"]: h for h in history}.values())  # the state after each update, not within it
     it = [0] + [h["iteration"] for h in history] + [end]
@@ -147,7 +148,7 @@ def _draw_discovery(ax: Any, run: FinishedRun, history: list[dict], discovery: i
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
 
 
-def competence_figure(run: FinishedRun, colours: dict[str, str], history: list[dict] | None = None,
+def competence_figure(run: FinishedRun, colours: dict[str, Colour], history: list[dict[str, Any]] | None = None,
                       discovery: int | None = None) -> Any | None:
     """The figure, or ``None`` when the run recorded no competence at all."""
     series = competence_series(run)

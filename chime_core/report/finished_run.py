@@ -67,7 +67,7 @@ class FinishedRun:
         """One episode pickle (trusted: written by this run's own evaluation)."""
         try:
             with open(path, "rb") as handle:
-                episode = pickle.load(handle)
+                episode: dict[str, Any] = pickle.load(handle)
         except Exception as exc:  # a torn or foreign file: name it
             raise ChimeError(f"cannot read evaluation episode {path}: {type(exc).__name__}: {exc}") from None
         missing = [k for k in ("model", "goal", "observations", "env_state") if k not in episode]

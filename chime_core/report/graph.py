@@ -16,13 +16,20 @@ from __future__ import annotations
 import re
 from collections import Counter
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import networkx as nx
 
 from chime_core.experiment.hierarchy_metrics import space_of
 from chime_core.interfaces.benchmark import GroundTruth
 from chime_core.report.style import new_figure
+
+if TYPE_CHECKING:
+    import numpy as np
+    from matplotlib.patches import FancyBboxPatch
+
+    #: A box in display space: its lower-left and upper-right corners.
+    Extent = tuple[np.ndarray, np.ndarray]
 
 __all__ = ["SpaceInfo", "hierarchy_figure", "hierarchy_graph", "layered_positions"]
 
@@ -60,7 +67,7 @@ def _policy_status(outcome: str, policy: str, truth: GroundTruth | None) -> str:
     return WRONG
 
 
-def hierarchy_graph(structures: dict[str, dict], truth: GroundTruth | None = None,
+def hierarchy_graph(structures: dict[str, dict[str, Any]], truth: GroundTruth | None = None,
                     spaces: SpaceInfo = SpaceInfo(), node_notes: dict[str, str] | None = None) -> nx.MultiDiGraph:
     """Spaces and models as a :class:`networkx.MultiDiGraph`.
 
@@ -87,7 +94,8 @@ def hierarchy_graph(structures: dict[str, dict], truth: GroundTruth | None = Non
     for s in structures.values():
         g.add_edge(s["policy"], s["outcome"], key="policy", role="policy",
                    status=_policy_status(s["outcome"], s["policy"], truth))
-        expected = set(truth.edge(s["outcome"]).contexts) if truth and truth.edge(s["outcome"]) else set()
+        true_edge = truth.edge(s["outcome"]) if truth is not None else None
+        expected = set(true_edge.contexts) if true_edge is not None else set()
         for c in dict.fromkeys(map(space_of, s["contexts"])):
             if c == s["outcome"]:
                 continue
@@ -95,8 +103,8 @@ def hierarchy_graph(structures: dict[str, dict], truth: GroundTruth | None = Non
             g.add_edge(c, s["outcome"], key="context", role="context", status=status)
     if truth is not None:
         for edge in truth.edges:
-            s = structures.get(edge.outcome)
-            if s is not None and s["policy"] in edge.policies:
+            model = structures.get(edge.outcome)
+            if model is not None and model["policy"] in edge.policies:
                 continue
             if edge.outcome not in g:
                 g.add_node(edge.outcome, kind="missing")
@@ -105,11 +113,11 @@ def hierarchy_graph(structures: dict[str, dict], truth: GroundTruth | None = Non
                     g.add_node(p, kind="missing" if p not in primitives else "primitive")
                 g.add_edge(p, edge.outcome, key="missing", role="missing", status=MISSING)
         for edge in truth.edges:
-            s = structures.get(edge.outcome)
-            if s is None or s["policy"] not in edge.policies:
+            model = structures.get(edge.outcome)
+            if model is None or model["policy"] not in edge.policies:
                 g.nodes[edge.outcome]["truth_note"] = "true policy: " + " or ".join(edge.policies)
             else:
-                seen = {space_of(c) for c in s["contexts"]}
+                seen = {space_of(c) for c in model["contexts"]}
                 lacking = [c for c in edge.contexts if c not in seen]
                 if lacking:
                     g.nodes[edge.outcome]["truth_note"] = "lacks context " + ", ".join(lacking)
@@ -137,7 +145,7 @@ def _levels(g: nx.MultiDiGraph) -> dict[str, int]:
     parent = _policy_parents(g)
     levels: dict[str, int] = {}
 
-    def level(name: str, seen: frozenset = frozenset()) -> int:
+    def level(name: str, seen: frozenset[str] = frozenset()) -> int:
         if name in levels:
             return levels[name]
         if g.nodes[name]["kind"] == "primitive" or name not in parent or name in seen:
@@ -173,7 +181,7 @@ def layered_positions(g: nx.MultiDiGraph) -> dict[str, tuple[float, float]]:
     x: dict[str, float] = {}
     slot = [0.0]
 
-    def place(name: str, seen: frozenset) -> float:
+    def place(name: str, seen: frozenset[str]) -> float:
         kids = sorted(c for c in children.get(name, ()) if c not in seen and c not in x)
         if kids:
             xs = [place(c, seen | {name}) for c in kids]
@@ -223,7 +231,7 @@ def _distractor_text(g: nx.MultiDiGraph, truth: GroundTruth | None, spaces: Spac
     return head + ("\n" + "   ·   ".join(parts) if parts else "")
 
 
-def _arc_points(p0, p1, rad: float, n: int = 40):
+def _arc_points(p0: np.ndarray, p1: np.ndarray, rad: float, n: int = 40) -> np.ndarray:
     """Points of matplotlib's ``arc3`` connection (a quadratic Bézier in display space)."""
     import numpy as np
 
@@ -231,10 +239,12 @@ def _arc_points(p0, p1, rad: float, n: int = 40):
     mid, d = (p0 + p1) / 2, p1 - p0
     control = mid + rad * np.array([d[1], -d[0]])
     t = np.linspace(0.0, 1.0, n)[:, None]
-    return (1 - t) ** 2 * p0 + 2 * (1 - t) * t * control + t**2 * p1
+    points: np.ndarray = (1 - t) ** 2 * p0 + 2 * (1 - t) * t * control + t**2 * p1
+    return points
 
 
-def _route(ax: Any, pos: dict, extents: dict, u: str, v: str, candidates: tuple[float, ...]) -> tuple[float, int]:
+def _route(ax: Any, pos: dict[str, tuple[float, float]], extents: dict[str, Extent], u: str, v: str,
+           candidates: tuple[float, ...]) -> tuple[float, int]:
     """(curvature, points hidden) of the candidate whose arrow runs least behind other boxes or off
     the drawing (first if tied): a long arc between distant boxes otherwise bows out of the figure."""
     p0, p1 = ax.transData.transform(pos[u]), ax.transData.transform(pos[v])
@@ -252,7 +262,8 @@ def _route(ax: Any, pos: dict, extents: dict, u: str, v: str, candidates: tuple[
     return best, best_hidden or 0
 
 
-def _arrow(ax: Any, boxes: dict, u: str, v: str, pos: dict, *, rad: float, colour: Any, lw: float, style: str,
+def _arrow(ax: Any, boxes: dict[str, FancyBboxPatch], u: str, v: str, pos: dict[str, tuple[float, float]], *,
+           rad: float, colour: Any, lw: float, style: str,
            head: float, zorder: int) -> None:
     from matplotlib.patches import FancyArrowPatch
 
@@ -264,10 +275,10 @@ def _arrow(ax: Any, boxes: dict, u: str, v: str, pos: dict, *, rad: float, colou
 _BOX_W, _BOX_H = 0.9, 0.5
 
 
-def _draw_nodes(ax: Any, g: nx.MultiDiGraph, pos: dict) -> dict:
+def _draw_nodes(ax: Any, g: nx.MultiDiGraph, pos: dict[str, tuple[float, float]]) -> dict[str, FancyBboxPatch]:
     from matplotlib.patches import FancyBboxPatch
 
-    boxes = {}
+    boxes: dict[str, FancyBboxPatch] = {}
     for name, (x, y) in pos.items():
         data = g.nodes[name]
         face, edge, ls = NODE_STYLE[data["kind"]]
@@ -289,7 +300,8 @@ def _draw_nodes(ax: Any, g: nx.MultiDiGraph, pos: dict) -> dict:
     return boxes
 
 
-def _draw_edges(ax: Any, g: nx.MultiDiGraph, pos: dict, boxes: dict, avoid: tuple = ()) -> None:
+def _draw_edges(ax: Any, g: nx.MultiDiGraph, pos: dict[str, tuple[float, float]], boxes: dict[str, FancyBboxPatch],
+                avoid: tuple[Extent, ...] = ()) -> None:
     """Policy arrows straight (the tidy layout keeps them clear); the others curved around the boxes
     (and around the display-space extents ``avoid``, e.g. the distractor box)."""
     extents = {f"_avoid{i}": extent for i, extent in enumerate(avoid)}
@@ -346,8 +358,9 @@ def _legend(ax: Any, truth: GroundTruth | None, notes: bool, distractors: bool) 
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
 
 
-def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = None, spaces: SpaceInfo = SpaceInfo(),
-                     node_notes: dict[str, str] | None = None, title: str | None = None) -> Any:
+def hierarchy_figure(structures: dict[str, dict[str, Any]], truth: GroundTruth | None = None,
+                     spaces: SpaceInfo = SpaceInfo(), node_notes: dict[str, str] | None = None,
+                     title: str | None = None) -> Any:
     """Draw :func:`hierarchy_graph` with :func:`layered_positions`; returns the figure."""
     g = hierarchy_graph(structures, truth, spaces, node_notes)
     pos = layered_positions(g)
@@ -374,7 +387,7 @@ def hierarchy_figure(structures: dict[str, dict], truth: GroundTruth | None = No
     ax.set_title(title or "Discovered hierarchy", fontsize=11, loc="left")
     fig.draw_without_rendering()  # settle the layout, then freeze it: arrows are routed in display space
     fig.set_layout_engine("none")
-    avoid = ()
+    avoid: tuple[Extent, ...] = ()
     if distractor_box is not None:
         extent = distractor_box.get_bbox_patch().get_window_extent()
         avoid = ((extent.p0 - 3, extent.p1 + 3),)

@@ -12,9 +12,11 @@ from typing import Any
 
 from chime_core.errors import ChimeError
 
-__all__ = ["DPI", "model_colours", "new_figure", "png_bytes"]
+__all__ = ["DPI", "Colour", "model_colours", "new_figure", "png_bytes"]
 
 DPI = 150
+#: A matplotlib colour: a name or ``#rrggbb`` string, or an RGBA tuple from a colour map.
+Colour = str | tuple[float, float, float, float]
 
 # tab10 without its grey (grey means "distractor" and "mean" in these figures), then tab20's light shades.
 _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf")
@@ -38,9 +40,9 @@ def png_bytes(fig: Any) -> bytes:
     return buffer.getvalue()
 
 
-def model_colours(names: list[str]) -> dict[str, str]:
+def model_colours(names: list[str]) -> dict[str, Colour]:
     """A fixed colour per model, in the given order (the same in every figure of a report)."""
-    colours = list(_PALETTE)
+    colours: list[Colour] = list(_PALETTE)
     if len(names) > len(colours):
         from matplotlib import colormaps
 

@@ -18,6 +18,7 @@ from typing import Any
 
 from chime_core.errors import ChimeError
 from chime_core.interfaces.benchmark import DrawableEnvironment
+from chime_core.interfaces.environment import Environment
 from chime_core.registry import Registry
 from chime_core.report.finished_run import FinishedRun
 from chime_core.report.style import new_figure
@@ -27,7 +28,8 @@ __all__ = ["pick_episodes", "rebuild_environment", "testbench_environment", "tra
 _MAX_LOADS = 40  # episodes opened while looking for a reached one
 
 
-def rebuild_environment(run: FinishedRun, registry: Registry, overrides: dict[str, Any] | None = None) -> Any:
+def rebuild_environment(run: FinishedRun, registry: Registry,
+                        overrides: dict[str, Any] | None = None) -> Environment:
     """The run's environment, built again from ``spec.json`` through the registry, with ``overrides`` of
     its parameters applied."""
     section = run.spec.get("environment")
@@ -36,7 +38,7 @@ def rebuild_environment(run: FinishedRun, registry: Registry, overrides: dict[st
     return registry.build("environment", section["type"], {**section, **(overrides or {})})
 
 
-def testbench_environment(run: FinishedRun, registry: Registry, env: Any) -> Any:
+def testbench_environment(run: FinishedRun, registry: Registry, env: Environment) -> Environment:
     """Where the testbench's episodes were taken: ``env`` (the run's own, rebuilt) unless
     ``evaluation.environment`` changes it (e.g. no periodic reset), then the testbench's own instance."""
     overrides = (run.spec.get("evaluation") or {}).get("environment")
@@ -93,7 +95,7 @@ def _title(run: FinishedRun, episode: dict[str, Any]) -> str:
             f"{route}\nprimitives executed: {used}")
 
 
-def trajectory_figure(run: FinishedRun, env: Any, episodes: list[dict[str, Any]]) -> Any:
+def trajectory_figure(run: FinishedRun, env: Environment, episodes: list[dict[str, Any]]) -> Any:
     """The environment at each episode's start with its tracks and goal, side by side."""
     if not isinstance(env, DrawableEnvironment):
         raise ChimeError(f"environment {type(env).__name__} cannot draw itself (it has no draw(ax, ...) method)")
