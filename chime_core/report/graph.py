@@ -263,8 +263,7 @@ def _route(ax: Any, pos: dict[str, tuple[float, float]], extents: dict[str, Exte
 
 
 def _arrow(ax: Any, boxes: dict[str, FancyBboxPatch], u: str, v: str, pos: dict[str, tuple[float, float]], *,
-           rad: float, colour: Any, lw: float, style: str,
-           head: float, zorder: int) -> None:
+           rad: float, colour: Any, lw: float, style: str, head: float, zorder: int) -> None:
     from matplotlib.patches import FancyArrowPatch
 
     ax.add_patch(FancyArrowPatch(pos[u], pos[v], patchA=boxes[u], patchB=boxes[v], shrinkA=1, shrinkB=1,
