@@ -18,6 +18,7 @@ from typing import Any
 
 from chime_core.errors import ChimeError
 from chime_core.interfaces.benchmark import DrawableEnvironment
+from chime_core.interfaces.environment import Environment
 from chime_core.registry import Registry
 from chime_core.report.finished_run import FinishedRun
 from chime_core.report.style import new_figure
@@ -27,7 +28,8 @@ __all__ = ["pick_episodes", "rebuild_environment", "testbench_environment", "tra
 _MAX_LOADS = 40  # episodes opened while looking for a reached one
 
 
-def rebuild_environment(run: FinishedRun, registry: Registry, overrides: dict[str, Any] | None = None) -> Any:
+def rebuild_environment(run: FinishedRun, registry: Registry,
+                        overrides: dict[str, Any] | None = None) -> Environment:
     """The run's environment, built again from ``spec.json`` through the registry, with ``overrides`` of
     its parameters applied."""
     section = run.spec.get("environment")
@@ -36,7 +38,7 @@ def rebuild_environment(run: FinishedRun, registry: Registry, overrides: dict[st
     return registry.build("environment", section["type"], {**section, **(overrides or {})})
 
 
-def testbench_environment(run: FinishedRun, registry: Registry, env: Any) -> Any:
+def testbench_environment(run: FinishedRun, registry: Registry, env: Environment) -> Environment:
     """Where the testbench's episodes were taken: ``env`` (the run's own, rebuilt) unless
     ``evaluation.environment`` changes it (e.g. no periodic reset), then the testbench's own instance."""
     overrides = (run.spec.get("evaluation") or {}).get("environment")
@@ -50,10 +52,10 @@ def pick_episodes(run: FinishedRun) -> list[tuple[Path, dict[str, Any]]]:
     if not files:
         return []
     by_depth = sorted({run.depth(model) for _, model, _ in files}, reverse=True)
-    first = None
+    first: tuple[Path, dict[str, Any]] | None = None
     loads = 0
     for depth in by_depth:
-        for _, model, path in sorted(((it, m, p) for it, m, p in files if run.depth(m) == depth), reverse=True):
+        for _, _, path in sorted(((it, m, p) for it, m, p in files if run.depth(m) == depth), reverse=True):
             if loads >= _MAX_LOADS:
                 return [first] if first else []
             episode = run.load_episode(path)
@@ -64,7 +66,7 @@ def pick_episodes(run: FinishedRun) -> list[tuple[Path, dict[str, Any]]]:
                 return [first] if first[1] is episode else [first, (path, episode)]
             if depth != by_depth[0] and first is not None:
                 break  # below the top only a reached goal is worth a second panel
-    return [first]
+    return [first] if first else []
 
 
 def _accepts_goal(draw: Any) -> bool:
@@ -93,7 +95,7 @@ def _title(run: FinishedRun, episode: dict[str, Any]) -> str:
             f"{route}\nprimitives executed: {used}")
 
 
-def trajectory_figure(run: FinishedRun, env: Any, episodes: list[dict[str, Any]]) -> Any:
+def trajectory_figure(run: FinishedRun, env: Environment, episodes: list[dict[str, Any]]) -> Any:
     """The environment at each episode's start with its tracks and goal, side by side."""
     if not isinstance(env, DrawableEnvironment):
         raise ChimeError(f"environment {type(env).__name__} cannot draw itself (it has no draw(ax, ...) method)")
