@@ -223,67 +223,96 @@ def run_jobs(
     workers load their own). A progress line counts runs, and each run that
     ends prints one status line.
     """
-    stream = stream or sys.stderr
-    results: dict[int, dict[str, Any]] = {}
-    todo = []
-    for number, job in enumerate(jobs):
-        if RunFolder(Path(job.run_dir)).is_finished:
-            results[number] = {"label": job.label, "status": "skipped", "error": None, "wall_s": 0.0,
-                               "resumed_from": None}
-        else:
-            todo.append(number)
-    bar = _RunProgress(len(jobs), enabled=progress, stream=stream)
-    counts = {"finished": 0, "failed": 0, "skipped": len(results)}
-
-    def note() -> str:
-        return "  ".join(f"{k}: {v}" for k, v in counts.items()) + f"  running: {len(running)}"
-
-    running: dict[Future[dict[str, Any]], int] = {}
-    if progress and results:
-        _status_line(stream, f"skipping {len(results)} finished run{'s' if len(results) > 1 else ''}")
-    pending = list(reversed(todo))
-    args = (registry,) if executor == "serial" else ()
-    lost: dict[int, int] = {}  # job -> times its pool broke under it
-    ended = False  # a run ended since the progress line was last drawn
-    while pending:  # one pass per pool: a worker killed from outside breaks a process pool for good
+    batch = _Batch(jobs, progress, stream or sys.stderr, (registry,) if executor == "serial" else ())
+    while batch.pending:  # one pass per pool: a worker killed from outside breaks a process pool for good
         with open_executor(executor, workers, scheduler) as (pool, slots):
-            broken = False
-            while running or (pending and not broken):
-                while pending and not broken and len(running) < slots:
-                    number = pending.pop()
-                    try:
-                        running[pool.submit(run_job, jobs[number], *args)] = number
-                    except BrokenProcessPool:
-                        pending.append(number)
-                        broken = True
-                if ended and len(results) < len(jobs):  # drawn once the freed slots are refilled
-                    bar.update(len(results), note(), force=True)
-                    ended = False
-                if not running:
-                    break
-                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                for future in done:
-                    number = running.pop(future)
-                    try:
-                        result = future.result()
-                    except BrokenProcessPool:
-                        # Every run in flight fails with the pool, not only the one whose worker
-                        # died: each gets another go (it resumes from its checkpoint) in a new pool.
-                        broken = True
-                        lost[number] = lost.get(number, 0) + 1
-                        if lost[number] < 2:
-                            pending.append(number)
-                            continue
-                        result = _lost(jobs[number], "its worker process died twice")
-                    except Exception as exc:  # a Dask worker lost, an unpicklable result
-                        result = _lost(jobs[number], f"{type(exc).__name__}: {exc}")
-                    results[number] = result
-                    counts[result["status"]] = counts.get(result["status"], 0) + 1
-                    if progress:
-                        detail = result["error"] if result["status"] == "failed" else f"{result['wall_s']:.1f} s"
-                        if result.get("resumed_from"):
-                            detail += f", resumed from iteration {result['resumed_from']}"
-                        _status_line(stream, f"{result['status']:>8s}  {result['label']}  ({detail})")
-                    ended = True
-    bar.close(len(results), note())
-    return [results[n] for n in range(len(jobs))]
+            batch.run_in(pool, slots)
+    return batch.close()
+
+
+class _Batch:
+    """The jobs of one :func:`run_jobs` call: which are done, which wait, which run, and their reporting."""
+
+    #: Times a job's pool may break under it before the job counts as failed.
+    POOL_LOSSES = 2
+
+    def __init__(self, jobs: Sequence[Job], progress: bool, stream: TextIO, args: tuple[Any, ...]) -> None:
+        self.jobs, self.progress, self.stream, self.args = jobs, progress, stream, args
+        self.results: dict[int, dict[str, Any]] = {}
+        todo = []
+        for number, job in enumerate(jobs):
+            if RunFolder(Path(job.run_dir)).is_finished:
+                self.results[number] = {"label": job.label, "status": "skipped", "error": None, "wall_s": 0.0,
+                                        "resumed_from": None}
+            else:
+                todo.append(number)
+        self.bar = _RunProgress(len(jobs), enabled=progress, stream=stream)
+        self.counts = {"finished": 0, "failed": 0, "skipped": len(self.results)}
+        self.running: dict[Future[dict[str, Any]], int] = {}
+        if progress and self.results:
+            _status_line(stream, f"skipping {len(self.results)} finished run{'s' if len(self.results) > 1 else ''}")
+        self.pending = list(reversed(todo))
+        self.lost: dict[int, int] = {}  # job -> times its pool broke under it
+        self.ended = False  # a run ended since the progress line was last drawn
+
+    def note(self) -> str:
+        return "  ".join(f"{k}: {v}" for k, v in self.counts.items()) + f"  running: {len(self.running)}"
+
+    def run_in(self, pool: Executor, slots: int) -> None:
+        """Keep ``slots`` jobs running in ``pool`` until none is left or the pool breaks."""
+        broken = False
+        while self.running or (self.pending and not broken):
+            broken = self._fill(pool, slots, broken)
+            if self.ended and len(self.results) < len(self.jobs):  # drawn once the freed slots are refilled
+                self.bar.update(len(self.results), self.note(), force=True)
+                self.ended = False
+            if not self.running:
+                break
+            done, _ = wait(list(self.running), return_when=FIRST_COMPLETED)
+            for future in done:
+                broken = self._collect(future) or broken
+
+    def _fill(self, pool: Executor, slots: int, broken: bool) -> bool:
+        """Submit pending jobs while slots are free; whether the pool is broken."""
+        while self.pending and not broken and len(self.running) < slots:
+            number = self.pending.pop()
+            try:
+                self.running[pool.submit(run_job, self.jobs[number], *self.args)] = number
+            except BrokenProcessPool:
+                self.pending.append(number)
+                broken = True
+        return broken
+
+    def _collect(self, future: Future[dict[str, Any]]) -> bool:
+        """Record a finished future's result; whether it showed the pool broken."""
+        number = self.running.pop(future)
+        broken = False
+        try:
+            result = future.result()
+        except BrokenProcessPool:
+            # Every run in flight fails with the pool, not only the one whose worker
+            # died: each gets another go (it resumes from its checkpoint) in a new pool.
+            broken = True
+            self.lost[number] = self.lost.get(number, 0) + 1
+            if self.lost[number] < self.POOL_LOSSES:
+                self.pending.append(number)
+                return broken
+            result = _lost(self.jobs[number], "its worker process died twice")
+        except Exception as exc:  # a Dask worker lost, an unpicklable result
+            result = _lost(self.jobs[number], f"{type(exc).__name__}: {exc}")
+        self._record(number, result)
+        return broken
+
+    def _record(self, number: int, result: dict[str, Any]) -> None:
+        self.results[number] = result
+        self.counts[result["status"]] = self.counts.get(result["status"], 0) + 1
+        if self.progress:
+            detail = result["error"] if result["status"] == "failed" else f"{result['wall_s']:.1f} s"
+            if result.get("resumed_from"):
+                detail += f", resumed from iteration {result['resumed_from']}"
+            _status_line(self.stream, f"{result['status']:>8s}  {result['label']}  ({detail})")
+        self.ended = True
+
+    def close(self) -> list[dict[str, Any]]:
+        self.bar.close(len(self.results), self.note())
+        return [self.results[n] for n in range(len(self.jobs))]
