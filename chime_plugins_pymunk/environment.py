@@ -7,7 +7,7 @@ after the returned observation was taken (the contract of ``Environment``).
 
 "On a spot" is decided geometrically (centre distance < spot radius), not by
 the sensor shapes: a sensor's contacts are stale until the space has stepped
-once after a reset or a teleport (DESIGN §6), geometry never is.
+once after a reset or a teleport, geometry never is.
 """
 
 from __future__ import annotations
@@ -149,7 +149,7 @@ class RoomEnvironment(Environment):
         return test_goal(self, outcome, rng)
 
     def ground_truth(self) -> GroundTruth:
-        """DESIGN §6: wheels → robot; robot (obstacle as context) → object 1, object 2;
+        """The room's truth: wheels → robot; robot (obstacle as context) → object 1, object 2;
         object 1 or 2 (spot as context) → r_spots. Models of the offsets, the obstacle or the
         spot are legitimate extras; nothing may be built on a distractor."""
         names = [s.name for s in (*self._primitives, *self._observables)]

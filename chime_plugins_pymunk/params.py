@@ -1,8 +1,8 @@
 """Parameters of the room (paper §III-B, §IV), validated once, immutable after.
 
 The geometry defaults are the benchmark room, fixed once and kept the same
-for every preset, for CHIME and its baselines alike (DESIGN §6: tune the
-learner, not the world). Every position is a parameter so that results can
+for every preset, for CHIME and its baselines alike (tune the learner, not
+the world). Every position is a parameter so that results can
 be checked in a rearranged room. ``docs/room.md`` gives the reasons for each
 default.
 """
@@ -20,7 +20,7 @@ Point = tuple[float, float]
 
 #: What ``preset="paper"`` sets, field by field, unless the field is given explicitly:
 #: the paper's 9 primitive spaces with no effect and 94 observables of white noise
-#: or fixed values (§IV), and the authors' reset period (DESIGN §9: resets every 10
+#: or fixed values (§IV), and the authors' reset period (resets every 10
 #: iterations were necessary and beat 50 and none).
 PAPER_PRESET: dict[str, int] = {
     "distractor_primitives": 9,

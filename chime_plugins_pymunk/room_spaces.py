@@ -1,7 +1,7 @@
 """The room's primitive and observable spaces, with honest bounds.
 
 Order follows the paper (§III-B): robot, object(s), nearest obstacle, nearest
-spot, r_spots; then the robot-relative offsets, which DESIGN §6 keeps as
+spot, r_spots; then the robot-relative offsets, kept as
 *context* helpers (outcomes are world-frame, so an object's Δ is zero unless it
 really moved); then the benchmark distractors (§IV).
 """

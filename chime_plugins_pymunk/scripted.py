@@ -1,8 +1,7 @@
 """A hand-written pusher: drives the robot behind an object and pushes it to a goal.
 
-Not part of any learner. It is the "scripted pusher" of DESIGN §9's
-measurements, here to check that the room's geometry is usable (every spot
-reachable with an object), to draw example trajectories for the docs, and as
+Not part of any learner: it is here to check that the room's geometry is
+usable (every spot reachable with an object), to draw example trajectories for the docs, and as
 a reference policy for baselines. It knows the room's kinematics; it does
 not plan around obstacles.
 """

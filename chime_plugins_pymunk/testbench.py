@@ -10,7 +10,7 @@ ask an object to go into a wall or a pillar, and a random change of r_spots
   still get behind (the paper's "object pushed by a requested displacement");
 * ``r_spots`` — one object more on a spot (one fewer when both already are);
 * the robot-relative offsets — the object or pillar brought near the robot
-  (the approach skill DESIGN §6 expects).
+  (the approach skill a push needs).
 
 Other spaces get ``None``: the engine then draws a generic random change.
 """

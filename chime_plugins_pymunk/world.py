@@ -9,7 +9,7 @@ velocity is the one the wheels command in the robot's current heading frame:
 the joints' ``max_force`` is the wheels' traction, so walls, obstacles and
 objects really stop or slow the robot, and it can never pass through them.
 
-Determinism (DESIGN §6, measured with pymunk 7.4): one thread, the baseline
+Determinism (measured with pymunk 7.4): one thread, the baseline
 contact solver, a fixed substep, no collision callbacks (nothing that breaks
 copy/pickle).
 """

@@ -24,7 +24,7 @@ context to decide whether to reach that context first (context planning).
 Data live in doubling buffers; two exact incremental KD-tree indices (one
 per joint space, built lazily on first use) keep predict + add flat in n.
 A tiny jitter on the indexed keys breaks exact ties (objects at rest) so
-tied points do not all share one neighbour list (DESIGN §9).
+tied points do not all share one neighbour list.
 """
 
 from __future__ import annotations

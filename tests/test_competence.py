@@ -1,4 +1,4 @@
-"""The knn_gain competence measure and the dependence screens (DESIGN §5, §9)."""
+"""The knn_gain competence measure and the dependence screens."""
 
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def test_white_noise_is_not_controllable_even_with_its_own_past_as_context(measu
     x = rng.random(N + 1)
     delta, before = np.diff(x), x[:-1]  # mean-reverting change of a white-noise observable
     feature = rng.uniform(-1, 1, N)
-    # The trap of DESIGN §9: the change is half predictable from the value before.
+    # The trap of a changing outcome: the change is half predictable from the value before.
     assert knn_skill(before, delta, 7, rng) > 0.4
     assert measure.data_competence(delta, feature, before, rng) < 0.05
     assert measure.data_competence(rng.random(N), feature, NO_CONTEXT, rng) < 0.05

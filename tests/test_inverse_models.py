@@ -388,7 +388,7 @@ def test_model_neighbours_match_brute_force_as_data_arrive_one_by_one():
 
 
 def test_jitter_gives_tied_examples_their_own_neighbour_lists():
-    """Objects at rest: many examples with the very same outcome (DESIGN §9)."""
+    """Objects at rest: many examples with the very same outcome."""
     lists = {}
     for jitter in (0.0, 1e-9):
         model = _knn(1, 1, jitter=jitter)

@@ -1,4 +1,4 @@
-"""Same seed and commands, same observations — across processes, resets, snapshots and pickles (DESIGN §6)."""
+"""Same seed and commands, same observations — across processes, resets, snapshots and pickles."""
 
 from __future__ import annotations
 

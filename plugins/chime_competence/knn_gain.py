@@ -10,8 +10,8 @@ units: 1 is a perfect reach, 0 no better than not moving (or worse). The
 ``floor`` keeps tiny goals from turning noise into failure: a goal smaller
 than ``floor`` is judged against ``floor``.
 
-Data competence (paper Algorithm 1, estimated from D without executing,
-DESIGN §5 and §9) is a *gain over a context-only baseline*::
+Data competence (paper Algorithm 1, estimated from D without executing)
+is a *gain over a context-only baseline*::
 
     gain = skill(features + contexts) − max(0, skill(contexts alone))
 

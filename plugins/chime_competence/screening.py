@@ -1,6 +1,6 @@
 """Cheap dependence measures for judging candidate models from data alone.
 
-DESIGN §9 (prototype measurements): a two-stage screen separated every true
+Prototype measurements: a two-stage screen separated every true
 edge of the room from ~3,300 distractor pairs —
 
 1. :func:`distance_correlation` (bias-corrected) on a ~300-iteration

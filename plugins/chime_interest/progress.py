@@ -16,7 +16,7 @@ change of mean is first reduced by ``noise`` standard errors of that change
 but noisy competence otherwise looks like progress: on the room, the
 nearest-pillar and nearest-spot models, whose competence jumps between two
 values, drew twice the goal episodes of the object models, whose competence
-is flat near 0.1 (DESIGN §9 needs the objects practised).
+is flat near 0.1 (the objects need practising for the levels above them).
 """
 
 from __future__ import annotations
