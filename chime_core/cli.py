@@ -212,11 +212,21 @@ def _configure_ablate(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_ablate(args: argparse.Namespace, context: Context) -> int:
-    from chime_core.experiment.ablation import check_run_folders, expand, load_ablation
-    from chime_core.experiment.summary import write_summary
+    from chime_core.experiment.ablation import load_ablation
+    from chime_core.experiment.folder_lock import hold_folder
 
     ablation, base, source = load_ablation(args.spec)
     folder = args.output if args.output is not None else ablation.folder()
+    with hold_folder(Path(folder), "chime ablate"):
+        return _ablate_in(args, context, ablation, base, source, folder)
+
+
+def _ablate_in(args: argparse.Namespace, context: Context, ablation: Any, base: dict[str, Any], source: str,
+               folder: Path) -> int:
+    """Run and summarise ``ablation`` in ``folder``, which this process holds (one writer per folder)."""
+    from chime_core.experiment.ablation import check_run_folders, expand
+    from chime_core.experiment.summary import write_summary
+
     layout = AblationFolder(folder)
     jobs = expand(ablation, base, context.registry, folder)  # every variant validated before any run
     mismatched = check_run_folders(jobs, strict=not args.summary_only)

@@ -24,6 +24,7 @@ from chime_core.experiment.ablation import NAME_PATTERN
 from chime_core.experiment.atomic import write_json_atomic
 from chime_core.experiment.checkpoint import load_final_learner
 from chime_core.experiment.compose import build_testbench
+from chime_core.experiment.folder_lock import hold_folder
 from chime_core.experiment.run_folder import RETEST_FOLDER, SPEC_FILE, RunFolder
 from chime_core.experiment.runner import one_blas_thread
 from chime_core.registry import Registry
@@ -75,11 +76,16 @@ def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]) -> 
 
 def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict[str, Any]]:
     """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it."""
-    from chime_core.spec import resolved_spec_dict
-
     run_dir = Path(run_dir)
     if not re.match(NAME_PATTERN, name):
         raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
+    with hold_folder(run_dir, "chime retest"):
+        return _retest(run_dir, registry, overrides, name)
+
+
+def _retest(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict[str, Any]]:
+    from chime_core.spec import resolved_spec_dict
+
     spec, learner = load_for_retest(run_dir, registry, overrides)
     with one_blas_thread():  # as the run itself scored, so a retest with no override repeats its last record
         record, _ = learner.score(build_testbench(spec, registry, learner.layout, learner.competence))

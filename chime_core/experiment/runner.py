@@ -41,6 +41,7 @@ from chime_core.experiment.checkpoint import (
     save_final_learner,
 )
 from chime_core.experiment.compose import build_learner
+from chime_core.experiment.folder_lock import hold_folder
 from chime_core.experiment.hierarchy_metrics import truth_summary
 from chime_core.experiment.progress import ProgressLine
 from chime_core.experiment.run_folder import RunFolder
@@ -201,9 +202,10 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
     from chime_core.spec import resolved_spec_dict
 
     run_dir = Path(output_dir) if output_dir is not None else spec.run_folder()
-    _prepare(run_dir)
-    write_json_atomic(RunFolder(run_dir).spec, resolved_spec_dict(spec))
-    return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0)
+    with hold_folder(run_dir, "chime run"):
+        _prepare(run_dir)
+        write_json_atomic(RunFolder(run_dir).spec, resolved_spec_dict(spec))
+        return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0)
 
 
 def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tuple[Path, int]:
@@ -214,9 +216,14 @@ def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tupl
     folder). The spec is read back from ``spec.json`` and validated against
     ``registry``, which must provide the run's components.
     """
+    run_dir = Path(run_dir)
+    with hold_folder(run_dir, "chime resume"):
+        return _resume(run_dir, registry, progress)
+
+
+def _resume(run_dir: Path, registry: Registry, progress: bool) -> tuple[Path, int]:
     from chime_core.spec import load_spec
 
-    run_dir = Path(run_dir)
     folder = RunFolder(run_dir)
     if folder.is_finished:
         raise ChimeError(f"run folder {run_dir} holds a finished run ({folder.summary.name}); nothing to resume")
