@@ -55,8 +55,7 @@ MALFORMED = [
                  "spec.yaml: the top level of a spec must be a mapping of field: value, got a list",
                  id="top-level-list"),
     pytest.param("spec.yaml", "environment: {type: line}\niterations: lots\n", [],
-                 "spec.yaml: iterations: Input should be a valid integer, unable to parse string as an integer "
-                 "(got 'lots')", id="string-for-int"),
+                 "spec.yaml: iterations: Input should be a valid integer (got 'lots')", id="string-for-int"),
     pytest.param("spec.yaml", GOOD, ["--set", "learner.p_random"],
                  "--set 'learner.p_random': expected KEY=VALUE", id="bad-override"),
     pytest.param("spec.yaml", GOOD, ["--set", "iterations.max=3"],

@@ -161,7 +161,7 @@ def test_unknown_type_suggests_and_lists_choices_with_their_distribution():
          "planner.step: Input should be greater than 0 (got 0) (parameter of planner 'rrt' from plugin 'fakemodels')"),
         ({"iterations": 0}, "iterations: Input should be greater than or equal to 1 (got 0)"),
         ({"iterations": "many"},
-         "iterations: Input should be a valid integer, unable to parse string as an integer (got 'many')"),
+         "iterations: Input should be a valid integer (got 'many')"),
         ({"seed": -2}, "seed: Input should be greater than or equal to 0 (got -2)"),
         ({"name": "a/b"}, "name: String should match pattern"),
         ({"evaluation": {"every": -1}}, "evaluation.every: Input should be greater than or equal to 0 (got -1)"),
@@ -498,3 +498,25 @@ def test_aliased_plugin_fields_round_trip():
     spec = validate_spec(data, registry)
     assert resolved_spec_dict(spec)["environment"] == {"type": "w", "learning_rate": 0.25}
     assert validate_spec(resolved_spec_dict(spec), registry) == spec
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (["iterations=true"], "iterations: Input should be a valid integer (got True)"),
+        (["seed=true"], "seed: Input should be a valid integer (got True)"),
+        (["learner.p_random=true"], "learner.p_random: Input should be a valid number (got True)"),
+        (["learner.hierarchy.every=2.5"], "learner.hierarchy.every: Input should be a valid integer (got 2.5)"),
+        (["keep_learner=1"], "keep_learner: Input should be a valid boolean (got 1)"),
+    ],
+)
+def test_a_boolean_is_not_a_number_nor_a_number_a_boolean(fake_registry, change, expected):
+    with pytest.raises(SpecError) as caught:
+        validate_spec(apply_overrides(MINIMAL, change), fake_registry, source="s.yaml")
+    assert expected in str(caught.value)
+
+
+def test_a_whole_number_is_still_a_fine_probability(fake_registry):
+    spec = validate_spec(apply_overrides(MINIMAL, ["learner.p_random=1", "learner.uniform_model_choice=0"]),
+                         fake_registry)
+    assert spec.learner.p_random == 1.0 and isinstance(spec.learner.p_random, float)

@@ -35,7 +35,8 @@ COMPONENT_DEFAULTS: dict[str, str] = {
 class RunSpec(BaseModel):
     """Base of every spec model that :func:`build_spec_model` builds."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, title="CHIME run spec")
+    # strict: a boolean is not a number (``seed: true`` is a mistake, not seed 1), a number is not a boolean
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, title="CHIME run spec")
 
     if TYPE_CHECKING:  # the fields build_spec_model adds, for readers and type checkers
         name: str
