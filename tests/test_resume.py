@@ -215,12 +215,12 @@ def test_resume_refuses_what_it_cannot_resume(tmp_path, registry, uninterrupted,
     RunFolder(tmp_path).spec.write_text(RunFolder(uninterrupted).spec.read_text())
     RunFolder(tmp_path).checkpoint.write_bytes(b"not a pickle")
     assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
-    assert "not a readable checkpoint" in capsys.readouterr().err
+    assert "checkpoint.pkl: not a checkpoint file of this version of CHIME" in capsys.readouterr().err
     # a checkpoint of an earlier format (the learner's state had another shape): refused by name
     old = Checkpoint(iteration=10, wall_s=0.0, learner=b"", format=1)
     RunFolder(tmp_path).checkpoint.write_bytes(pickle.dumps(old))
     assert main(["resume", str(tmp_path)], registry_factory=lambda: registry) == 2
-    assert "not a checkpoint of this version of CHIME" in capsys.readouterr().err
+    assert "checkpoint.pkl: not a checkpoint file of this version of CHIME" in capsys.readouterr().err
 
 
 class _Spec:

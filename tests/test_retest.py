@@ -96,7 +96,7 @@ def test_retest_refuses_what_would_not_be_the_same_run(finished, room_registry, 
     assert f"has no {LEARNER_FILE}" in capsys.readouterr().err
     RunFolder(tmp_path).learner.write_bytes(b"not a pickle")
     assert _retest(room_registry, str(tmp_path)) == 2
-    assert "not a readable learner file" in capsys.readouterr().err
+    assert "learner.pkl: not a learner file of this version of CHIME" in capsys.readouterr().err
     assert not RunFolder(tmp_path).retest_folder.exists()
 
 

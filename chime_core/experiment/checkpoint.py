@@ -49,6 +49,7 @@ from pydantic import BaseModel
 
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_bytes_atomic
+from chime_core.experiment.checked_file import frame, read_checked
 from chime_core.experiment.run_folder import CHECKPOINT_FILE, LEARNER_FILE, LOG_SUFFIX, SPEC_FILE, RunFolder
 from chime_core.registry import KINDS, Registry
 
@@ -68,9 +69,14 @@ __all__ = [
 ]
 
 #: Version of what a checkpoint and a learner file hold; a file of another version is refused with a message.
-#: 5: the learner is handed its components (engine modules regrouped); 4: the testbench counts cases the world
-#: cut short; 3: the executor knows whether it explores; 2: the updater keeps (rows, changes) per settled model.
-FORMAT = 5
+#: 6: checked files (a header with the payload's length and SHA-256, :mod:`.checked_file`); 5: the learner is
+#: handed its components; 4: the testbench counts cases the world cut short; 3: the executor knows whether it
+#: explores; 2: the updater keeps (rows, changes) per settled model.
+FORMAT = 6
+CHECKPOINT_KIND, LEARNER_KIND = "checkpoint", "learner"
+#: What to do with a checkpoint that cannot be trusted.
+_RESTART = (f"resume cannot go on from it: delete it and `chime resume` starts the run again from the beginning, "
+            f"or run its {SPEC_FILE} again with `chime run`")
 _REGISTRY = "registry"
 
 
@@ -244,7 +250,13 @@ def save_checkpoint(run_dir: Path, learner: Any, wall_s: float, spec: Any, regis
         jsonl_lines={p.name: _jsonl_lines(p) for p in RunFolder(run_dir).logs()},
         files=_other_files(run_dir),
     )
-    write_bytes_atomic(RunFolder(run_dir).checkpoint, pickle.dumps(checkpoint, protocol=pickle.HIGHEST_PROTOCOL))
+    data = frame(pickle.dumps(checkpoint, protocol=pickle.HIGHEST_PROTOCOL), CHECKPOINT_KIND, FORMAT)
+    path = RunFolder(run_dir).checkpoint
+    # Written beside the last checkpoint and read back before it replaces it: a write that went wrong
+    # leaves the last good checkpoint, never a damaged one in its place.
+    fresh = write_bytes_atomic(path.with_name(path.name + ".new"), data)
+    read_checked(fresh, CHECKPOINT_KIND, FORMAT, _RESTART)
+    os.replace(fresh, path)
     return blob
 
 
@@ -264,15 +276,13 @@ def load_checkpoint(run_dir: Path) -> Checkpoint | None:
     path = RunFolder(run_dir).checkpoint
     if not path.exists():
         return None
+    payload = read_checked(path, CHECKPOINT_KIND, FORMAT, _RESTART)
     try:
-        checkpoint = pickle.loads(path.read_bytes())
-    except Exception as exc:  # written atomically, so this is another file or another version
-        raise ChimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
-    if not isinstance(checkpoint, Checkpoint):
-        raise ChimeError(f"{path}: not a checkpoint of this version of CHIME")
-    if checkpoint.format != FORMAT:
-        raise ChimeError(f"{path}: not a checkpoint of this version of CHIME (format {checkpoint.format}, this "
-                         f"version reads format {FORMAT}); run it again from the start with `chime run`")
+        checkpoint = pickle.loads(payload)
+    except Exception as exc:  # checked bytes that do not unpickle: written by other code
+        raise ChimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc}); {_RESTART}") from None
+    if not isinstance(checkpoint, Checkpoint) or checkpoint.format != FORMAT:
+        raise ChimeError(f"{path}: not a checkpoint of this version of CHIME; {_RESTART}")
     return checkpoint
 
 
@@ -280,7 +290,8 @@ def save_final_learner(run_dir: Path, learner: Any, spec: Any, registry: Registr
     """Write the finished run's learner to ``learner.pkl`` atomically (zlib-compressed: a third of the size)."""
     blob = zlib.compress(dumps_learner(learner, spec, registry), 1)
     record = {"format": FORMAT, "iteration": learner.iteration, "learner": blob}
-    return write_bytes_atomic(RunFolder(run_dir).learner, pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
+    data = frame(pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL), LEARNER_KIND, FORMAT)
+    return write_bytes_atomic(RunFolder(run_dir).learner, data)
 
 
 def load_final_learner(run_dir: Path, spec: Any, registry: Registry) -> Any:
@@ -291,15 +302,14 @@ def load_final_learner(run_dir: Path, spec: Any, registry: Registry) -> Any:
             f"{run_dir} has no {LEARNER_FILE}: the run is not finished, was run with keep_learner: false, or "
             f"was run by a version of CHIME that did not keep its learner; run its {SPEC_FILE} again with `chime run`"
         )
+    remedy = f"run its {SPEC_FILE} again with `chime run`"
+    payload = read_checked(path, LEARNER_KIND, FORMAT, remedy)
     try:
-        record = pickle.loads(path.read_bytes())
-        fmt = record["format"]
-    except Exception as exc:  # written atomically, so this is another file or another version
-        raise ChimeError(f"{path}: not a readable learner file ({type(exc).__name__}: {exc})") from None
-    if fmt != FORMAT:
-        raise ChimeError(f"{path}: written by another version of CHIME (format {fmt}, this version reads format "
-                         f"{FORMAT}); run its {SPEC_FILE} again with `chime run`")
-    return loads_learner(zlib.decompress(record["learner"]), spec, registry)
+        record = pickle.loads(payload)
+        blob = zlib.decompress(record["learner"])
+    except Exception as exc:  # checked bytes that do not unpickle: written by other code
+        raise ChimeError(f"{path}: not a readable learner file ({type(exc).__name__}: {exc}); {remedy}") from None
+    return loads_learner(blob, spec, registry)
 
 
 def rewind_run_folder(run_dir: Path, checkpoint: Checkpoint | None) -> None:
