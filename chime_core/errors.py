@@ -9,7 +9,15 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-__all__ = ["ChimeError", "NoPlanError", "PluginError", "SpecError", "UnknownComponentError", "did_you_mean"]
+__all__ = [
+    "ChimeError",
+    "NoPlanError",
+    "ObservationError",
+    "PluginError",
+    "SpecError",
+    "UnknownComponentError",
+    "did_you_mean",
+]
 
 
 class ChimeError(Exception):
@@ -26,6 +34,11 @@ class PluginError(ChimeError):
 
 class UnknownComponentError(PluginError):
     """A component name that no installed plugin provides."""
+
+
+class ObservationError(PluginError):
+    """An environment returned an observation that breaks its own declaration: wrong shape, not a finite
+    number, or outside its spaces' bounds. Learning from it would corrupt the run, so the run stops."""
 
 
 class NoPlanError(Exception):

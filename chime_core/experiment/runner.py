@@ -31,7 +31,7 @@ import numpy as np
 from chime_core.engine.evaluation import Episode
 from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
-from chime_core.errors import ChimeError
+from chime_core.errors import ChimeError, ObservationError
 from chime_core.experiment.atomic import append_jsonl, write_bytes_atomic, write_json_atomic
 from chime_core.experiment.checkpoint import (
     checkpoint_and_reload,
@@ -129,8 +129,13 @@ def one_blas_thread() -> Iterator[None]:
 
 def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float) -> Path:
     """Run ``learner`` to the budget, recording, checkpointing; write the summary."""
-    with one_blas_thread():
-        return _run_to_budget(run_dir, spec, learner, registry, progress, spent_s)
+    try:
+        with one_blas_thread():
+            return _run_to_budget(run_dir, spec, learner, registry, progress, spent_s)
+    except ObservationError as exc:  # the engine cannot name the component: the spec can
+        kind = spec.component_type("environment")
+        raise ObservationError(f"environment {kind!r} from {registry.get('environment', kind).provider}: {exc}; "
+                               f"the run stops here ({run_dir} keeps its last checkpoint)") from None
 
 
 def _run_to_budget(
