@@ -98,7 +98,7 @@ def _retest(job: tuple[str, list[str], str]) -> str:
     from chime_core.experiment.retest import retest_run
 
     if not RunFolder(folder).retest(name).exists():
-        retest_run(Path(folder), load_registry(), overrides, name)
+        retest_run(Path(folder), load_registry(), overrides, name, force=True)
     return folder
 
 

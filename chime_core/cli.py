@@ -293,13 +293,14 @@ def _configure_retest(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--name", default="retest", help=f"the record goes to RUN_DIR/{RETEST_FOLDER}/NAME.json "
                         "(default: retest)")
+    parser.add_argument("--force", action="store_true", help="replace a record of the same name")
 
 
 def _run_retest(args: argparse.Namespace, context: Context) -> int:
     from chime_core.experiment.retest import retest_run
 
     for run_dir in args.run_dirs:
-        path, result = retest_run(run_dir, context.registry, args.overrides, args.name)
+        path, result = retest_run(run_dir, context.registry, args.overrides, args.name, force=args.force)
         record = result["evaluation"]
         print(f"{run_dir} at iteration {record['iteration']}, "
               f"{' '.join(args.overrides) if args.overrides else 'its own testbench'}:")

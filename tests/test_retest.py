@@ -129,3 +129,14 @@ def test_one_command_retests_several_runs(finished, room_registry, tmp_path, cap
     for run in (finished, other):
         assert json.loads(RunFolder(run).retest("both").read_text())["evaluation_spec"]["goals"] == 1
         assert f"wrote {run / 'retest' / 'both.json'}" in out
+
+
+def test_a_retest_never_replaces_a_record_of_the_same_name_unless_forced(finished, room_registry, capsys):
+    assert _retest(room_registry, str(finished), "--name", "once", "--set", "evaluation.goals=1") == 0
+    first = RunFolder(finished).retest("once").read_bytes()
+    capsys.readouterr()
+    assert _retest(room_registry, str(finished), "--name", "once", "--set", "evaluation.goals=2") == 2
+    assert "once.json exists: choose another --name, or pass --force to replace it" in capsys.readouterr().err
+    assert RunFolder(finished).retest("once").read_bytes() == first
+    assert _retest(room_registry, str(finished), "--name", "once", "--force", "--set", "evaluation.goals=2") == 0
+    assert json.loads(RunFolder(finished).retest("once").read_text())["evaluation_spec"]["goals"] == 2

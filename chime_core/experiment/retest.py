@@ -74,12 +74,19 @@ def load_for_retest(run_dir: Path, registry: Registry, overrides: list[str]) -> 
     return spec, load_final_learner(run_dir, spec, registry)
 
 
-def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str) -> tuple[Path, dict[str, Any]]:
-    """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it."""
+def retest_run(run_dir: Path, registry: Registry, overrides: list[str], name: str,
+               force: bool = False) -> tuple[Path, dict[str, Any]]:
+    """Score ``run_dir``'s final learner on the testbench of its spec with ``overrides``; write and return it.
+
+    A record of the same ``name`` is never replaced unless ``force``: it may be the only copy of a result.
+    """
     run_dir = Path(run_dir)
     if not re.match(NAME_PATTERN, name):
         raise ChimeError(f"retest name {name!r}: use letters, digits, '_', '.' and '-' (it names a file)")
     with hold_folder(run_dir, "chime retest"):
+        existing = RunFolder(run_dir).retest(name)
+        if existing.exists() and not force:
+            raise ChimeError(f"{existing} exists: choose another --name, or pass --force to replace it")
         return _retest(run_dir, registry, overrides, name)
 
 
