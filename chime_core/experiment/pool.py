@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import shutil
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -122,6 +124,39 @@ class _SerialExecutor(Executor):
         return future
 
 
+#: Seconds between a pool worker's checks that the process that started the pool is still alive.
+PARENT_CHECK_S = 0.5
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, but another user's: our parent's pid was reused
+        return False
+    return True
+
+
+def _watch_parent(parent: int, interval: float) -> None:
+    """End this worker as soon as ``parent`` (the process running the ablation) is gone.
+
+    A worker orphaned by a parent killed with SIGKILL would otherwise finish its
+    run and take the next, writing run folders nobody watches while a new
+    ablation of the same folder starts its own workers. Its run keeps its
+    last checkpoint, and its folder lock goes with it.
+    """
+    start_parent = os.getppid()
+    while _alive(parent) and os.getppid() == start_parent:
+        time.sleep(interval)
+    os._exit(1)
+
+
+def _start_parent_watch(parent: int, interval: float = PARENT_CHECK_S) -> None:
+    """Pool initializer: :func:`_watch_parent` in a daemon thread of the worker."""
+    threading.Thread(target=_watch_parent, args=(parent, interval), name="chime-parent-watch", daemon=True).start()
+
+
 def _pool_context() -> multiprocessing.context.BaseContext:
     methods = multiprocessing.get_all_start_methods()
     return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
@@ -152,7 +187,8 @@ def open_executor(kind: str, workers: int, scheduler: str | None = None) -> Iter
         yield _SerialExecutor(), 1
         return
     if kind == "local":
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(),
+                                   initializer=_start_parent_watch, initargs=(os.getpid(),))
         try:
             yield pool, workers
         except BaseException:  # Ctrl-C, or a bug here: stop the runs now, they keep their checkpoints
