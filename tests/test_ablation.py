@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import shutil
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -376,3 +377,19 @@ def test_the_progress_line_counts_the_runs_in_flight_after_the_pool_is_refilled(
     done = [int(re.search(r"\] (\d+)/5", line).group(1)) for line in progress]
     assert done[-1] == 5 and in_flight[-1] == 0
     assert all(n == 2 for d, n in zip(done, in_flight) if d <= 3)  # runs 3 and 4 were started to refill
+
+
+def test_one_damaged_summary_does_not_take_the_ablation_summary_down(local_ablation, registry, tmp_path, capsys):
+    folder, _ = local_ablation
+    copy = tmp_path / "out"
+    shutil.copytree(folder / "out", copy)
+    damaged = AblationFolder(copy).run("chime", 1)
+    damaged.summary.write_text('{"models": {')  # cut short by hand, as a bad copy would leave it
+    capsys.readouterr()
+    assert main(["ablate", str(folder / "ablation.yaml"), "-o", str(copy), "--summary-only"],
+                registry_factory=lambda: registry) == 1
+    err = capsys.readouterr().err
+    assert "its records cannot be read (JSONDecodeError" in err and str(damaged.summary) in err
+    assert f"remove {damaged.path} to run it again" in err
+    statuses = json.loads(AblationFolder(copy).summary.pivot.read_text())["runs"]
+    assert sum(r["status"] == "finished" for r in statuses) == 3  # the other chime run and both flat runs

@@ -125,10 +125,21 @@ def collect(jobs: Sequence[Job]) -> list[RunResult]:
             except (OSError, ValueError, KeyError):
                 result.error = f"failed (unreadable {folder.error.name})"
         if status == "finished":
-            summary = json.loads(folder.summary.read_text())
-            evaluations = _records(folder.evaluation)
-            result.metrics = run_metrics(summary, evaluations)
-            result.curves = run_curves(_records(folder.metrics), evaluations)
-            result.iterations = summary.get("iterations")
+            _read_finished(folder, result)
         results.append(result)
     return results
+
+
+def _read_finished(folder: RunFolder, result: RunResult) -> None:
+    """Fill ``result`` from a finished run folder; a folder whose records cannot be read counts as failed,
+    with the file named, so that one damaged run does not take the whole summary down."""
+    try:
+        summary = json.loads(folder.summary.read_text())
+        evaluations = _records(folder.evaluation)
+        result.metrics = run_metrics(summary, evaluations)
+        result.curves = run_curves(_records(folder.metrics), evaluations)
+        result.iterations = summary.get("iterations")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        result.status, result.metrics, result.curves = "failed", {}, {}
+        result.error = (f"its records cannot be read ({type(exc).__name__}: {exc}; {folder.summary} or a log beside "
+                        f"it is damaged): remove {folder.path} to run it again")
