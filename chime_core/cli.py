@@ -25,6 +25,7 @@ from typing import Any
 from chime_core import __version__
 from chime_core.errors import ChimeError
 from chime_core.experiment.atomic import write_json_atomic, write_text_atomic
+from chime_core.experiment.blame import ComponentFailure
 from chime_core.experiment.run_folder import ERROR_FILE, LEARNER_FILE, RETEST_FOLDER, AblationFolder, RunFolder
 from chime_core.registry import KINDS, Registry, load_registry
 from chime_core.report.command import HELP as _REPORT_HELP
@@ -382,6 +383,12 @@ def main(argv: Sequence[str] | None = None, *, registry_factory: Callable[[], Re
     except KeyboardInterrupt:
         print("chime: interrupted", file=sys.stderr)
         return INTERRUPTED
+    except ComponentFailure as exc:  # a plugin's code raised: named, with its distribution
+        if args.debug:
+            traceback.print_exc()
+        hint = "" if args.debug else " (run with --debug for the traceback)"
+        print(f"chime: error: {exc}{hint}", file=sys.stderr)
+        return BUG
     except Exception as exc:  # a bug: say so, and how to see where
         if args.debug:
             traceback.print_exc()

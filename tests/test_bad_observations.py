@@ -70,3 +70,31 @@ def test_a_bad_observation_stops_the_run_with_its_source_named(tmp_path, capsys,
     assert code == 2, err
     assert f"environment {world!r} from plugin 'badworlds'" in err and message in err
     assert not (tmp_path / "run" / "summary.json").exists()
+
+
+class _Jamming(_Drifting):
+    """Its step raises from iteration 30 on: a bug in a plugin's own code."""
+
+    def step(self, primitive, value):
+        if self._steps >= 30:
+            raise RuntimeError("motor jammed")
+        return super().step(primitive, value)
+
+
+class _JammingWorlds:
+    @hookimpl
+    def chime_register(self, registry):
+        registry.add("environment", "jamming", _Jamming)
+
+
+def test_an_exception_in_a_plugins_code_names_the_component_and_leaves_the_run_resumable(tmp_path, capsys):
+    registry = load_registry(plugins={"jamworlds": _JammingWorlds()})
+    (tmp_path / "s.yaml").write_text(SPEC % "jamming")
+    code = main(["run", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "run"), "--no-progress"],
+                registry_factory=lambda: registry)
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert "chime: error: environment 'jamming' (plugin 'jamworlds') failed at iteration 30: RuntimeError: " \
+           "motor jammed" in err
+    assert "internal error" not in err and "keeps its last checkpoint" in err
+    assert not (tmp_path / "run" / "summary.json").exists() and (tmp_path / "run" / "spec.json").exists()

@@ -33,6 +33,7 @@ from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError, ObservationError
 from chime_core.experiment.atomic import append_jsonl, write_bytes_atomic, write_json_atomic
+from chime_core.experiment.blame import ComponentFailure, component_failure
 from chime_core.experiment.checkpoint import (
     checkpoint_and_reload,
     load_checkpoint,
@@ -136,6 +137,14 @@ def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, pr
         kind = spec.component_type("environment")
         raise ObservationError(f"environment {kind!r} from {registry.get('environment', kind).provider}: {exc}; "
                                f"the run stops here ({run_dir} keeps its last checkpoint)") from None
+    except ChimeError:
+        raise
+    except Exception as exc:
+        failure = component_failure(exc, spec, registry, learner.iteration)
+        if failure is None:
+            raise
+        raise ComponentFailure(f"{failure}; {run_dir} keeps its last checkpoint (`chime resume` goes on from "
+                               "it once the component is fixed)") from exc
 
 
 def _run_to_budget(
