@@ -383,6 +383,12 @@ def main(argv: Sequence[str] | None = None, *, registry_factory: Callable[[], Re
     except KeyboardInterrupt:
         print("chime: interrupted", file=sys.stderr)
         return INTERRUPTED
+    except OSError as exc:  # a path the user gave: missing, not a folder, not writable, a full disk
+        if args.debug:
+            traceback.print_exc()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"chime: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return USER_ERROR
     except ComponentFailure as exc:  # a plugin's code raised: named, with its distribution
         if args.debug:
             traceback.print_exc()

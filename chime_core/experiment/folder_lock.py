@@ -62,6 +62,8 @@ def hold_folder(folder: Path, command: str) -> Iterator[None]:
     """Hold the exclusive lock of ``folder`` for the block; :class:`FolderBusyError` if another process
     holds it. ``command`` names the writer in the message a second one gets."""
     folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ChimeError(f"{folder} is a file, not a folder; pass a folder (new or empty) to write into")
     path = lock_path(folder)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,7 @@ from pydantic import ValidationError
 
 from chime_core.errors import SpecError, did_you_mean
 from chime_core.registry import Registry
-from chime_core.spec._files import kind_of, load_spec_file
+from chime_core.spec._files import MAX_DEPTH, kind_of, load_spec_file, nesting_depth
 from chime_core.spec._messages import describe_error, short, valid_keys
 from chime_core.spec._model import RunSpec, _built
 from chime_core.spec._moved import moved_key_problems
@@ -59,6 +59,8 @@ def validate_spec(data: Mapping[str, Any], registry: Registry, source: str = "<s
     """
     if not isinstance(data, Mapping):
         raise SpecError(f"{source}: the top level of a spec must be a mapping, got {kind_of(data)}")
+    if nesting_depth(dict(data)) > MAX_DEPTH:
+        raise SpecError(f"{source}: nested more than {MAX_DEPTH} levels deep (a spec is a few levels of mappings)")
     moved = moved_key_problems(data)
     if moved:
         _raise(source, moved)
