@@ -222,6 +222,24 @@ def _run_ablate(args: argparse.Namespace, context: Context) -> int:
         return _ablate_in(args, context, ablation, base, source, folder)
 
 
+def _check_ablation_folder(layout: AblationFolder, asked: dict[str, Any], source: str) -> None:
+    """Refuse a folder that holds something else: a run, or another ablation (whose record and summary
+    this one would replace)."""
+    if RunFolder(layout.path).spec.exists():
+        raise ChimeError(f"{layout.path} is a run folder (it has {RunFolder(layout.path).spec.name}); "
+                         "pass another -o DIR for the ablation")
+    if not layout.record.exists():
+        return
+    try:
+        recorded = json.loads(layout.record.read_text(encoding="utf-8"))
+        same = recorded["ablation"] == asked and recorded["base"] == source
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ChimeError(f"{layout.record} cannot be read; remove it or pass another -o DIR") from None
+    if not same:
+        raise ChimeError(f"{layout.path} holds another ablation ({recorded['ablation'].get('name')!r}, recorded "
+                         f"in {layout.record.name}); pass another -o DIR, or remove that folder to start again")
+
+
 def _ablate_in(args: argparse.Namespace, context: Context, ablation: Any, base: dict[str, Any], source: str,
                folder: Path) -> int:
     """Run and summarise ``ablation`` in ``folder``, which this process holds (one writer per folder)."""
@@ -229,6 +247,7 @@ def _ablate_in(args: argparse.Namespace, context: Context, ablation: Any, base: 
     from chime_core.experiment.summary import write_summary
 
     layout = AblationFolder(folder)
+    _check_ablation_folder(layout, ablation.model_dump(mode="json"), source)
     jobs = expand(ablation, base, context.registry, folder)  # every variant validated before any run
     mismatched = check_run_folders(jobs, strict=not args.summary_only)
     if mismatched:

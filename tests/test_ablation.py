@@ -191,21 +191,38 @@ def test_running_again_skips_finished_runs_and_retries_failed_ones(local_ablatio
     assert [p.stat().st_mtime_ns for p in finished] == stamps
 
 
-def test_a_changed_ablation_does_not_mix_with_old_runs(local_ablation, registry, capsys):
+def test_a_changed_ablation_does_not_mix_with_old_runs(local_ablation, registry, capsys, tmp_path):
     folder, _ = local_ablation
     changed = folder / "changed.yaml"
     changed.write_text((folder / "ablation.yaml").read_text().replace("base: base.yaml", "base: base.yaml\n"
                                                                        "overrides: [iterations=130]"))
-    status = main(["ablate", str(changed), "-o", str(folder / "out")], registry_factory=lambda: registry)
-    assert status == 2
+    record = AblationFolder(folder / "out").record.read_bytes()
+    for extra in ([], ["--summary-only"]):  # neither its runs nor its record and summary are replaced
+        assert main(["ablate", str(changed), "-o", str(folder / "out"), *extra],
+                    registry_factory=lambda: registry) == 2
+        assert "out holds another ablation ('tiny-ablation', recorded in ablation.json); pass another -o DIR" \
+            in capsys.readouterr().err
+    assert AblationFolder(folder / "out").record.read_bytes() == record
+    # The runs themselves are checked too, as when only a default of the code changed since they ran.
+    copy = tmp_path / "out"
+    shutil.copytree(folder / "out", copy)
+    AblationFolder(copy).record.unlink()
+    assert main(["ablate", str(changed), "-o", str(copy)], registry_factory=lambda: registry) == 2
     assert "holds a run of another spec (iterations: 120 there, 130 now); the ablation file or a default changed" \
         in capsys.readouterr().err
     # A summary of what finished is still possible, with a note.
     assert main(["ablate", str(changed), "-o", str(folder / "other"), "--summary-only"],
                 registry_factory=lambda: registry) == 0
-    assert main(["ablate", str(changed), "-o", str(folder / "out"), "--summary-only"],
+    assert main(["ablate", str(changed), "-o", str(copy), "--summary-only"],
                 registry_factory=lambda: registry) == 1  # the failed runs
     assert "6 run folder(s) hold a spec other than the ablation's now" in capsys.readouterr().err
+
+
+def test_an_ablation_is_never_written_into_a_run_folder(local_ablation, registry, capsys):
+    folder, _ = local_ablation
+    run = AblationFolder(folder / "out").run("chime", 0)
+    assert main(["ablate", str(folder / "ablation.yaml"), "-o", str(run.path)], registry_factory=lambda: registry) == 2
+    assert "is a run folder (it has spec.json); pass another -o DIR for the ablation" in capsys.readouterr().err
 
 
 def test_summary_only_rebuilds_the_summary_from_finished_runs(local_ablation, registry):
