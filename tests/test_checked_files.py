@@ -77,3 +77,14 @@ def test_a_damaged_learner_file_is_refused_by_retest_with_exit_2(tmp_path, room_
     capsys.readouterr()
     assert main(["retest", str(folder.path), "--name", "again"], registry_factory=lambda: room_registry) == 2
     assert "learner.pkl: damaged (its checksum does not match its contents)" in capsys.readouterr().err
+
+
+def test_resume_refuses_a_damaged_record_it_would_keep(tmp_path, room_registry, monkeypatch, capsys):
+    folder = _killed_run(tmp_path, room_registry, monkeypatch)
+    lines = folder.metrics.read_text().splitlines(keepends=True)
+    lines[2] = "garbage that is not JSON\n"  # inside what the checkpoint keeps
+    folder.metrics.write_text("".join(lines))
+    assert main(["resume", str(folder.path), "--no-progress"], registry_factory=lambda: room_registry) == 2
+    err = capsys.readouterr().err
+    assert f"{folder.metrics}:3: not a JSON record" in err and "cannot be resumed exactly" in err
+    assert not folder.is_finished

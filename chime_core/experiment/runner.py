@@ -32,7 +32,7 @@ from chime_core.engine.evaluation import Episode
 from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError, ObservationError
-from chime_core.experiment.atomic import append_jsonl, write_bytes_atomic, write_json_atomic
+from chime_core.experiment.atomic import append_jsonl, read_jsonl, write_bytes_atomic, write_json_atomic
 from chime_core.experiment.blame import ComponentFailure, component_failure
 from chime_core.experiment.checkpoint import (
     checkpoint_and_reload,
@@ -235,6 +235,21 @@ def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tupl
         return _resume(run_dir, registry, progress)
 
 
+def _check_kept_records(folder: RunFolder) -> None:
+    """Every record a resumed run keeps must read back: a damaged line would be carried into the finished run
+    (and break its report later), so it stops the resume instead, naming the file and line."""
+    for log in (folder.metrics, folder.events, folder.evaluation):
+        if not log.exists():
+            continue
+        try:
+            for record in read_jsonl(log):
+                if not isinstance(record, dict) or not isinstance(record.get("iteration"), int):
+                    raise ValueError(f"{log}: a record without an iteration: {str(record)[:80]}")
+        except ValueError as exc:
+            raise ChimeError(f"{exc}; the run folder was changed or damaged since its checkpoint, so the run cannot "
+                             "be resumed exactly: run its spec.json again with `chime run`") from None
+
+
 def _resume(run_dir: Path, registry: Registry, progress: bool) -> tuple[Path, int]:
     from chime_core.spec import load_spec
 
@@ -246,6 +261,7 @@ def _resume(run_dir: Path, registry: Registry, progress: bool) -> tuple[Path, in
     spec = load_spec(folder.spec, registry)
     checkpoint = load_checkpoint(run_dir)
     rewind_run_folder(run_dir, checkpoint)
+    _check_kept_records(folder)
     folder.hierarchy_folder.mkdir(exist_ok=True)
     if checkpoint is None:
         return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0), 0
