@@ -26,7 +26,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from chime_core.errors import did_you_mean
 from chime_core.interfaces import Environment, GroundTruth, TrueEdge
@@ -56,6 +56,17 @@ class ArmParams(BaseModel):
         description="Standard deviation of Gaussian noise on the observed hand (x, y), in the same units "
         "as the arm's total length 1; drawn from the generator seeded by reset().",
     )
+
+    @model_validator(mode="after")
+    def _finite_links(self) -> ArmParams:
+        """Refuse a geometry whose link lengths cannot be computed (they would make every hand NaN)."""
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            lengths = link_lengths(self.n_joints, self.length_ratio)
+        if not np.all(np.isfinite(lengths)) or not np.all(lengths > 0.0):
+            raise ValueError(f"length_ratio {self.length_ratio:g} with {self.n_joints} joints gives link lengths "
+                             "that are not finite positive numbers (length_ratio^(n_joints - 1) overflows or "
+                             "underflows); choose a ratio nearer 1")
+        return self
 
 
 def link_lengths(n_joints: int, length_ratio: float) -> np.ndarray:

@@ -91,3 +91,13 @@ def test_bad_commands_get_clear_errors():
         env.step("joints", np.zeros(4))
     with pytest.raises(ValueError, match="n_joints"):
         ArmParams(n_joints=0)
+
+
+def test_a_geometry_whose_links_overflow_is_refused_at_validation():
+    import pytest
+    from chime_arm.environment import ArmParams
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="gives link lengths that are not finite positive numbers"):
+        ArmParams(length_ratio=1e-300)
+    assert ArmParams(length_ratio=1e-3, n_joints=7).length_ratio == 1e-3  # extreme but computable
