@@ -98,3 +98,24 @@ def test_an_exception_in_a_plugins_code_names_the_component_and_leaves_the_run_r
            "motor jammed" in err
     assert "internal error" not in err and "keeps its last checkpoint" in err
     assert not (tmp_path / "run" / "summary.json").exists() and (tmp_path / "run" / "spec.json").exists()
+
+
+class _Unbuildable(_Drifting):
+    def __init__(self, params=None):
+        raise OSError("the simulator's licence server does not answer")
+
+
+class _UnbuildableWorlds:
+    @hookimpl
+    def chime_register(self, registry):
+        registry.add("environment", "unbuildable", _Unbuildable)
+
+
+def test_a_component_that_fails_to_build_is_named(tmp_path, capsys):
+    registry = load_registry(plugins={"brokenworlds": _UnbuildableWorlds()})
+    (tmp_path / "s.yaml").write_text(SPEC % "unbuildable")
+    code = main(["run", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "run"), "--no-progress"],
+                registry_factory=lambda: registry)
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert "environment 'unbuildable' (plugin 'brokenworlds') failed to build: OSError: the simulator's" in err

@@ -219,7 +219,20 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
     with hold_folder(run_dir, "chime run"):
         _prepare(run_dir)
         write_json_atomic(RunFolder(run_dir).spec, resolved_spec_dict(spec))
-        return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0)
+        return _run_loop(run_dir, spec, _built_learner(spec, registry), registry, progress, 0.0)
+
+
+def _built_learner(spec: Any, registry: Registry) -> Learner:
+    """:func:`build_learner`, a component that fails to build named like one that fails while running."""
+    try:
+        return build_learner(spec, registry)
+    except ChimeError:
+        raise
+    except Exception as exc:
+        failure = component_failure(exc, spec, registry, 0)
+        if failure is None:
+            raise
+        raise ComponentFailure(str(failure).replace("failed at iteration 0", "failed to build", 1)) from exc
 
 
 def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tuple[Path, int]:
@@ -264,6 +277,6 @@ def _resume(run_dir: Path, registry: Registry, progress: bool) -> tuple[Path, in
     _check_kept_records(folder)
     folder.hierarchy_folder.mkdir(exist_ok=True)
     if checkpoint is None:
-        return _run_loop(run_dir, spec, build_learner(spec, registry), registry, progress, 0.0), 0
+        return _run_loop(run_dir, spec, _built_learner(spec, registry), registry, progress, 0.0), 0
     learner = loads_learner(checkpoint.learner, spec, registry)
     return _run_loop(run_dir, spec, learner, registry, progress, checkpoint.wall_s), checkpoint.iteration
