@@ -27,7 +27,7 @@ from chime_core.engine.execution.strategy import ExecutionStrategy
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import LearnedModel
-from chime_core.engine.observation_check import check_observation
+from chime_core.engine.observation_check import ObservationCheck
 from chime_core.interfaces import Environment, Planner
 
 __all__ = ["Executor"]
@@ -53,7 +53,8 @@ class Executor:
         self.strategy = strategy  # exploring (the learner's) or exploiting (the testbench's)
         self.on_iteration = on_iteration
         self.obs = env.observe()
-        check_observation(self.obs, layout, len(dataset), "observe()")
+        self.check_observation = ObservationCheck(layout)
+        self.check_observation(self.obs, len(dataset), "observe")
         self.obs_unit = layout.normalise_observation(self.obs)
         self.budget = 0  # iterations this executor may still spend (set by the learner)
         self.jumped = False  # the world changed by itself (reset, world change) since the last command
@@ -70,10 +71,10 @@ class Executor:
         value = space.clip(np.asarray(value, dtype=float).reshape(space.dim))
         before = self.obs
         after = self.env.step(name, value)
-        check_observation(after, self.layout, len(self.dataset), f"step({name!r}, ...)")
+        self.check_observation(after, len(self.dataset), "step", name)
         row = self.dataset.append(name, value, before, after)
         now = self.env.observe()
-        check_observation(now, self.layout, row, "observe()")
+        self.check_observation(now, row, "observe")
         self.jumped = not np.array_equal(now, after)
         self.last_after_unit = self.layout.normalise_observation(after)
         self.obs = now
