@@ -4,7 +4,7 @@ A traceback from deep inside a world or a model tells a user neither which
 component failed nor whose code to look at. The run's components are known
 (the spec names them, the registry knows their plugins and distributions),
 and the innermost frame of the traceback that runs code of one of their
-packages says which one raised; :func:`component_failure` turns that into one
+packages says which one raised; :func:`blaming` turns that into one
 line: ``environment 'x' (plugin 'p', distribution d 1.0) failed at iteration
 N: ValueError: ...``.
 """
@@ -12,12 +12,14 @@ N: ValueError: ...``.
 from __future__ import annotations
 
 import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from chime_core.errors import ChimeError
 from chime_core.registry import KINDS, Component, Registry
 
-__all__ = ["ComponentFailure", "component_failure"]
+__all__ = ["ComponentFailure", "blamed", "blaming"]
 
 
 class ComponentFailure(Exception):
@@ -57,10 +59,19 @@ def blamed(exc: BaseException, spec: Any, registry: Registry) -> Component | Non
     return None
 
 
-def component_failure(exc: BaseException, spec: Any, registry: Registry, iteration: int) -> ComponentFailure | None:
-    """A :class:`ComponentFailure` naming the component ``exc`` came from, or None when it came from no plugin."""
-    component = blamed(exc, spec, registry)
-    if component is None:
-        return None
-    return ComponentFailure(f"{component.kind} {component.name!r} ({component.provider}) failed at iteration "
-                            f"{iteration}: {type(exc).__name__}: {exc}")
+@contextmanager
+def blaming(spec: Any, registry: Registry, when: Callable[[], str], then: str = "") -> Iterator[None]:
+    """Turn an exception from a plugin's code inside the block into a :class:`ComponentFailure`:
+    ``kind 'name' (plugin, distribution) failed WHEN: Error: message`` followed by ``then``. ``when``
+    is asked only then (the iteration a run had reached, say). CHIME's own errors, and exceptions from
+    no plugin, pass through unchanged."""
+    try:
+        yield
+    except ChimeError:
+        raise
+    except Exception as exc:
+        component = blamed(exc, spec, registry)
+        if component is None:
+            raise
+        raise ComponentFailure(f"{component.kind} {component.name!r} ({component.provider}) failed {when()}: "
+                               f"{type(exc).__name__}: {exc}{then}") from exc

@@ -96,12 +96,13 @@ def _retest(run_dir: Path, registry: Registry, overrides: list[str], name: str) 
     spec, learner = load_for_retest(run_dir, registry, overrides)
     with one_blas_thread():  # as the run itself scored, so a retest with no override repeats its last record
         record, _ = learner.score(build_testbench(spec, registry, learner.layout, learner.competence))
+    resolved = resolved_spec_dict(spec)
     result = {
         "name": name,
         "run": run_dir.name,
         "overrides": list(overrides),
-        "evaluation_spec": resolved_spec_dict(spec)["evaluation"],
-        "testing_execution": resolved_spec_dict(spec)["learner"]["execution"]["testing"],
+        "evaluation_spec": resolved["evaluation"],
+        "testing_execution": resolved["learner"]["execution"]["testing"],
         "evaluation": record,
     }
     path = write_json_atomic(RunFolder(run_dir).retest(name), result)

@@ -33,7 +33,7 @@ from chime_core.engine.hierarchy import HierarchyEvent
 from chime_core.engine.learner import Learner
 from chime_core.errors import ChimeError, ObservationError
 from chime_core.experiment.atomic import append_jsonl, read_jsonl, write_bytes_atomic, write_json_atomic
-from chime_core.experiment.blame import ComponentFailure, component_failure
+from chime_core.experiment.blame import blaming
 from chime_core.experiment.checkpoint import (
     checkpoint_and_reload,
     load_checkpoint,
@@ -130,21 +130,14 @@ def one_blas_thread() -> Iterator[None]:
 
 def _run_loop(run_dir: Path, spec: Any, learner: Learner, registry: Registry, progress: bool, spent_s: float) -> Path:
     """Run ``learner`` to the budget, recording, checkpointing; write the summary."""
+    kept = f"; {run_dir} keeps its last checkpoint (`chime resume` goes on from it once the component is fixed)"
     try:
-        with one_blas_thread():
+        with one_blas_thread(), blaming(spec, registry, lambda: f"at iteration {learner.iteration}", kept):
             return _run_to_budget(run_dir, spec, learner, registry, progress, spent_s)
     except ObservationError as exc:  # the engine cannot name the component: the spec can
         kind = spec.component_type("environment")
         raise ObservationError(f"environment {kind!r} from {registry.get('environment', kind).provider}: {exc}; "
                                f"the run stops here ({run_dir} keeps its last checkpoint)") from None
-    except ChimeError:
-        raise
-    except Exception as exc:
-        failure = component_failure(exc, spec, registry, learner.iteration)
-        if failure is None:
-            raise
-        raise ComponentFailure(f"{failure}; {run_dir} keeps its last checkpoint (`chime resume` goes on from "
-                               "it once the component is fixed)") from exc
 
 
 def _run_to_budget(
@@ -224,15 +217,8 @@ def run_from_spec(spec: Any, registry: Registry, output_dir: Path | None = None,
 
 def _built_learner(spec: Any, registry: Registry) -> Learner:
     """:func:`build_learner`, a component that fails to build named like one that fails while running."""
-    try:
+    with blaming(spec, registry, lambda: "to build"):
         return build_learner(spec, registry)
-    except ChimeError:
-        raise
-    except Exception as exc:
-        failure = component_failure(exc, spec, registry, 0)
-        if failure is None:
-            raise
-        raise ComponentFailure(str(failure).replace("failed at iteration 0", "failed to build", 1)) from exc
 
 
 def resume_run(run_dir: Path, registry: Registry, progress: bool = True) -> tuple[Path, int]:

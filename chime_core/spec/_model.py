@@ -62,7 +62,7 @@ class RunSpec(BaseModel):
 
     def component_type(self, kind: str) -> str:
         """The registered name of the component of ``kind`` (its section's ``type``)."""
-        return str(self.component(kind).model_dump()["type"])
+        return str(getattr(self.component(kind), "type"))  # noqa: B009 - a field only the built model declares
 
     def test_environment(self) -> BaseModel:
         """The environment section the testbench builds its own instance from: ``environment``
