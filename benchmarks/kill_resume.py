@@ -7,7 +7,7 @@ parent alone or its whole process group in turn. Each must end with the
 dataset, events and metrics (wall times aside) of an uninterrupted run, and
 no record twice.
 
-    python benchmarks/kill_resume.py [--kills 10] [--iterations 600] [--seed 0]
+    python benchmarks/kill_resume.py [--kills K] [--iterations N] [--seed S]
 
 Prints ``kill_resume_run_identical: 1/1``, ``kill_resume_ablation_identical: K/N`` (runs of the
 ablation), and how many kills landed while a process was still writing.

@@ -35,7 +35,7 @@ COMPONENT_DEFAULTS: dict[str, str] = {
 class RunSpec(BaseModel):
     """Base of every spec model that :func:`build_spec_model` builds."""
 
-    # strict: a boolean is not a number (``seed: true`` is a mistake, not seed 1), a number is not a boolean
+    # strict: a boolean where a number is asked is a mistake, not 1 (and a number is not a boolean)
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, title="CHIME run spec")
 
     if TYPE_CHECKING:  # the fields build_spec_model adds, for readers and type checkers
