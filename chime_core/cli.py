@@ -266,7 +266,11 @@ def _run_run(args: argparse.Namespace, context: Context) -> int:
     folder = run_from_spec(spec, context.registry, output_dir=args.output, progress=not args.no_progress)
     summary_file = RunFolder(folder).summary
     if summary_file.exists():
-        _print_hierarchy(json.loads(summary_file.read_text()))
+        summary = json.loads(summary_file.read_text())
+        _print_hierarchy(summary)
+        truth = summary.get("truth")
+        if not summary.get("models") or (isinstance(truth, dict) and not truth.get("exact")):
+            print(f"why: `chime explain {folder}` names the rule that stopped each missing model")
     print(f"run finished: {folder}")
     return 0
 
@@ -433,6 +437,23 @@ def _run_retest(args: argparse.Namespace, context: Context) -> int:
     return 0
 
 
+def _configure_explain(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", metavar="RUN_DIR", type=Path, help=f"folder of a finished run (with {LEARNER_FILE})")
+    parser.add_argument("--json", action="store_true", help="print the diagnosis as JSON")
+
+
+def _run_explain(args: argparse.Namespace, context: Context) -> int:
+    from chime_core.experiment.explain import explain_run
+    from chime_core.report.explanation import explanation_lines
+
+    diagnosis = explain_run(args.run_dir, context.registry)
+    if args.json:
+        _print_json(diagnosis.as_dict())
+    else:
+        print("\n".join(explanation_lines(diagnosis, str(args.run_dir))))
+    return 0
+
+
 # --------------------------------------------------------------------------- table and entry point
 
 COMMANDS: dict[str, Command] = {
@@ -445,6 +466,8 @@ COMMANDS: dict[str, Command] = {
                       builds=True),
     "retest": Command("score a finished run's learner again on a changed testbench", _configure_retest, _run_retest,
                       builds=True),
+    "explain": Command("say why a finished run's hierarchy misses what it misses (rule by rule, with the evidence)",
+                       _configure_explain, _run_explain, builds=True),
     "ablate": Command("run variants x seeds of a spec and summarise them", _configure_ablate, _run_ablate,
                       builds=True),
 }

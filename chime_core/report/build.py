@@ -82,6 +82,23 @@ def _trajectory(run: FinishedRun, env: Environment, save: Callable[[Any, Path, s
              f"Test-bench goal{'s' if len(picked) > 1 else ''} through the hierarchy ({names})")
 
 
+def _explanation(run: FinishedRun, registry: Registry | None, notes: list[str]) -> list[str]:
+    """The lines of ``chime explain`` for the run, or none (with a note) when its learner cannot be read."""
+    if registry is None:
+        return []
+    if not run.folder.learner.exists():
+        notes.append(f"no diagnosis of the hierarchy: the run kept no {run.folder.learner.name} (keep_learner)")
+        return []
+    from chime_core.experiment.explain import explain_run
+    from chime_core.report.explanation import explanation_lines
+
+    try:
+        return explanation_lines(explain_run(run.path, registry), run.name)
+    except ChimeError as exc:
+        notes.append(f"no diagnosis of the hierarchy: {exc}")
+        return []
+
+
 def build_report(run_dir: str | Path, registry: Registry | None = None, output: str | Path | None = None) -> Report:
     """Read the finished run in ``run_dir``; write PNGs and ``summary.md`` to ``output``
     (default ``run_dir/report``)."""
@@ -133,6 +150,7 @@ def build_report(run_dir: str | Path, registry: Registry | None = None, output: 
             _trajectory(run, testbench_environment(run, registry, env), save, layout.trajectory_png, notes)
         except ChimeError as exc:  # a torn episode file costs this figure only
             notes.append(f"no trajectory figure: {exc}")
-    text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes)
+    explanation = _explanation(run, registry, notes)
+    text = summary_markdown(run, order, report.comparison, report.discovery, figures, notes, explanation)
     report.files.append(write_text_atomic(layout.markdown, text))
     return report

@@ -138,8 +138,10 @@ def _truth_lines(truth_result: dict[str, Any] | None, discovery: int | None) -> 
 
 
 def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str, Any] | None,
-                     discovery: int | None, figures: dict[str, str], notes: list[str]) -> str:
-    """The text of ``summary.md``. ``figures``: caption → file name inside the report folder."""
+                     discovery: int | None, figures: dict[str, str], notes: list[str],
+                     explanation: list[str] | None = None) -> str:
+    """The text of ``summary.md``. ``figures``: caption → file name inside the report folder;
+    ``explanation``: the lines of ``chime explain`` for the run, if it could be diagnosed."""
     s, spec = run.summary, run.spec
     lines = [f"# Run report: {run.name}", ""]
     lines += [
@@ -155,6 +157,10 @@ def summary_markdown(run: FinishedRun, order: list[str], truth_result: dict[str,
     lines += _testbench_lines(run)
     lines += _retest_lines(run, order)
     lines += _truth_lines(truth_result, discovery)
+    if explanation:
+        lines += ["## Why the hierarchy is as it is", "", "What `chime explain` says of the final hierarchy: for each "
+                  "outcome without its model, the rule of the update that decided and the evidence.", "", "```text",
+                  *explanation, "```", ""]
     lines += ["## Figures", ""]
     for caption, file in figures.items():
         lines += [f"### {caption}", "", f"![{caption}]({file})", ""]

@@ -88,6 +88,22 @@ class PolicySwap:
                     best = self._best_form(swap, feature, dims, standing, best)
         return best
 
+    def blocking_rule(self, current: ModelStructure, base: float, option: ModelStructure, dataset: Dataset,
+                      hierarchy: Hierarchy) -> str | None:
+        """Why ``option`` (the model with another policy) may not replace ``current`` whatever it scores,
+        in words; None when only its gain decides. What :meth:`best_swap` asks of every candidate."""
+        swap = self._swap_decision(current, base, dataset, hierarchy)
+        simpler = hierarchy.parsimony_key(option.policy) < hierarchy.parsimony_key(current.policy)
+        deeper = hierarchy.depth(option.policy) > hierarchy.depth(current.policy)
+        if self._standing(swap, current.with_policy(option.policy, option.policy_dims), simpler, deeper) is not None:
+            return None
+        if simpler and self.proxies.is_direct_over(current, option, dataset, hierarchy):
+            return f"{current.policy} screens {option.policy} off (it is the direct parent), and never gives way to it"
+        if swap.screened:
+            return (f"{current.policy} screens off {', '.join(s.policy for s in swap.screened)}; only a policy "
+                    "that screens those off too may replace it")
+        return f"{option.policy} restates a space below it (a proxy), and a restatement never wins"
+
     def _swap_decision(self, current: ModelStructure, base: float, dataset: Dataset,
                        hierarchy: Hierarchy) -> _SwapDecision:
         """What every candidate of this decision is asked against: the spaces the current policy

@@ -1,0 +1,44 @@
+"""Why a run's hierarchy is as it is (``chime explain RUN_DIR``).
+
+Loads the finished run's learner and hands its updater, data and hierarchy
+to :func:`chime_core.engine.hierarchy.diagnosis.diagnose`, with the world's
+ground truth when it declares one. Nothing in the run folder is written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from chime_core.engine.hierarchy.diagnosis import Diagnosis, diagnose
+from chime_core.errors import ChimeError
+from chime_core.experiment.checkpoint import load_final_learner
+from chime_core.experiment.run_folder import RunFolder
+from chime_core.interfaces import ground_truth_of
+from chime_core.portable_simd import pin_numpy_simd
+from chime_core.registry import Registry
+
+__all__ = ["explain_learner", "explain_run"]
+
+
+def explain_learner(learner: Any) -> Diagnosis:
+    """The diagnosis of a learner's hierarchy (a :class:`~chime_core.engine.learner.Learner`)."""
+    return diagnose(learner.updater, learner.dataset, learner.hierarchy, learner.events, learner.iteration,
+                    ground_truth_of(learner.env))
+
+
+def explain_run(run_dir: Path, registry: Registry) -> Diagnosis:
+    """The diagnosis of finished run ``run_dir``'s final hierarchy."""
+    from chime_core.spec import load_spec
+
+    pin_numpy_simd()  # too late here to pin (numpy is loaded): warns if it runs CPU-specific loops
+    run_dir = Path(run_dir)
+    folder = RunFolder(run_dir)
+    if not folder.spec.exists():
+        raise ChimeError(f"{run_dir} is not a run folder: it has no {folder.spec.name}")
+    if not folder.is_finished:
+        raise ChimeError(
+            f"{run_dir} holds no finished run (no {folder.summary.name}); finish it with `chime resume` first"
+        )
+    spec = load_spec(folder.spec, registry)
+    return explain_learner(load_final_learner(run_dir, spec, registry))
