@@ -76,7 +76,7 @@ def test_the_agent_moves_by_max_step_times_the_command_and_stays_in_the_box():
     env = _world(max_step=0.1)
     start = env.agent
     env.step("move", np.array([0.5, -1.0]))
-    np.testing.assert_allclose(env.agent, np.clip(start + [0.05, -0.1], 0.0, 1.0))
+    np.testing.assert_allclose(env.agent, np.clip(start + np.array([0.05, -0.1]), 0.0, 1.0))
     for _ in range(20):
         env.step("move", np.array([1.0, 1.0]))
     np.testing.assert_array_equal(env.agent, [1.0, 1.0])
@@ -152,7 +152,7 @@ def test_wanderers_move_by_themselves_whatever_the_command():
     np.testing.assert_array_equal(tracks[0], tracks[1])
     np.testing.assert_array_equal(tracks[0], tracks[2])
     steps = np.diff(tracks[0], axis=0)
-    assert np.all(np.abs(steps) > 0.0).mean() if steps.size else False
+    assert np.all(np.abs(steps) > 0.0)  # every step, whatever the command
     assert np.all((tracks[0] >= 0.0) & (tracks[0] <= 1.0))
     assert 0.02 < float(np.std(steps)) < 0.04  # the walk's σ, about wanderer_step
 
