@@ -58,7 +58,8 @@ class _State:
 def _reflected(values: np.ndarray) -> np.ndarray:
     """Positions reflected back into [0, 1] at both walls (then clipped, for a step longer than the box)."""
     inside = 1.0 - np.abs(1.0 - np.abs(values))
-    return np.clip(inside, 0.0, 1.0)
+    reflected: np.ndarray = np.clip(inside, 0.0, 1.0)
+    return reflected
 
 
 class SwitchLampEnvironment(Environment):

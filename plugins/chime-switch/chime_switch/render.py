@@ -56,7 +56,8 @@ def draw_world(ax: Any, env: SwitchLampEnvironment, trajectory: Any = None, titl
     ax.add_patch(Rectangle((0, 0), 1, 1, facecolor="#f7f4ec", edgecolor="none", zorder=0))
     for centre, label, colour in ((p.pad_on, "ON", "#f2c744"), (p.pad_off, "OFF", "#8a8f99")):
         ax.add_patch(Circle(centre, p.pad_radius, facecolor=colour, alpha=0.6, edgecolor="0.3", zorder=1))
-        ax.annotate(f"pad {label}", centre, ha="center", va="center", fontsize=8, color="0.1", zorder=1)
+        ax.annotate(f"pad {label}", (centre[0], centre[1] - 0.55 * p.pad_radius), ha="center", va="center",
+                    fontsize=8, color="0.1", zorder=1)
     tracks = _tracks(env, trajectory)
     for name, track in tracks.items():
         if name in ("lamp", "switch") or len(track) == 0:
@@ -65,8 +66,9 @@ def draw_world(ax: Any, env: SwitchLampEnvironment, trajectory: Any = None, titl
         ax.plot(track[:, 0], track[:, 1], "-", color=colour, lw=1.2, alpha=0.8, zorder=2)
         ax.plot(track[-1, 0], track[-1, 1], "o", ms=3, color=colour, zorder=2)
     for w in env.observe()[_wanderer_columns(env)].reshape(-1, 2):
-        ax.add_patch(Circle(w, 0.018, facecolor="0.6", edgecolor="0.35", zorder=3))
-    ax.add_patch(Circle(env.agent, 0.025, facecolor="tab:red", edgecolor="0.2", zorder=4))
+        ax.add_patch(Circle((float(w[0]), float(w[1])), 0.018, facecolor="0.6", edgecolor="0.35", zorder=3))
+    x, y = env.agent.tolist()
+    ax.add_patch(Circle((x, y), 0.025, facecolor="tab:red", edgecolor="0.2", zorder=4))
     # the panel: the lamp (brightness = level) and the switch
     ax.add_patch(Circle((_PANEL_X, _LAMP_Y), 0.1, facecolor=_lamp_colour(env.lamp), edgecolor="0.2", zorder=3))
     ax.annotate(f"lamp {env.lamp:.2f}", (_PANEL_X, _LAMP_Y - 0.16), ha="center", fontsize=8)

@@ -34,7 +34,7 @@ def _agent_goal(env: SwitchLampEnvironment, rng: np.random.Generator) -> np.ndar
     start = env.agent
     for _ in range(_TRIES):
         angle = rng.uniform(-np.pi, np.pi)
-        point = start + rng.uniform(*AGENT_MOVE) * np.array([np.cos(angle), np.sin(angle)])
+        point: np.ndarray = start + rng.uniform(*AGENT_MOVE) * np.array([np.cos(angle), np.sin(angle)])
         if np.all(point >= AGENT_MARGIN) and np.all(point <= 1.0 - AGENT_MARGIN):
             return point
     return None
