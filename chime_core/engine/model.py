@@ -57,13 +57,14 @@ class ModelStructure:
     outcome: str
     policy: str
     contexts: tuple[ContextRef, ...] = ()
-    #: Dimensions of the policy space the model acts through (None: all). A pose
-    #: change (dx, dy, dθ) pushes an object through (dx, dy) alone; the third
-    #: dimension only blurs the neighbour search that judges and inverts it.
+    #: Dimensions of the policy space the model acts through (None: all). A policy
+    #: dimension that does not act on the outcome only blurs the neighbour search
+    #: that judges and inverts the model.
     policy_dims: tuple[int, ...] | None = None
     #: Predict the outcome's value after the iteration instead of its change (the
-    #: default). A position-controlled arm's hand depends on the command alone: its change
-    #: also depends on where the hand was, which the k-NN must then learn to cancel.
+    #: default). Where a primitive sets the outcome's value (position control), the value
+    #: depends on the command alone; its change also depends on the value before, which
+    #: the k-NN must then learn to cancel.
     absolute: bool = False
 
     @property
@@ -78,7 +79,7 @@ class ModelStructure:
 
     def sees_own_policy(self, ref: ContextRef) -> bool:
         """Whether context ``ref`` is the whole value of this model's whole policy space
-        (``r_spots <- object1 | object1``). The hierarchy update keeps such a context: through it
+        (``o <- p | p``). The hierarchy update keeps such a context: through it
         the executor asks the policy space to end where the evidence left it, one pursuit instead
         of two, which a data score such as the k-NN gain does not see: so it is never removed
         (docs/decisions/0003-a-model-keeps-its-own-policy-as-context.md)."""
@@ -159,10 +160,12 @@ class LearnedModel:
 
         Of an observable policy, the rows where the outcome changed but the
         policy did not are left out: changes this policy did not make. The
-        reward model ``r_spots <- object1`` otherwise learns, from the rows
-        where object 2 reached a spot while object 1 lay at its start, that
-        doing nothing with object 1 from there changes the reward, and that
-        example, nearest to every test start, is the one it acts on.
+        model otherwise learns, from rows where another cause changed the
+        outcome, that leaving its policy as it is changes the outcome, and
+        such an example, made wherever that other cause acted, may be the
+        nearest one it acts on. E.g. in the room of the paper, ``r_spots <-
+        object1`` would learn to leave object 1 where it lies from the rows
+        where object 2 reached a spot.
         """
         rows = model_rows(self.structure, dataset, self.synced_rows)
         self.synced_rows = len(dataset)

@@ -12,8 +12,8 @@ everything is re-planned from the new state. The modules, by job:
 * ``pursuit`` -- closed-loop pursuit and the decomposition down the hierarchy;
 * ``contexts`` -- context planning: reaching where the evidence was gathered;
 * ``shooting`` -- shooting MPC through one model's forward model;
-* ``chain`` -- shooting through a chain of models at once (a push);
-* ``guards`` -- keeping what a context is reached for from being pushed away;
+* ``chain`` -- shooting through a chain of models at once (a model acting through a learned policy);
+* ``guards`` -- keeping the outcome a context is reached for from being moved away;
 * ``stepper`` -- :class:`ModelStepper`, the step model a planner plans with;
 * ``result`` -- :class:`PursuitResult`.
 """

@@ -1,13 +1,16 @@
-"""Chained shooting: a push chosen by rolling command sequences out through several models at once.
+"""Chained shooting: a change of an outcome chosen by rolling command sequences out through several models at once.
 
-A push, ``object1 <- robot[0,1] | object1_offset``, with ``robot <- wheels |
-robot[2]`` and ``object1_offset <- robot[0,1]``: no single model says how to
-push the object from afar. Rolled out together on the same wheel commands,
-the robot model says where the robot goes, the offset model how its offset
-from the object changes, and the push model what that does to the object;
-one rollout predicts approach, turn and push, and needs no example of the
-whole push. Re-enacting one example at a time instead spent most of a test's
-primitives on re-approaching the object (docs/decisions/0022).
+A model may act through a learned policy space, with contexts that are themselves
+outcomes of models on that same policy space, while the policy space's own model acts
+through primitives. No single one of these models says how to change the outcome from a
+context far from the one its evidence was gathered in. Rolled out together on the same
+primitive commands, the policy space's model says how the policy changes, the context
+models how each context changes, and the outcome's model what that does to the outcome;
+one rollout predicts reaching the context and the change from it, and needs no example of
+the whole sequence. Re-enacting one example at a time instead spends most of a test's
+primitives on reaching contexts again (docs/decisions/0022). E.g. in the room of the paper,
+``object1 <- robot[0,1] | object1_offset`` with ``robot <- wheels | robot[2]`` and
+``object1_offset <- robot[0,1]``: one rollout predicts the approach, the turn and the push.
 """
 
 from __future__ import annotations
@@ -26,9 +29,9 @@ __all__ = ["CHAIN_ELITE_SCALE", "CHAIN_GAIN", "SEGMENTS", "Chain", "ChainErrors"
            "chain_for", "move_observations"]
 
 #: A chained shooting acts when its best sequence is predicted to leave at most this share of the
-#: squared gap (about 0.7 of the distance): below that the models see no push within the horizon.
+#: squared gap (about 0.7 of the distance): below that the models see no change of the outcome within the horizon.
 CHAIN_GAIN = 0.5
-#: Most commands a chained sequence holds in turn (drive, turn, push), each held from its cut on.
+#: Most commands a chained sequence holds in turn (e.g. reach a context, orient, then act), each held from its cut on.
 SEGMENTS = 3
 #: A chained cross-entropy round is fitted to this many times ``shooting_elites`` best sequences.
 CHAIN_ELITE_SCALE = 2
@@ -87,7 +90,7 @@ def move_observations(obs: np.ndarray, space: str, change: np.ndarray, layout: S
 
 @dataclass(frozen=True)
 class ChainShooter:
-    """Chooses a push's primitive by shooting command sequences through a chain's forward models,
+    """Chooses the primitive for a chained change by shooting command sequences through a chain's forward models,
     each rollout starting from the normalised observation ``obs_unit``."""
 
     layout: SpaceLayout
@@ -99,8 +102,8 @@ class ChainShooter:
                       horizon: int | None = None) -> np.ndarray | None:
         """The first primitive of the command sequence whose rollout through the chain's forward
         models brings ``model.outcome`` closest to ``wanted``; None when even the best one is
-        predicted to close less than ``CHAIN_GAIN`` of the squared gap (the models see no push
-        within the horizon: the inverse look-up and context planning take over).
+        predicted to close less than ``CHAIN_GAIN`` of the squared gap (the models see no change
+        of the outcome within the horizon: the inverse look-up and context planning take over).
 
         ``chain.refinements`` cross-entropy rounds refine the sequences as the
         single-model shooting's do, but always all of them: the rollouts are
@@ -108,10 +111,11 @@ class ChainShooter:
         test before it gives up, see ``chain_fallback``).
 
         With ``chain.spread``, sequences score by their expected squared error, the outcome model's
-        forward variance added: near contact, k-NN neighbours split between a full push and none,
-        and their mean predicts a small push where the world makes the full one. The best sequence
-        then acts only when its mean still sees a push and its expected error beats standing still
-        (the squared gap): a push that is likely to overshoot is not made.
+        forward variance added: where the outcome's change is all-or-nothing (on the edge of the
+        contexts where it happens at all), k-NN neighbours split between a full change and none,
+        and their mean predicts a small change where the world makes the full one. The best
+        sequence then acts only when its mean still sees a change and its expected error beats
+        doing nothing (the squared gap): a change that is likely to overshoot is not made.
         """
         cfg = self.config
         horizon = cfg.chain.horizon if horizon is None else horizon
@@ -123,7 +127,7 @@ class ChainShooter:
         best = int(np.argmin(scores))
         gap = float(((wanted * weights) ** 2).sum())
         if cfg.chain.spread > 0.0:
-            # the mean must still see a push, and the expected error beat standing still (the squared gap)
+            # the mean must still see a change, and the expected error beat doing nothing (the squared gap)
             mean_error = self.errors(model, chain, sequences[best : best + 1], wanted, weights).mean_error
             acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
         else:

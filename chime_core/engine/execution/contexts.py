@@ -1,13 +1,15 @@
 """Context planning: bring the world to where the evidence behind an inverse prediction was gathered.
 
 When the evidence behind an inverse prediction was gathered in another
-context (the robot stood behind the object before the push), and that
-context is itself controllable, the context is reached first through the
-models that control it, then the step is retried (:func:`reach_context`).
-When exploiting, the policy space's model then re-enacts its own evidence
-too: a dimension left free by the caller that it sees as context (the
-robot's heading, for a push that asks only where the robot goes) is first
-brought to where that evidence was gathered (:func:`reach_free_context`).
+context, and that context is itself controllable, the context is reached
+first through the models that control it, then the step is retried
+(:func:`reach_context`): the prediction holds where its evidence was
+gathered. When exploiting, the policy space's model then re-enacts its own
+evidence too: a dimension of its outcome left free by the caller that it
+sees as context is first brought to where that evidence was gathered
+(:func:`reach_free_context`). E.g. in the room of the paper, the robot first
+goes to stand behind the object as in the example of the push, and turns to
+the heading the example was made from.
 A model that sees its own policy space as context asks that space to end
 where the evidence left it instead (:func:`evidence_end`).
 """
@@ -34,8 +36,8 @@ __all__ = ["DRIFT_WEIGHT", "MATTERS", "REACHED_SHARE", "evidence_end", "reach_co
 MATTERS = 0.5
 #: The weight of the dimensions a context reach does not ask for: they should merely not drift.
 DRIFT_WEIGHT = 0.1
-#: A context counts as reached within this share of the gap worth reaching (a push needs the pose
-#: it was made from).
+#: A context counts as reached within this share of the gap worth reaching (the prediction holds
+#: near the context its evidence was gathered in).
 REACHED_SHARE = 0.5
 
 
@@ -66,7 +68,7 @@ def reach_context(ex: Executor, model: LearnedModel, source: np.ndarray, depth: 
         gap = ex.strategy.context_gap(gap, ex.rng)
         target, weights = _context_goal(ex, ref, current, gap)
         budget = min(config.contexts.budget, ex.budget)
-        with ex.guards.keeping_still(model, wanted_change):  # going behind the object should not push it away
+        with ex.guards.keeping_still(model, wanted_change):  # reaching the context should not move the outcome away
             result = ex.pursue(controller, target, budget=budget, weights=weights, depth=depth + 1,
                                tolerance=config.contexts.tolerance * REACHED_SHARE)
         spent += result.steps
@@ -93,15 +95,16 @@ def reach_free_context(ex: Executor, model: LearnedModel, wanted: np.ndarray, we
     where its evidence for ``wanted`` was gathered, when farther than the strategy's ``free_context_tolerance``
     (when the strategy re-enacts free contexts). Returns the iterations spent.
 
-    A push asks the robot for a change of position and leaves its heading
-    free; reaching that change by an arc pushes the object much less than the
-    straight drive of the example (docs/decisions/0024). The robot model's
-    evidence for the change is a straight drive, made facing the way it goes:
-    turning to that heading first is the rest of re-enacting it.
+    A caller's model learned what the example of a change of its policy did
+    to its outcome; the same change reached another way, from elsewhere in the
+    dimensions the caller leaves free, may do much less (docs/decisions/0024).
+    The policy space's model gathered its evidence for the change from some
+    value of those free dimensions: bringing them there first is the rest of
+    re-enacting the example.
     """
     tolerance = ex.strategy.free_context_tolerance
     if tolerance is None:
-        return 0  # before any work: the learner's every push step comes through here
+        return 0  # before any work: the learner's every step through a learned policy comes through here
     own = own_context(model, ex.layout)  # where the context holds the outcome's own value
     cols, dims = own.columns, own.dims
     free = weights[dims] < MATTERS
@@ -127,10 +130,11 @@ def reach_free_context(ex: Executor, model: LearnedModel, wanted: np.ndarray, we
 def evidence_end(model: LearnedModel, prediction: Prediction, layout: SpaceLayout) -> np.ndarray | None:
     """Where the evidence left the policy space, when the model sees that space's value as context.
 
-    ``r_spots <- object1 | object1``: the example pushed object 1 by ``p``
-    from ``c``, at a spot's edge. Reaching ``c`` first and then pushing by
-    ``p`` spends two pursuits on one object; asking object 1 to end at
-    ``c + p`` is one, and it is the same change of the reward.
+    ``o <- p | p``: the example changed ``p`` by ``d`` from ``c``. Reaching
+    ``c`` first and then changing ``p`` by ``d`` spends two pursuits on one
+    space; asking ``p`` to end at ``c + d`` is one, and where the outcome
+    follows the value of ``p`` (a state observable), it is the same change of
+    the outcome.
     """
     source = prediction.source_context
     if source is None:  # no example behind the prediction: no evidence to end at
@@ -149,11 +153,10 @@ def undone_contexts(model: LearnedModel, hierarchy: Hierarchy) -> set[str]:
     """Contexts of ``model`` not worth reaching first when exploiting: the pursuit of its policy
     space puts them in place itself, or moves again what reaching them moved.
 
-    ``r_spots <- object1 | object1, robot``: the push of object 1 moves the
-    robot (object 1's policy) and reaches object 1's offset (its context)
-    on its own; ``object2_offset``, reached by moving the robot, would be
-    undone by that push. Driving the robot first to where it stood in the
-    example spends the test budget before the push begins. The learner's
+    Pursuing the policy space moves the spaces below it and reaches the
+    contexts of the models on the way on its own; a context reached by moving
+    one of those spaces would be moved again by that pursuit. Reaching them
+    first spends the test budget before the model acts. The learner's
     executor still reaches them: re-enacting the example's whole context is
     how the data show whether a context matters (docs/decisions/0025).
     """

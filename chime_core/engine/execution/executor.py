@@ -72,7 +72,7 @@ class Executor:
         self.last_after_unit = self.obs_unit  # what the last command led to, before any such change
         #: Called after each primitive with (space, value, observation after it): recording episodes.
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
-        #: Models whose context is being reached: until then what they act on should not be pushed away.
+        #: Models whose context is being reached: until then their outcomes should not be moved away.
         self.guards = Guards()
 
     # -- the world ----------------------------------------------------------------------
@@ -132,8 +132,8 @@ class Executor:
         return Shooter(self.layout, self.config, self.rng, self.disturbance)
 
     def disturbance(self, model: LearnedModel, change: np.ndarray) -> np.ndarray | float:
-        """Per first command (a batch of predicted changes of ``model.outcome``), squared: how much it pushes
-        away what a context reach under way is for (:func:`guards.disturbance`); 0.0 when the strategy
+        """Per first command (a batch of predicted changes of ``model.outcome``), squared: how much it moves
+        away the outcome a context reach under way is for (:func:`guards.disturbance`); 0.0 when the strategy
         heeds no guards."""
         active = self.guards.acting_through(model.outcome) if self.strategy.guards_reached_contexts else []
         return guards.disturbance(active, change, self.layout, self.obs_unit, self.config.contexts.tolerance)

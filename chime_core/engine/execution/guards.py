@@ -1,12 +1,14 @@
-"""Keep-still guards: while a model's context is being reached, what it acts on should not be pushed away.
+"""Keep-still guards: while a model's context is being reached, its outcome should not be moved away.
 
-Reaching ``object1_offset`` (standing behind object 1) drives the robot, and
-a straight drive from the wrong side runs into the object and pushes it away
-from its goal. While a model's context is reached, the model is *guarded*:
-its own forward model says how far each candidate command of the approach
-moves its outcome, and a move other than the way it is wanted counts against
-the command, so that the shooting drives round (docs/decisions/0023). Only
-an exploiting executor heeds the guards (``ExecutionStrategy``).
+Reaching a model's context moves the model's policy space, and that motion
+acts on the model's outcome as it always does: the shortest way to the
+context may move the outcome away from its goal (e.g. in the room of the
+paper, driving behind an object from the wrong side runs into it and pushes
+it away). While a model's context is reached, the model is *guarded*: its
+own forward model says how far each candidate command of the reach moves its
+outcome, and a move other than the way it is wanted counts against the
+command, so that the shooting goes round (docs/decisions/0023). Only an
+exploiting executor heeds the guards (``ExecutionStrategy``).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ class Guards:
             self._active.pop()
 
     def acting_through(self, space: str) -> list[Guard]:
-        """The active guards whose model acts through ``space``: what moving ``space`` may push away."""
+        """The active guards whose model acts through ``space``: whose outcomes moving ``space`` may disturb."""
         return [g for g in self._active if g.model.structure.policy == space]
 
 
@@ -58,8 +60,9 @@ def disturbance(guards: Sequence[Guard], change: np.ndarray, layout: SpaceLayout
     that model is wanted to move it, by the guarded model's own forward predictions from ``obs_unit``.
 
     Moving the outcome the way it is wanted, up to the wanted change, is not
-    counted (a push toward the goal gains from such a bump), nor is a nudge
-    below the context gap worth reaching: standing behind an object touches it.
+    counted (a change toward the goal made on the way is progress), nor is a
+    nudge below the context gap worth reaching: a context from which the policy
+    acts on the outcome is often one where the least motion already moves it.
     0.0 without guards.
     """
     total: np.ndarray | float = 0.0

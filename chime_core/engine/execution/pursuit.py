@@ -5,7 +5,8 @@
 the hierarchy: each model's inverse model maps the wanted change of its
 outcome to a wanted change of its policy space, until a primitive command
 comes out, chosen by shooting through the primitive model's forward model
-(``shooting``) or, for a push, through a chain of models (``chain``). One
+(``shooting``) or, for a model whose policy space's model acts through
+primitives, through the chain of their forward models (``chain``). One
 primitive is executed per iteration; then everything is re-planned from the
 new state, until the target is reached within tolerance or the step budget
 is spent. There is no bound on the length of the resulting sequence.
@@ -34,7 +35,8 @@ __all__ = ["FURTHER_LOOK", "MAX_DEPTH", "SubGoal", "act", "first_step", "policy_
 #: Deepest nesting of the decomposition and of context pursuits: a model this deep neither hands its
 #: change down nor reaches its contexts.
 MAX_DEPTH = 4
-#: When a chained shooting sees no push and does not fall back, it looks this many times its horizon ahead.
+#: When a chained shooting sees no way to the goal and does not fall back, it looks this many times its horizon
+#: ahead.
 FURTHER_LOOK = 2
 
 
@@ -87,8 +89,8 @@ def first_step(ex: Executor, model: LearnedModel, current: np.ndarray, target: n
     """The change wanted now: toward the planner's first waypoint.
 
     A change one step has been seen to make is asked for whole: a planner's
-    waypoint halfway would ask a reward that jumps by 0.5 for a change of
-    0.25, which no example shows (the nearest ones: no change at all).
+    waypoint halfway would ask an outcome that only jumps (by 0.5, say) for
+    a change of 0.25, which no example shows (the nearest ones: no change at all).
     """
     if model.max_step is None or np.all(np.abs(remaining) <= model.max_step):
         return remaining
@@ -104,7 +106,7 @@ def first_step(ex: Executor, model: LearnedModel, current: np.ndarray, target: n
 def act(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray, depth: int) -> int:
     """Produce change ``wanted`` of ``model.outcome`` now; returns iterations spent.
 
-    A model on a primitive space shoots its command; a push with a chain shoots through it; any
+    A model on a primitive space shoots its command; a model with a chain shoots through it; any
     other model asks its inverse model for a change of its policy space and hands that down.
     """
     if ex.budget <= 0:
@@ -122,7 +124,7 @@ def act(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarr
 
 
 def _act_through_chain(ex: Executor, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray) -> int | None:
-    """The iterations a chained shooting spent on ``wanted`` (1: it pushed; 0: it gave up, ending the
+    """The iterations a chained shooting spent on ``wanted`` (1: it acted; 0: it gave up, ending the
     pursuit), or None when there is no chain or it gave way to the inverse look-up."""
     chain = chain_for(model, ex.hierarchy, ex.layout, ex.config)
     if chain is None:
@@ -132,10 +134,10 @@ def _act_through_chain(ex: Executor, model: LearnedModel, wanted: np.ndarray, we
     if unit is None and not ex.strategy.chain_falls_back:
         unit = shooter.first_command(model, chain, wanted, weights, horizon=FURTHER_LOOK * ex.config.chain.horizon)
         if unit is None:
-            return 0  # no push in sight even twice as far: the pursuit ends where it got
+            return 0  # no way to the goal in sight even twice as far: the pursuit ends where it got
     if unit is None:
         return None
-    primitive = chain.driver.structure.policy  # a sequence the forward models say pushes the object on its way
+    primitive = chain.driver.structure.policy  # a sequence the forward models say moves the outcome on its way
     ex.execute_primitive(primitive, ex.layout.denormalise_primitive(primitive, unit))
     return 1
 
@@ -167,15 +169,15 @@ def _act_through_policy_space(ex: Executor, model: LearnedModel, wanted: np.ndar
     if planning and any(ref.space != model.outcome for ref in model.structure.contexts):
         spent = reach_free_context(ex, sub, wanted_sub, weights_sub, depth + 1)
         if spent:
-            return spent  # turned to where the evidence was made from: re-plan from there
+            return spent  # the free dimensions moved to where the evidence was made from: re-plan from there
     return ex.act(sub, wanted_sub, weights_sub, depth + 1)
 
 
 def policy_change(model: LearnedModel, policy: np.ndarray, layout: SpaceLayout) -> SubGoal:
     """The change asked of the policy space, and which of its dimensions matter.
 
-    A model acting through some dimensions of its policy space (``robot[0,1]``)
-    leaves the others free: weight 0, so the sub-model may turn as it likes.
+    A model acting through some dimensions of its policy space (``policy_dims``)
+    leaves the others free: weight 0, so the sub-model may move them as it likes.
     """
     dims = model.structure.policy_dims
     if dims is None:

@@ -2,11 +2,12 @@
 
 Sequences of ``shooting.horizon`` commands are rolled out through the
 model's forward predictions, the context dimensions that are the model's own
-outcome (the robot's heading for the pose model) moving with them; a
-sequence scores by how close its best prefix gets to the wanted change. A
-horizon above one is what lets a differential drive turn first when the
-change it is asked for lies sideways. The random draw holds one command, or
-switches once to a second one held to the end (turn, then drive);
+outcome moving with them; a sequence scores by how close its best prefix gets
+to the wanted change. A horizon above one is what lets a model whose command's
+effect depends on its own outcome's value first move that value, when the
+change it is asked for is out of one command's reach from where it is (e.g. in
+the room of the paper, the robot turns before it drives sideways). The random
+draw holds one command, or switches once to a second one held to the end;
 ``shooting.refinements`` cross-entropy rounds then resample around the best
 sequences (docs/decisions/0021). Inverse look-ups alone navigate poorly:
 the inverse model's guess only seeds the draw.
@@ -54,7 +55,7 @@ class OwnContext:
 
 
 def own_context(model: LearnedModel, layout: SpaceLayout) -> OwnContext:
-    """The context columns of ``model`` that are its outcome's own value (the pose model's heading)."""
+    """The context columns of ``model`` that are its outcome's own value (all or some of its dimensions)."""
     cols: list[int] = []  # context columns holding the outcome's own value
     dims: list[int] = []  # the outcome dimension each of those columns holds
     col = 0
@@ -102,7 +103,7 @@ class Shooter:
     """Chooses a model's primitive command by shooting through its forward model.
 
     ``disturbance`` is the executor's guard (``guards``): added to a sequence's
-    error for what its first command would push away.
+    error for how far its first command would move a guarded outcome away.
     """
 
     layout: SpaceLayout
@@ -128,7 +129,7 @@ class Shooter:
         predicted = model.inverse.forward(unit_guess[None], context[None])[0]
         close = np.sqrt((((predicted - wanted) * weights) ** 2).sum()) <= CLOSE_SHARE * cfg.tolerance
         if close and not np.any(self.disturbance(model, predicted[None])):
-            return unit_guess  # the inverse guess already gets there (and pushes nothing away): no need to search
+            return unit_guess  # the inverse guess already gets there, disturbing no guarded outcome: no search
         sequence, _ = self.best_sequence(model, wanted, context, weights, unit_guess)
         first: np.ndarray = np.clip(sequence[0], 0.0, 1.0)
         return first

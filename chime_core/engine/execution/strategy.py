@@ -32,7 +32,7 @@ class ExecutionStrategy(ABC):
     #: Whether contexts the pursuit of the policy space puts in place or undoes are left out of
     #: context reaching (``contexts.undone_contexts``).
     skips_undone_contexts: ClassVar[bool]
-    #: Whether commands that would push away what a context is being reached for count against them
+    #: Whether commands that would move away the outcome a context is being reached for count against them
     #: (``guards``).
     guards_reached_contexts: ClassVar[bool]
     #: Whether a chained search that sees no way to the goal gives way to the inverse look-up (else it

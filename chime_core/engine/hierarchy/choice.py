@@ -3,9 +3,11 @@
 Spaces derived from the same motion explain an outcome about equally well,
 so the highest gain alone does not pick the right policy. Among candidates
 close to the best, the one closest to the primitives wins (parsimony), unless
-a deeper one screens it off (the object the robot pushes, not the robot, for
-the reward); a proxy gives way to the space it restates; and a direct parent
-the screen left out is looked for above the winner (docs/decisions/0013).
+a deeper one screens it off (the space the outcome responds to, not the one
+that moves it; e.g. in the room of the paper, the object the robot pushes, not
+the robot, for the reward); a proxy gives way to the space it restates; and a
+direct parent the screen left out is looked for above the winner
+(docs/decisions/0013).
 """
 
 from __future__ import annotations
@@ -40,14 +42,15 @@ class CreationChoice:
         extra context space that helps it most, in its place.
 
         Which policy explains an outcome best depends on what the model looks
-        at: with absolute positions as context the robot's motion predicts a
-        push poorly, with the object's offset from the robot it predicts it
-        well. Judging policies on their best single context, not only on the
-        default one, keeps a proxy from winning by the choice of context.
+        at: a policy that acts on the outcome only in some contexts predicts it
+        poorly from contexts that do not tell those apart, and well from one
+        that does (a relative position, say, rather than absolute ones). Judging
+        policies on their best single context, not only on the default one,
+        keeps a proxy from winning by the choice of context.
         The context is chosen by skill, the policies are then compared
         by their gains. In place of the defaults, a model that sees its policy
-        space's value keeps that one: ``r_spots <- object1`` with the other
-        object's offset alone cannot tell where object 1 lies, nor act from it.
+        space's value keeps that one: without it the model cannot tell where its
+        policy space stands, nor act from there.
         """
         refs = [ContextRef(name) for name in self.memo.stateful_observables(dataset)]
         per_policy: dict[str, Candidate] = {}
@@ -86,11 +89,11 @@ class CreationChoice:
         """Among candidates within the deeper margin of the best gain, the one whose policy is
         closest to the primitives.
 
-        Spaces derived from the same motion (an offset changes exactly as the
-        robot moves) explain an outcome about equally well; the shallowest
+        Spaces derived from the same motion (an observable that changes exactly as
+        another moves) explain an outcome about equally well; the shallowest
         explanation is the one that reflects how the world is built. Unless a
         deeper candidate screens it off (:meth:`.ProxyJudge.is_direct_over`): the
-        object that the robot pushes onto the spot, not the robot, explains the reward.
+        space the outcome responds to, not the space that moves it, explains the outcome.
         """
         if not scored:
             return None
@@ -104,7 +107,7 @@ class CreationChoice:
         """The best of the ``scored`` candidates that screen ``best``'s policy off, else ``best``.
 
         Any accepted one, even a little below it: the indirect parent's gain is often lifted by a
-        context (the robot's, with an object's position)."""
+        context that holds the direct parent's value beside its own."""
         direct = [c for c in scored if self.proxies.is_direct_over(c.structure, best.structure, dataset, hierarchy)]
         return max(direct, key=lambda c: c.score) if direct else best
 
@@ -134,8 +137,8 @@ class CreationChoice:
         """The best accepted candidate on a controllable space above ``best``'s policy that screens it
         off, among those the distance-correlation screen left out; or None.
 
-        The screen runs on a small subsample and may miss the object behind the
-        reward while passing the robot that pushes it.
+        The screen runs on a small subsample and may miss a direct parent that
+        changes on few rows while passing the more often moving space below it.
         """
         structure = best.structure
         found = None

@@ -1,22 +1,25 @@
 """Direct or indirect parent: does a deeper space screen off the shallower one below it?
 
-The reward changes when an object reaches a spot, and the object moves when
-the robot pushes it, so the robot's motion explains the reward about as well
-as the object's, and parsimony, which prefers the space closest to the
-primitives, picks the robot (docs/decisions/0013). k-NN gains cannot tell the
-two apart; the rows can. If the robot acts on the reward only through the
-object, then on the rows where the robot moved and the object did not, the
-reward (almost) never changes, while it does change on a fair share of the
-rows where the object moved: the object *screens off* the robot. That is the
-add/remove question (does F still help once F' is there?) asked of the data
-directly.
+When an outcome changes as a space further from the primitives changes, and
+that space changes as a shallower space below it moves it, the shallower
+space's motion explains the outcome about as well as the deeper one's, and
+parsimony, which prefers the space closest to the primitives, picks the
+shallower (docs/decisions/0013). k-NN gains cannot tell the two apart; the
+rows can. If the shallower space acts on the outcome only through the deeper
+one, then on the rows where the shallower moved and the deeper did not, the
+outcome (almost) never changes, while it does change on a fair share of the
+rows where the deeper moved: the deeper space *screens off* the shallower.
+That is the add/remove question (does F still help once F' is there?) asked
+of the data directly. E.g. in the room of the paper, the robot pushes an
+object onto a spot and the reward changes: the object screens off the robot.
 
-The outcome may have other direct parents (object 1 moves the reward too),
-so the test compares rates and does not ask for zero: the outcome must
-change at most ``SCREEN_RATIO`` times as often on the shallow-only rows as
-on the deep rows. An object's motion does not screen off the robot's for the
-other object (the robot pushes object 1 on rows where object 2 stays put), so
-the test never turns a push model into one of an object pushing the other.
+The outcome may have other direct parents, so the test compares rates and
+does not ask for zero: the outcome must change at most ``SCREEN_RATIO``
+times as often on the shallow-only rows as on the deep rows. When the
+shallower space moves the outcome directly, another space it also moves does
+not screen it off (the outcome changes on rows where that other space stays
+put), so the test never makes one of two spaces moved by the same policy the
+parent of the other.
 """
 
 from __future__ import annotations

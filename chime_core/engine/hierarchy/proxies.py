@@ -1,12 +1,14 @@
 """Verdicts on what a policy space stands for: a restatement of a simpler one, or its direct parent.
 
-Spaces derived from the same motion explain an outcome about equally well:
-another object's offset changes by exactly minus the robot's motion while
-that object rests. Such a *proxy* must not stand in for the space it
-restates (:func:`is_proxy`). Conversely the object that the robot pushes onto
-a spot is the *direct* parent of the reward, though the robot's motion
-predicts it about as well: the deeper space screens the shallower off
-(:meth:`ProxyJudge.is_direct_over`, :mod:`.mediation`).
+Spaces derived from the same motion explain an outcome about equally well: an
+observable that, where the outcome changes, changes as an affine function of a
+space closer to the primitives carries nothing that space does not (e.g. in the
+room of the paper, another object's offset from the robot changes by exactly
+minus the robot's motion while that object rests). Such a *proxy* must not stand
+in for the space it restates (:func:`is_proxy`). Conversely a space further from
+the primitives may be the *direct* parent of the outcome while a space below it,
+which moves it, predicts the outcome about as well: the deeper space screens the
+shallower off (:meth:`ProxyJudge.is_direct_over`, :mod:`.mediation`).
 """
 
 from __future__ import annotations
@@ -34,15 +36,13 @@ DIRECT_EVENTS_DIVISOR = 2  # a direct parent needs min_events / this many outcom
 def is_proxy(policy: ModelStructure, other: ModelStructure, dataset: Dataset) -> bool:
     """Does ``policy``'s feature merely restate ``other``'s where the outcome moves?
 
-    ``object2_offset`` changes by exactly minus the robot's (x, y) motion
-    whenever object 2 rests, ``obstacle_offset`` likewise between the
-    jumps of the nearest pillar. On the rows where the outcome changed,
-    such a feature is an affine function of the other one on most rows
-    (residual within ``EXACT_RESIDUAL`` of its typical change on at least
-    ``EXACT_SHARE`` of them, the jumps being the rest): it restates the
-    shallower space and must not stand in for it.
-    A true parent is not a restatement: an object's push is not an affine
-    function of the robot's motion.
+    On the rows where the outcome changed, a restatement is an affine
+    function of the other feature on most rows (residual within
+    ``EXACT_RESIDUAL`` of its typical change on at least ``EXACT_SHARE`` of
+    them; the rest are jumps, rows where something else moved it): it
+    restates the shallower space and must not stand in for it.
+    A true parent is not a restatement: it moves on only some of the rows
+    where the space that acts on it moves, so no affine fit holds on most.
     """
     layout = dataset.layout
     if layout.is_primitive(policy.policy):
@@ -60,7 +60,7 @@ def is_proxy(policy: ModelStructure, other: ModelStructure, dataset: Dataset) ->
         residual = np.linalg.norm(y - x @ coef, axis=1)
         keep = residual <= np.quantile(residual, KEPT_QUANTILE)
     scale = float(np.median(np.linalg.norm(y - y.mean(axis=0), axis=1)))
-    # a restatement fits (almost) exactly on most rows; a push or a turn fits exactly on few
+    # a restatement fits (almost) exactly on most rows; a space acted on (moved on some rows only) on few
     return bool(scale > 0 and (residual <= EXACT_RESIDUAL * scale).mean() >= EXACT_SHARE)
 
 
@@ -75,15 +75,15 @@ class ProxyJudge:
                        hierarchy: Hierarchy) -> bool:
         """Is ``deep``'s policy the direct parent where ``shallow``'s, below it, is an indirect one?
 
-        The object, not the robot that pushes it, for the reward: the deeper
-        policy screens off the shallower (see :mod:`.mediation`).
+        The space the outcome responds to, not the space that moves it: the
+        deeper policy screens off the shallower (see :mod:`.mediation`).
         """
         if deep.policy == shallow.policy or shallow.policy not in hierarchy.below(deep.policy):
             return False
         verdicts = self.memo.direct_over(dataset)
         key = (deep.outcome, deep.policy, deep.policy_dims, shallow.policy, shallow.policy_dims)
         if key not in verdicts:
-            # A mirror of the outcome (a lamp at half the cart's position) screens everything off too,
+            # An observable that mirrors the outcome (an affine copy of it) screens everything off too,
             # since it changes exactly when the outcome does; a parent is not an affine copy of its child.
             verdicts[key] = screens_off(
                 dataset, deep.outcome, (shallow.policy, shallow.policy_dims), (deep.policy, deep.policy_dims),
@@ -94,7 +94,7 @@ class ProxyJudge:
     def proxy_source(self, structure: ModelStructure, dataset: Dataset, hierarchy: Hierarchy) -> ModelStructure | None:
         """``structure`` acting through the space its policy restates, if it restates one.
 
-        Walks down the models below the policy (``object2_offset ← robot[0,1] ← …``) and returns
+        Walks down the models below the policy (its model's policy, that one's policy, …) and returns
         the structure with the first ancestor its feature is a proxy of, contexts unchanged.
         """
         seen, space = {structure.outcome}, structure.policy
@@ -102,7 +102,7 @@ class ProxyJudge:
             seen.add(space)
             below = hierarchy.models[space].structure
             candidate = structure.with_policy(below.policy, below.policy_dims)
-            # a straight push moves the object as the robot moves: affine, yet the object is the direct parent
+            # a parent moved along with the space below it fits affine on those rows, yet is the direct parent
             if (below.policy != structure.outcome and is_proxy(structure, candidate, dataset)
                     and not self.is_direct_over(structure, candidate, dataset, hierarchy)):
                 return candidate
