@@ -1,7 +1,7 @@
 """Which models seem to cause what no model explains yet (the frontier of the hierarchy).
 
 A level of the hierarchy is found only once its events are frequent enough
-(the reward: ≥ ``min_events`` rows where it changed), and they become frequent
+(≥ ``min_events`` rows where its outcome changed), and they become frequent
 only when the models below are practised in the right way (the lower
 models must drive the exploration that reveals the higher ones). This
 keeps, for every observable space, how often it changed, and how often it
@@ -11,12 +11,14 @@ state and is never counted). The **lift** of a space,
 
     P(space changed | an unexplained space changed) / P(space changed),
 
-is above 1 for the spaces whose changes go with the unexplained ones: an
-object, whose rare pushes go with every reward change (lift ≈ 10), and not
-the robot, which moves in most rows anyway (lift ≈ 1). The rows of those
-unexplained changes are kept too: practising an object toward where it was
-when the reward changed reproduces the event, and the events are what the
-next level needs. Counting costs O(observables) per row (O(changed²) for the
+is above 1 for the spaces whose changes go with the unexplained ones: a
+space that changes rarely, but on the rows of the unexplained changes, has a
+high lift, and one that changes on most rows anyway has a lift near 1 (e.g.
+in the room of the paper, an object, whose rare pushes go with every reward
+change, against the robot, which moves in most rows). The rows of those
+unexplained changes are kept too: practising a space toward where it was
+when the unexplained change happened reproduces the event, and the events
+are what the next level needs. Counting costs O(observables) per row (O(changed²) for the
 pairs), flat in the size of D.
 """
 
@@ -31,7 +33,7 @@ from chime_core.engine.layout import SpaceLayout
 
 __all__ = ["FrontierAssociation"]
 
-MAX_EVENTS = 1000  # recent events kept to re-enact (a room run keeps 300-400): memory and look-ups stay bounded
+MAX_EVENTS = 1000  # recent events kept to re-enact: memory and look-ups stay bounded
 
 
 class FrontierAssociation:
@@ -48,8 +50,8 @@ class FrontierAssociation:
         self._unexplained = np.zeros(len(self.names), dtype=bool)
         self._modelled = np.zeros(len(self.names), dtype=bool)
         #: (row, which spaces changed) for recent rows where a space without a model changed, and
-        #: changes on fewer than half the rows (so never white noise): the very first reward change
-        #: is kept, though the reward becomes unexplained (stateful) only at the next update
+        #: changes on fewer than half the rows (so never white noise): the very first change of a
+        #: rare space is kept, though that space becomes unexplained (stateful) only at the next update
         self._events: deque[tuple[int, np.ndarray]] = deque(maxlen=MAX_EVENTS)
 
     @property
@@ -57,8 +59,8 @@ class FrontierAssociation:
         return [n for n, u in zip(self.names, self._unexplained) if u]
 
     def update_unexplained(self, stateful: list[str], modelled: set[str]) -> None:
-        """Spaces to explain: stateful now or before (a rare reward looks flat in a recent window), or
-        changed on some rows but fewer than half (a reward that changed once, on the last step before a
+        """Spaces to explain: stateful now or before (a rarely changing space looks flat in a recent window), or
+        changed on some rows but fewer than half (a space that changed once, on the last step before a
         reset, never shows its new value in a row's *before*, so it never looks stateful), and no model."""
         for name in stateful:
             self._unexplained[self._index[name]] = True

@@ -3,19 +3,19 @@
 A test case is a start state and a goal for one outcome space, both fixed by
 ``evaluation.seed`` so every run of a study is scored on the same cases
 (``start='current'`` instead starts every case from a copy of the run's world
-as it is at the evaluation — goals still seeded — so that a world change, an
-object taken out of the room, shows in the scores). A
+as it is at the evaluation — goals still seeded — so that a change the world
+made during the run shows in the scores). A
 case is *really executed* through the hierarchy — planning, decomposition,
 context planning, closed loop — but on a separate environment instance and on
 deep copies of the models and the planner, so an evaluation never moves the
 run's world, its dataset or any generator it draws from.
 
 Goals come from the environment when it knows what a meaningful test is
-(``env.test_goal(outcome, rng)``: the room asks for a push of 20–50 cm or a
-change of the reward); otherwise a random change of size ``goal_radius``.
+(``env.test_goal(outcome, rng)``: a change of a size and direction it can
+make, say); otherwise a random change of size ``goal_radius``.
 
 A case the world cuts short by changing on its own while primitives were left
-(the room's periodic reset inside a ``step_budget`` longer than its period)
+(a periodic reset of the world inside a ``step_budget`` longer than its period)
 is counted as ``interrupted`` in the record, and warned about once for cases
 from reset states: ``evaluation.environment`` can switch the reset off for
 the testbench (a case from the run's current world starts wherever the run is
@@ -55,7 +55,7 @@ class TestCase:
 
 @dataclass
 class Episode:
-    """One executed test case, kept for pictures (the room with a trajectory)."""
+    """One executed test case, kept for pictures (a drawable world with the trajectory)."""
 
     outcome: str
     goal: np.ndarray  # absolute target in the outcome space's units
@@ -220,7 +220,7 @@ class Testbench:
             f"testbench: {interrupted} of {total} {outcome} test cases were cut short by the environment "
             f"changing on its own (a periodic reset?) before their step_budget of {self.execution.step_budget} "
             "was spent; they are scored where they got. evaluation.environment changes the testbench's own "
-            "environment, e.g. {reset_every: 0} for the room.",
+            "environment (e.g. in the room of the paper, {reset_every: 0} turns its reset off).",
             stacklevel=3,
         )
 
@@ -247,6 +247,6 @@ class Testbench:
         result = executor.pursue(models.models[case.outcome], case.goal)
         episode.reached = result.success
         episode.interrupted = executor.jumped and executor.budget > 0
-        achieved = result.reached_nearest_goal  # a heading turned past +-180 deg is not a whole turn off
+        achieved = result.reached_nearest_goal  # a periodic dimension past its wrap is not a whole period off
         episode.competence = float(np.clip(self.competence.goal_competence(result.goal, achieved), 0.0, 1.0))
         return episode

@@ -2,7 +2,7 @@
 
 The engine works in normalised units (:mod:`chime_core.engine.layout`);
 a person asking a learned model for something thinks in the environment's
-units (centimetres, radians). These helpers convert at that boundary and
+units (the bounds its spaces declare). These helpers convert at that boundary and
 name what is wrong with a value given, so a notebook never normalises by hand.
 """
 

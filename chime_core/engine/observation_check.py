@@ -26,7 +26,7 @@ BOUNDS_TOLERANCE = 0.05
 
 
 def _call_text(call: str, primitive: str | None) -> str:
-    """``step('wheels', ...)`` or ``observe()``, for a message (built only when there is one to give)."""
+    """``step('<primitive>', ...)`` or ``observe()``, for a message (built only when there is one to give)."""
     return f"{call}({primitive!r}, ...)" if primitive is not None else f"{call}()"
 
 

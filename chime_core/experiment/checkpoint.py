@@ -28,9 +28,10 @@ handled without changing what the engine learns:
   ``on_*`` attribute set on a learner is set to ``None`` while pickling
   (:func:`detached_callbacks`) and restored after.
 
-The room's physics (pymunk) does not survive a pickle round trip bit for bit:
-a restored space solves simultaneous contacts in another order, and the
-trajectories part after a few hundred steps. A run therefore always
+A world's physics engine may not survive a pickle round trip bit for bit
+(e.g. in the room of the paper, a restored pymunk space solves simultaneous
+contacts in another order, and the trajectories part after a few hundred
+steps). A run therefore always
 *continues from its own checkpoint* (:func:`checkpoint_and_reload`), so that a
 resumed run and an uninterrupted one go on from the same bytes and stay
 identical.

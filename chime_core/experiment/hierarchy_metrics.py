@@ -2,8 +2,8 @@
 
 Works on plain structure dicts as run folders hold them (``summary.json``,
 ``metrics.jsonl``: ``{"outcome", "policy", "policy_dims", "contexts":
-["robot[2]", ...]}``), on model labels (``"object1 <- robot | obstacle,
-robot[2]"``, as in ``events.jsonl`` and hierarchy snapshots) or on anything
+["p[2]", ...]}``), on model labels (``"o <- p | c, p[2]"``, as in
+``events.jsonl`` and hierarchy snapshots) or on anything
 with an ``as_dict()`` (the engine's ``ModelStructure``), so reports and
 benchmarks need no engine objects.
 
@@ -33,7 +33,7 @@ _SELECTION = re.compile(r"^(?P<space>.+?)(?:\[(?P<dims>[\d,\s]*)\])?$")
 
 
 def space_of(feature: str) -> str:
-    """``"robot[2]"`` → ``"robot"``: the space of a feature label."""
+    """``"p[2]"`` → ``"p"``: the space of a feature label."""
     match = _SELECTION.match(feature.strip())
     return match.group("space") if match else feature.strip()
 

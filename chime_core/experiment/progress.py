@@ -138,7 +138,7 @@ class ProgressBar:
 
 
 def models_note(names: list[str]) -> str:
-    """``models: 3  robot, object1, object2``, the names cut after :data:`NAMES_SHOWN`."""
+    """``models: 3  a, b, c``, the names cut after :data:`NAMES_SHOWN`."""
     shown = ", ".join(names[:NAMES_SHOWN]) + (f", +{len(names) - NAMES_SHOWN}" if len(names) > NAMES_SHOWN else "")
     return f"models: {len(names)}" + (f"  {shown}" if names else "")
 

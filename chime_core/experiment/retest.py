@@ -1,7 +1,7 @@
 """Score a finished run's learner again, on a testbench other than its own (``chime retest``).
 
 A test protocol is a choice of the study, not of learning: how many
-primitives a test may spend, whether the room resets in the middle of one,
+primitives a test may spend, whether the world resets in the middle of one,
 how many goals, from which seed. Since the testbench never touches the run
 (it executes on copies), the learner kept in ``learner.pkl`` can be scored
 under another protocol afterwards, and gives the numbers the run would have

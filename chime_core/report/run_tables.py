@@ -103,7 +103,7 @@ class RunDataset:
     """A run's dataset (``dataset.npz``): one row per iteration, with the names of its columns.
 
     ``dataset["after"]`` is an array (iterations × observation columns), and
-    ``dataset.columns("after")`` the names of its columns (``robot[0]``, ...);
+    ``dataset.columns("after")`` the names of its columns (``<space>[0]``, ...);
     ``dataset.primitives()`` the primitive space executed at each iteration.
     The arrays: ``primitive`` (index of the executed primitive space),
     ``command`` (its normalised value, NaN in the other spaces' columns),

@@ -1,4 +1,4 @@
-"""The room (or any drawable environment) with one goal episode of the test bench.
+"""A drawable environment with one goal episode of the test bench.
 
 The evaluation keeps some episodes as ``evaluation/iter_NNNNNN_<model>.pkl``:
 the environment's state at the start, the observations after each

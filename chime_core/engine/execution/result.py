@@ -23,11 +23,11 @@ class PursuitResult:
 
     @property
     def reached_nearest_goal(self) -> np.ndarray:
-        """The obtained change, a whole turn nearer the goal on a periodic dimension where that is nearer.
+        """The obtained change, a whole period nearer the goal on a periodic dimension where that is nearer.
 
-        A heading asked to turn by +179° and turned by +181° has ``reached``
+        An angle asked to change by +179° and changed by +181° has ``reached``
         -179°, a whole turn from the goal: scored on ``reached``, a test ending
-        a few centimetres and a degree from its goal would score 0
+        next to its goal would score 0
         (docs/decisions/0020). ``goal - remaining`` is the same change where
         nothing wraps.
         """

@@ -57,7 +57,7 @@ class Evaluation(NamedTuple):
 def deeper_margin(base: float, epsilon: float) -> float:
     """What a policy further from the primitives must add: ε, or a share of the gain when larger.
 
-    A proxy (another object's offset, which moves exactly as the robot) explains an outcome
+    A proxy (an observable that restates a space closer to the primitives) explains an outcome
     about as well as the true parent; noise alone must not promote it."""
     return max(epsilon, DEEPER_MARGIN_SHARE * abs(base))
 
@@ -107,7 +107,7 @@ class Evaluator:
         rare = [moved] if moved.mean() < RARE_CHANGE_SHARE else []
         rows = enriched_subsample(rows, rare, self.config.statistics.evaluation_samples, rng)
         policies, outcomes, contexts = model_arrays(structure, dataset, rows)
-        # changes, also for an absolute model (whose outcomes are values: a reward held for ten rows is one event)
+        # changes, also for an absolute model (whose outcomes are values: a value held for ten rows is one event)
         n_events = int(dataset.changed(structure.outcome, rows).sum())
         if permute is not None:
             ref = structure.contexts[permute]

@@ -57,8 +57,8 @@ class ContextRefinement:
     def as_change(self, current: ModelStructure, base: float, dataset: Dataset) -> Candidate | None:
         """An absolute model gives way to the same model predicting the change, when that gains ε.
 
-        Creation may pick the value after the iteration (a position-controlled
-        arm's hand) on a few hundred rows, before the context that makes the
+        Creation may pick the value after the iteration (as for a primitive
+        that sets it) on a few hundred rows, before the context that makes the
         change predictable is found; no change of context could undo that
         choice (docs/decisions/0014).
         """
@@ -74,9 +74,11 @@ class ContextRefinement:
         """Some dimensions of a context space give way to the whole space when it does about as well
         (``base``: the current model's skill).
 
-        Once one coordinate of the object's offset is in, the whole offset
-        (where to stand to push) overlaps it and could never be added; a push
-        model that sees one coordinate pushes badly (docs/decisions/0015).
+        Once one dimension of a context space is in, the whole space overlaps
+        it and could never be added; where the dimensions only together say
+        where the policy acts from (e.g. in the room of the paper, the two
+        coordinates of an object's offset from the robot), a model that sees
+        one of them acts badly (docs/decisions/0015).
         """
         best = None
         for space in sorted({c.space for c in current.contexts if c.dims is not None}):
@@ -174,8 +176,8 @@ class ContextRefinement:
             return best, None
         skill = self.evaluator.skill(cand, dataset)
         # One dimension must beat its whole space by epsilon too: on a few hundred events a k-NN
-        # score favours fewer dimensions by chance, and a push model that sees one coordinate of
-        # the object's offset does not know where to stand.
+        # score favours fewer dimensions by chance, and a model that sees one dimension of a context
+        # whose dimensions matter together does not know where its policy acts from.
         needed = max(own_skill, whole_skill.get(ref.space, -np.inf) if ref.dims is not None else -np.inf)
         if skill > needed + self.config.epsilon and (best is None or skill > best.score):
             best = Candidate(cand, skill, ADD_CONTEXT)

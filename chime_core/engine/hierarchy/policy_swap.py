@@ -36,8 +36,8 @@ class _SwapDecision:
     base: float  # the current model's gain
     dataset: Dataset
     hierarchy: Hierarchy
-    # The spaces below the current policy that it screens off (the robot, for the object that
-    # moves the reward): a swap must screen them off too.
+    # The spaces below the current policy that it screens off (the spaces that move it, for the
+    # outcome it moves): a swap must screen them off too.
     screened: list[ModelStructure]
     # The simpler spaces the current policy restates: a swap back to one of them, or to a direct
     # parent above one, is taken whatever it scores.

@@ -75,8 +75,10 @@ class RefinementSchedule:
     Of the models that changed at their last refinement (refined again until
     they settle) and those due, the one judged longest ago. A settled model is
     due when its data grew by a quarter since it settled and its outcome changed
-    since: rows where the outcome could not move (object 1 out of the room, its
-    offset frozen) would talk a push model out of the context it pushes from.
+    since: rows gathered while the outcome could not move say nothing of what
+    moves it, yet would talk the model out of the context its policy acts from
+    (e.g. in the room of the paper, an object taken out of the room, its offset
+    frozen).
     """
 
     def __init__(self, counter: ChangeCounter) -> None:

@@ -60,7 +60,7 @@ class Hierarchy:
         return d
 
     def below(self, space: str) -> set[str]:
-        """The spaces down the chain of policies under ``space``: object 2 → {robot, wheels}."""
+        """The spaces down the chain of policies under ``space``: its policy, that one's policy, and so on."""
         found: set[str] = set()
         while space in self.models:
             space = self.models[space].structure.policy

@@ -21,7 +21,7 @@ def enriched_subsample(
 
     ``event_masks`` flag, over ``candidates``, the rows where a rare outcome
     changed. Half the budget goes to those rows (shared fairly), the rest is
-    uniform, so that an object pushed in 1 % of iterations is still seen.
+    uniform, so that an outcome that changes in 1 % of iterations is still seen.
     """
     if len(candidates) <= size:
         return candidates

@@ -41,9 +41,12 @@ def policy_options(feature: str, dataset: Dataset) -> list[PolicyDims]:
     """The ways a controllable space can serve as a policy: whole, or (for an
     observable of 3+ dimensions) without one of its dimensions.
 
-    Leaving out a dimension that does not matter (the heading change when
-    pushing) is what lets the true parent beat a proxy of lower dimension
-    (another object's offset, which changes exactly as the robot's x, y).
+    Leaving out a dimension that does not act on the outcome is what lets
+    the true parent beat a proxy of lower dimension that restates only the
+    dimensions that do: the unused one blurs the true parent's neighbour
+    search (e.g. in the room of the paper, the robot's heading change beside
+    its x, y, against another object's offset, which changes exactly as the
+    robot's x, y).
     """
     space = dataset.layout.by_name[feature].space
     if space.kind == "primitive" or space.dim < MIN_DIMS_TO_DROP_ONE:
@@ -83,7 +86,8 @@ def swapped(current: ModelStructure, feature: str, dataset: Dataset, dims: Polic
 
 def swap_candidates(current: ModelStructure, feature: str, dims: PolicyDims, dataset: Dataset) -> list[ModelStructure]:
     """The swap as a new model would have it, and without the new policy's own value as context
-    (a model that already looks at the object's offset needs no absolute robot position)."""
+    (a model that already looks at where the new policy stands relative to its outcome needs
+    no absolute value of the policy)."""
     full = swapped(current, feature, dataset, dims)
     lean = full.with_contexts(tuple(c for c in full.contexts if c.space != feature or c in current.contexts))
     if lean == full or not lean.contexts or full.fixed_contexts:
