@@ -7,11 +7,13 @@ first through the models that control it, then the step is retried
 gathered. When exploiting, the policy space's model then re-enacts its own
 evidence too: a dimension of its outcome left free by the caller that it
 sees as context is first brought to where that evidence was gathered
-(:func:`reach_free_context`). E.g. in the room of the paper, the robot first
-goes to stand behind the object as in the example of the push, and turns to
-the heading the example was made from.
-A model that sees its own policy space as context asks that space to end
-where the evidence left it instead (:func:`evidence_end`).
+(:func:`reach_free_context`). A model that sees its own policy space as
+context asks that space to end where the evidence left it instead
+(:func:`evidence_end`).
+
+E.g. in the room of the paper, before a push the robot first goes to stand
+behind the object as in the example, and turns to the heading the example's
+drive was made from.
 """
 
 from __future__ import annotations

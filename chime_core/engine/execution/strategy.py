@@ -2,9 +2,9 @@
 
 The learner's executor *explores*: it re-enacts the whole context of the
 evidence it acts on, around it (``contexts.noise``, SAGG-RIAC's exploration
-around the inverse prediction), bumps into things freely (a bump is data),
-and an action it cannot see through the chained models falls back on the
-inverse look-up. Re-enacting the example's whole context is how the data
+around the inverse prediction), lets reaching a context move the outcome it
+is reached for (what that does is data), and an action it cannot see through
+the chained models falls back on the inverse look-up. Re-enacting the example's whole context is how the data
 show whether a context matters.
 
 The testbench's executor *exploits*: it reaches contexts exactly, skips

@@ -1,6 +1,6 @@
 """Stage 1 of candidate evaluation: a cheap, vectorised dependence screen.
 
-With ~110 spaces there are ~10⁴ (outcome, policy) pairs; only the few that
+With n spaces there are about n² (outcome, policy) pairs; only the few that
 show *any* dependence deserve the k-NN evaluation of stage 2. The screen is
 the bias-corrected squared distance correlation (Székely & Rizzo 2014) of a
 policy space's changes with each outcome's, on a small subsample enriched
