@@ -11,8 +11,8 @@ deep copies of the models and the planner, so an evaluation never moves the
 run's world, its dataset or any generator it draws from.
 
 Goals come from the environment when it knows what a meaningful test is
-(``env.test_goal(outcome, rng)``: a change of a size and direction it can
-make, say); otherwise a random change of size ``goal_radius``.
+(``env.test_goal(outcome, rng)``: goals of the sizes its own tasks have);
+otherwise a random change of size ``goal_radius``.
 
 A case the world cuts short by changing on its own while primitives were left
 (a periodic reset of the world inside a ``step_budget`` longer than its period)

@@ -5,8 +5,8 @@
 the hierarchy: each model's inverse model maps the wanted change of its
 outcome to a wanted change of its policy space, until a primitive command
 comes out, chosen by shooting through the primitive model's forward model
-(``shooting``) or, for a model whose policy space's model acts through
-primitives, through the chain of their forward models (``chain``). One
+(``shooting``) or, where a chain of models links the outcome's model to the
+primitives, through all their forward models at once (``chain``). One
 primitive is executed per iteration; then everything is re-planned from the
 new state, until the target is reached within tolerance or the step budget
 is spent. There is no bound on the length of the resulting sequence.
