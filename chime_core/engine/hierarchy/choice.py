@@ -4,9 +4,8 @@ Spaces derived from the same motion explain an outcome about equally well,
 so the highest gain alone does not pick the right policy. Among candidates
 close to the best, the one closest to the primitives wins (parsimony), unless
 a deeper one screens it off (the space the outcome responds to, not the one
-that moves it; e.g. in the room of the paper, the object the robot pushes, not
-the robot, for the reward); a proxy gives way to the space it restates; and a
-direct parent the screen left out is looked for above the winner
+that moves it: :mod:`.mediation`); a proxy gives way to the space it restates;
+and a direct parent the screen left out is looked for above the winner
 (docs/decisions/0013).
 """
 
