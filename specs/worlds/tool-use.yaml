@@ -1,0 +1,24 @@
+# CHIME on the tool-use world: an arm with a gripper, a stick and a toy only the
+# stick reaches, with useless primitives, noise and constant observables and two
+# wandering cats. The component sections are those of paper-chime.yaml, unchanged:
+# the default learner, not one tuned for this world.
+name: tool-use-chime
+seed: 0
+iterations: 5000
+environment:
+  type: tool_use
+inverse_model:
+  type: knn
+  k: 5
+  mode: nearest
+  inverse_context_weight: 0.2  # pick examples by what they achieved; context planning reaches their context
+competence:
+  type: knn_gain
+planner:
+  type: straight_line
+interest:
+  type: sagg_riac
+  progress_noise: 2  # progress must stand out of the competence noise
+evaluation:
+  every: 500
+  environment: {reset_every: 0}  # the stick and the toy go back every 20 steps: not in the middle of a test
