@@ -207,7 +207,9 @@ class ToolUseEnvironment(Environment):
 
     def stick_end(self) -> np.ndarray:
         st = self._state
-        return st.handle + self.params.stick_length * np.array([math.cos(st.stick_angle), math.sin(st.stick_angle)])
+        end: np.ndarray = st.handle + self.params.stick_length * np.array([math.cos(st.stick_angle),
+                                                                           math.sin(st.stick_angle)])
+        return end
 
     @cached_property
     def reachable_ends(self) -> np.ndarray:

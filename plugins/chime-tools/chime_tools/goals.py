@@ -68,7 +68,7 @@ def test_goal(env: ToolUseEnvironment, outcome: str, rng: np.random.Generator) -
         toy = env.state.toy
         for _ in range(_TRIES):
             angle = rng.uniform(-math.pi, math.pi)
-            point = toy + rng.uniform(*TOY_MOVE) * np.array([math.cos(angle), math.sin(angle)])
+            point: np.ndarray = toy + rng.uniform(*TOY_MOVE) * np.array([math.cos(angle), math.sin(angle)])
             if np.all(np.abs(point) <= env.table) and reachable(env, point):
                 return point
         return None

@@ -49,4 +49,5 @@ def reachable_ends(lengths: np.ndarray, stick_length: float) -> np.ndarray:
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     absolute = np.cumsum(grid, axis=1)
     hand = np.stack([np.cos(absolute) @ lengths, np.sin(absolute) @ lengths], axis=1)
-    return hand + stick_length * np.stack([np.cos(absolute[:, -1]), np.sin(absolute[:, -1])], axis=1)
+    ends: np.ndarray = hand + stick_length * np.stack([np.cos(absolute[:, -1]), np.sin(absolute[:, -1])], axis=1)
+    return ends

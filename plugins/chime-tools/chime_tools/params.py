@@ -76,7 +76,8 @@ class ToolUseParams(BaseModel):
                self.stick_handle[1] + self.stick_length * math.sin(self.stick_angle))
         if math.hypot(*end) > reach + self.stick_length:
             raise ValueError(f"the stick lying at {self.stick_handle} along {self.stick_angle:.3g} rad ends at "
-                             f"({end[0]:.3g}, {end[1]:.3g}), outside the table (radius {reach + self.stick_length:.3g})")
+                             f"({end[0]:.3g}, {end[1]:.3g}), outside the table "
+                             f"(radius {reach + self.stick_length:.3g})")
         toy = math.hypot(*self.toy_position)
         if not reach < toy < reach + self.stick_length:
             raise ValueError(f"toy_position {self.toy_position} is {toy:.3g} from the base: it must lie beyond "

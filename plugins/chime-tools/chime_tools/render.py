@@ -68,17 +68,22 @@ def draw_world(ax: Any, env: ToolUseEnvironment, trajectory: Any = None, title: 
     ax.add_patch(Circle(tuple(st.toy), p.capture_radius, facecolor=_COLOURS["toy"], alpha=0.15, edgecolor="none",
                         zorder=2))
     ax.add_patch(Circle(tuple(st.toy), 0.06, facecolor=_COLOURS["toy"], edgecolor="navy", zorder=6))
+    ax.annotate("toy", tuple(st.toy), xytext=(8, 4), textcoords="offset points", fontsize=8, color="navy", zorder=6)
     for i, cat in enumerate(st.cats):
         ax.plot([cat[0]], [cat[1]], marker="o", markersize=8, color=_COLOURS["cat"], zorder=3)
-        ax.annotate(f"cat_{i}", tuple(cat), xytext=(5, -9), textcoords="offset points", fontsize=7,
+        ax.annotate(f"cat_{i}", tuple(cat), xytext=(5, 5), textcoords="offset points", fontsize=7,
                     color=_COLOURS["cat"])
     for name, track in _tracks(env, trajectory).items():
-        ax.plot(track[:, 0], track[:, 1], "-", color=_COLOURS[name], alpha=0.5, lw=1, zorder=4)
+        label = "stick's end" if name == "stick" else name
+        ax.plot(track[:, 0], track[:, 1], "-", color=_COLOURS[name], alpha=0.5, lw=1, zorder=4, label=f"{label} track")
         ax.plot(track[:1, 0], track[:1, 1], "o", color=_COLOURS[name], alpha=0.5, markersize=3, zorder=4)
     # The stick: handle (a ring the hand must come within grasp_radius of) to far end.
     end = env.stick_end()
     ax.plot([st.handle[0], end[0]], [st.handle[1], end[1]], color=_COLOURS["stick"], lw=5, solid_capstyle="round",
             zorder=5)
+    middle = (st.handle + end) / 2
+    ax.annotate("stick", tuple(middle), xytext=(-30, 0), textcoords="offset points", fontsize=8,
+                color=_COLOURS["stick"], zorder=5)
     if not st.held:
         ax.add_patch(Circle(tuple(st.handle), p.grasp_radius, facecolor="none", edgecolor=_COLOURS["stick"],
                             ls="--", lw=1, zorder=5))
