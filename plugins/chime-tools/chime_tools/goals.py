@@ -8,7 +8,8 @@ The world knows better:
 * ``hand`` — the hand state of a random command: joint angles drawn inside
   their limits, the gripper open or closed;
 * ``stick`` — the pose of the stick held by the hand of random joint angles,
-  its end at least ``STICK_MIN_MOVE`` from where it is now (grasp, then bring);
+  its end moved by a distance in ``STICK_MOVE`` from where it is now (grasp,
+  then bring; the room's pushes ask for a move of a set size likewise);
 * ``toy`` — a move of ``TOY_MOVE`` in any direction to a place the held
   stick's end can reach (fetch the stick, reach the toy, carry it).
 
@@ -27,10 +28,11 @@ from chime_tools.kinematics import JOINT_HIGH, JOINT_LOW, hand_pose
 if TYPE_CHECKING:
     from chime_tools.environment import ToolUseEnvironment
 
-__all__ = ["STICK_MIN_MOVE", "TOY_MOVE", "reachable", "test_goal"]
+__all__ = ["STICK_MOVE", "TOY_MOVE", "reachable", "test_goal"]
 
-STICK_MIN_MOVE = 0.2
-"""A stick goal moves the stick's end at least this far: a test asks for a real move, not a nudge."""
+STICK_MOVE = (0.2, 0.5)
+"""A stick goal moves the stick's end by a distance in this range: a real move, not a nudge, nor a sweep
+across the table."""
 
 TOY_MOVE = (0.2, 0.4)
 """A toy goal moves the toy by a distance in this range (in units of the arm's length scale)."""
@@ -61,7 +63,7 @@ def test_goal(env: ToolUseEnvironment, outcome: str, rng: np.random.Generator) -
         for _ in range(_TRIES):
             x, y, direction = hand_pose(_random_angles(rng), env.lengths)
             end = np.array([x, y]) + env.params.stick_length * np.array([math.cos(direction), math.sin(direction)])
-            if math.dist(end, now) >= STICK_MIN_MOVE:
+            if STICK_MOVE[0] <= math.dist(end, now) <= STICK_MOVE[1]:
                 return np.array([end[0], end[1], direction])
         return None
     if outcome == "toy":

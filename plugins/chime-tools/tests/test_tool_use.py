@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from chime_tools import ToolUseEnvironment, ToolUseParams
-from chime_tools.goals import STICK_MIN_MOVE, TOY_MOVE, reachable
+from chime_tools.goals import STICK_MOVE, TOY_MOVE, reachable
 from chime_tools.kinematics import JOINT_HIGH, JOINT_LOW, hand_pose
 from pydantic import ValidationError
 
@@ -272,7 +272,7 @@ def test_test_goals_are_reachable_and_ask_for_real_moves():
         stick = env.test_goal("stick", rng)
         handle = stick[:2] - 0.5 * np.array([math.cos(stick[2]), math.sin(stick[2])])
         assert np.linalg.norm(handle) <= env.reach + 1e-9  # a pose the hand holding the stick can take
-        assert math.dist(stick[:2], env.stick_end()) >= STICK_MIN_MOVE
+        assert STICK_MOVE[0] <= math.dist(stick[:2], env.stick_end()) <= STICK_MOVE[1]
         toy = env.test_goal("toy", rng)
         assert TOY_MOVE[0] <= math.dist(toy, env.params.toy_position) <= TOY_MOVE[1]
         assert reachable(env, toy)
