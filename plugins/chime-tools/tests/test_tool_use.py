@@ -323,6 +323,18 @@ def test_bad_commands_get_clear_errors():
 # 4. On the spec ------------------------------------------------------------------------
 
 
+def test_the_spec_is_the_paper_learner_on_this_world():
+    """The default learner must work on every world: the spec changes the world, not the learner."""
+    from chime_core.spec import load_spec_file
+
+    spec, paper = load_spec_file(SPEC), load_spec_file(SPEC.parents[1] / "paper-chime.yaml")
+    for section in ("inverse_model", "competence", "planner", "interest"):
+        assert spec[section] == paper[section], section
+    assert "learner" not in spec and "learner" not in paper
+    assert spec["environment"] == {"type": "tool_use"}
+    assert spec["evaluation"] == {"every": 500, "environment": {"reset_every": 0}}
+
+
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:numpy was imported with CPU-specific SIMD loops")  # pytest loaded numpy first
 def test_the_spec_finds_the_hand_model_within_a_short_run():
