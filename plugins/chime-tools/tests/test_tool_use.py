@@ -156,13 +156,12 @@ def test_the_cats_and_the_noise_never_depend_on_what_the_arm_does():
     rng = np.random.default_rng(0)
     arm = worlds[0].primitive_spaces[0]
     slices = worlds[0].observation_slices()
-    wandering = np.r_[np.arange(20)[slices["cat_0"]], np.arange(20)[slices["cat_1"]],
-                      *(np.arange(20)[slices[f"noise_{i}"]] for i in range(4))]
-    first = np.arange(sum(s.dim for s in worlds[0].observable_spaces))[wandering]
+    columns = np.arange(sum(s.dim for s in worlds[0].observable_spaces))
+    wandering = np.concatenate([columns[slices[name]] for name in ("cat_0", "cat_1", *(f"noise_{i}" for i in range(4)))])
     for _ in range(300):
         busy = worlds[0].step("arm", arm.sample(rng))
         idle = worlds[1].step("distractor_0", np.zeros(1))
-        np.testing.assert_array_equal(busy[first], idle[first])
+        np.testing.assert_array_equal(busy[wandering], idle[wandering])
     # They do move on their own, and stay on the table.
     track = np.array([worlds[1].step("distractor_1", np.zeros(1))[slices["cat_0"]] for _ in range(200)])
     assert np.all(np.abs(np.diff(track, axis=0)) > 0.0)
