@@ -157,7 +157,8 @@ def test_the_cats_and_the_noise_never_depend_on_what_the_arm_does():
     arm = worlds[0].primitive_spaces[0]
     slices = worlds[0].observation_slices()
     columns = np.arange(sum(s.dim for s in worlds[0].observable_spaces))
-    wandering = np.concatenate([columns[slices[name]] for name in ("cat_0", "cat_1", *(f"noise_{i}" for i in range(4)))])
+    names = ("cat_0", "cat_1", *(f"noise_{i}" for i in range(4)))
+    wandering = np.concatenate([columns[slices[name]] for name in names])
     for _ in range(300):
         busy = worlds[0].step("arm", arm.sample(rng))
         idle = worlds[1].step("distractor_0", np.zeros(1))
