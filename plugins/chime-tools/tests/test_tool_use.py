@@ -91,8 +91,8 @@ def test_a_closing_gripper_grasps_only_within_the_grasp_radius_of_the_handle():
     assert not env.state.held
     # Closed, but beyond the grasp radius: nothing.
     away = angles_to(handle + np.array([env.params.grasp_radius + 0.05, 0.0]))
-    assert math.dist(env.hand()[:2], handle) > 0.0
     assert np.array_equal(env.step("arm", command(away, closed=True))[stick], start[stick])
+    assert env.params.grasp_radius < math.dist(env.hand()[:2], handle) < env.params.grasp_radius + 0.1
     assert not env.state.held
     # Closed at the handle: grasped; the handle comes to the hand and the stick points along the last link.
     after = env.step("arm", command(at_handle, closed=True))
