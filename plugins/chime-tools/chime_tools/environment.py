@@ -39,7 +39,6 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, replace
-from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -211,10 +210,10 @@ class ToolUseEnvironment(Environment):
                                                                            math.sin(st.stick_angle)])
         return end
 
-    @cached_property
+    @property
     def reachable_ends(self) -> np.ndarray:
         """Where a held stick's end can be: the ends of a fine grid of joint angles, ``(n, 2)`` (geometry only)."""
-        return reachable_ends(self.lengths, self.params.stick_length)
+        return reachable_ends(tuple(self.params.link_lengths), self.params.stick_length)
 
     def observation_slices(self) -> dict[str, slice]:
         """Each observable's columns in the observation vector."""

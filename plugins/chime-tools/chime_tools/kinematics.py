@@ -10,6 +10,7 @@ direction of the last link, which is what a held stick points along.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -43,11 +44,17 @@ def arm_points(angles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
 
 
-def reachable_ends(lengths: np.ndarray, stick_length: float) -> np.ndarray:
-    """Stick-end positions ``(n, 2)`` of a regular grid of joint angles inside the limits (a held stick)."""
+@lru_cache(maxsize=8)
+def reachable_ends(lengths: tuple[float, ...], stick_length: float) -> np.ndarray:
+    """Stick-end positions ``(n, 2)`` of a regular grid of joint angles inside the limits (a held stick).
+
+    Computed once per geometry and shared, read-only: a world never carries it in its pickles.
+    """
     axes = [np.linspace(lo, hi, _GRID) for lo, hi in zip(JOINT_LOW, JOINT_HIGH, strict=True)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     absolute = np.cumsum(grid, axis=1)
-    hand = np.stack([np.cos(absolute) @ lengths, np.sin(absolute) @ lengths], axis=1)
+    links = np.array(lengths, dtype=float)
+    hand = np.stack([np.cos(absolute) @ links, np.sin(absolute) @ links], axis=1)
     ends: np.ndarray = hand + stick_length * np.stack([np.cos(absolute[:, -1]), np.sin(absolute[:, -1])], axis=1)
+    ends.setflags(write=False)
     return ends
