@@ -11,6 +11,7 @@ __all__ = [
     "PREDICT_CHANGE",
     "REMOVE_CONTEXT",
     "REPLACE_CONTEXT",
+    "REVERSE_EDGE",
     "SWAP_POLICY",
     "HierarchyEvent",
 ]
@@ -22,6 +23,7 @@ REPLACE_CONTEXT = "replace_context"  # one context feature given way to another
 REMOVE_CONTEXT = "remove_context"  # a context feature taken out
 SWAP_POLICY = "swap_policy"  # the model acts through another policy space
 PREDICT_CHANGE = "predict_change"  # an absolute model (value after the iteration) predicts the change instead
+REVERSE_EDGE = "reverse_edge"  # two models that explain each other trade places (logged once for each)
 
 
 @dataclass(frozen=True)
@@ -30,11 +32,12 @@ class HierarchyEvent:
 
     iteration: int
     action: str  # create | add_context | replace_context | remove_context | swap_policy | predict_change
+    #             | reverse_edge
     outcome: str
     model: str
     previous: str | None
     # The score that decided it, and the previous model's: the gain over the context-only baseline for
-    # create, swap_policy and predict_change, the skill of the whole model for context changes.
+    # create, swap_policy, predict_change and reverse_edge, the skill of the whole model for context changes.
     gain: float
     previous_gain: float | None
     samples: int

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from chime_core.engine.config import HierarchyConfig
-from chime_core.engine.dataset import Dataset
+from chime_core.engine.dataset import CHANGE_THRESHOLD, Dataset
 from chime_core.engine.hierarchy.dataset_memo import DatasetMemo
 from chime_core.engine.hierarchy.mediation import screens_off
 from chime_core.engine.hierarchy.structure import Hierarchy
@@ -53,6 +53,12 @@ def is_proxy(policy: ModelStructure, other: ModelStructure, dataset: Dataset) ->
     if len(rows) < MIN_PROXY_ROWS:
         return False
     y = model_arrays(policy, dataset, rows)[0]
+    # Only where the feature itself changes can it restate anything: a feature at rest on most of
+    # the rows (a cause the outcome keeps following after it stopped) fits any space "exactly" there.
+    moving = np.linalg.norm(y, axis=1) > CHANGE_THRESHOLD
+    if moving.sum() < MIN_PROXY_ROWS:
+        return False
+    rows, y = rows[moving], y[moving]
     x = np.column_stack([model_arrays(other, dataset, rows)[0], np.ones(len(rows))])
     keep = np.ones(len(rows), dtype=bool)
     for _ in range(PROXY_FITS):  # jumps do not bend the fit

@@ -1,6 +1,8 @@
 """Step 2 of Algorithm 1: refine one existing model per update.
 
-The order of questions: a proxy goes back to the space it restates first; a
+The order of questions: a proxy goes back to the space it restates first; an
+edge between two observables that explain each other is turned the way their
+common policy says (:mod:`.orientation`); a
 model that no longer passes creation's test looks for another policy (heard
 from every space) before changing its contexts; otherwise its form and
 contexts are settled first (:mod:`.contexts`) and a swap (trusting the
@@ -16,6 +18,7 @@ from chime_core.engine.hierarchy.adoption import BuildModel, adopt
 from chime_core.engine.hierarchy.candidates import Candidate, Evaluator
 from chime_core.engine.hierarchy.contexts import ContextRefinement
 from chime_core.engine.hierarchy.events import PREDICT_CHANGE, SWAP_POLICY, HierarchyEvent
+from chime_core.engine.hierarchy.orientation import Orientation
 from chime_core.engine.hierarchy.policy_swap import PolicySwap
 from chime_core.engine.hierarchy.proxies import ProxyJudge
 from chime_core.engine.hierarchy.schedule import ChangeCounter, RefinementSchedule
@@ -30,7 +33,7 @@ class Refinement:
 
     def __init__(self, config: HierarchyConfig, evaluator: Evaluator, proxies: ProxyJudge,
                  contexts: ContextRefinement, swaps: PolicySwap, schedule: RefinementSchedule,
-                 counter: ChangeCounter) -> None:
+                 counter: ChangeCounter, orientation: Orientation) -> None:
         self.config = config
         self.evaluator = evaluator
         self.proxies = proxies
@@ -38,6 +41,7 @@ class Refinement:
         self.swaps = swaps
         self.schedule = schedule
         self.counter = counter
+        self.orientation = orientation
 
     def refine_next(self, iteration: int, dataset: Dataset, hierarchy: Hierarchy,
                     build: BuildModel) -> list[HierarchyEvent]:
@@ -66,6 +70,13 @@ class Refinement:
         source = self._back_to_source(current, dataset, hierarchy) if controllable else None
         if source is not None:  # a proxy goes back to the space it restates first
             return [adopt(hierarchy, build, self.schedule, iteration, source, current.label, base, n_rows)]
+        reversal = self.orientation.reversal(current, base, dataset, hierarchy) if controllable else None
+        if reversal is not None:  # an edge between two observables that explain each other points the other way
+            upstream = hierarchy.models[current.policy].structure
+            return [adopt(hierarchy, build, self.schedule, iteration, reversal.downstream, current.label, base,
+                          n_rows),
+                    adopt(hierarchy, build, self.schedule, iteration, reversal.upstream, upstream.label,
+                          reversal.gains[1], reversal.upstream.rows)]
         # A model that no longer passes creation's test has a policy problem before a context one:
         # it looks for another policy first, so changes of context cannot keep pre-empting the swap.
         dead = controllable and not self.evaluator.accepts(base, n_rows, n_events)

@@ -74,6 +74,13 @@ class Hierarchy:
         others = [s for s in self.structures() if s.outcome != structure.outcome]
         return bool(nx.is_directed_acyclic_graph(self.graph([*others, structure])))
 
+    def acyclic_among(self, structures: list[ModelStructure], dropped: tuple[str, ...] = ()) -> bool:
+        """Would H stay acyclic with ``structures`` in place of their outcomes' models (if any), and
+        without the models of the outcomes ``dropped``?"""
+        replaced = {s.outcome for s in structures} | set(dropped)
+        others = [s for s in self.structures() if s.outcome not in replaced]
+        return bool(nx.is_directed_acyclic_graph(self.graph([*others, *structures])))
+
     def node_link(self) -> dict[str, Any]:
         data: dict[str, Any] = nx.node_link_data(self.graph(), edges="edges")
         return data

@@ -23,6 +23,7 @@ from chime_core.engine.hierarchy.contexts import ContextRefinement
 from chime_core.engine.hierarchy.creation import Creation
 from chime_core.engine.hierarchy.dataset_memo import DatasetMemo
 from chime_core.engine.hierarchy.events import HierarchyEvent
+from chime_core.engine.hierarchy.orientation import Orientation
 from chime_core.engine.hierarchy.policy_swap import PolicySwap
 from chime_core.engine.hierarchy.proxies import ProxyJudge
 from chime_core.engine.hierarchy.refinement import Refinement
@@ -54,8 +55,9 @@ class HierarchyUpdater:
                                  self.schedule)
         self.contexts = ContextRefinement(config, self.evaluator, self.memo)
         self.swaps = PolicySwap(config, self.evaluator, self.screen, self.proxies)
+        self.orientation = Orientation(config, self.evaluator, self.memo)
         self.refinement = Refinement(config, self.evaluator, self.proxies, self.contexts, self.swaps, self.schedule,
-                                     self.counter)
+                                     self.counter, self.orientation)
 
     def update(self, iteration: int, dataset: Dataset, hierarchy: Hierarchy,
                build: BuildModel) -> list[HierarchyEvent]:

@@ -160,12 +160,16 @@ class SwitchLampEnvironment(Environment):
     def ground_truth(self) -> GroundTruth:
         """move → agent; agent → switch (where the step starts, and the switch's value: a pad sets it only
         when it differs); switch → lamp (the lamp's level, and the switch's value before the step). Nothing
-        may be built on a distractor, the wanderers included."""
+        may be built on a distractor, the wanderers included.
+
+        The switch may act through ``move`` as well as ``agent``: away from the walls the agent's change
+        is the command times ``max_step``, a restatement of the command, and a learner rightly prefers the
+        space it restates (the primitive, with the agent's position as context)."""
         names = [s.name for s in (*self._primitives, *self._observables)]
         return GroundTruth(
             edges=(
                 TrueEdge("agent", (MOVE,)),
-                TrueEdge("switch", ("agent",), ("agent", "switch")),
+                TrueEdge("switch", ("agent", MOVE), ("agent", "switch")),
                 TrueEdge("lamp", ("switch",), ("lamp", "switch")),
             ),
             distractors=GroundTruth.distractors_by_prefix(names, DISTRACTOR_PREFIXES),

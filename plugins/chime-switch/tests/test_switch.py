@@ -206,7 +206,7 @@ def test_ground_truth_names_the_chain_and_every_distractor():
     truth = ground_truth_of(env)
     assert truth is not None
     assert {(e.outcome, e.policies) for e in truth.edges} == {
-        ("agent", ("move",)), ("switch", ("agent",)), ("lamp", ("switch",))}
+        ("agent", ("move",)), ("switch", ("agent", "move")), ("lamp", ("switch",))}
     names = {s.name for s in (*env.primitive_spaces, *env.observable_spaces)}
     assert truth.spaces() <= names
     assert truth.distractors == names - {"move", "agent", "switch", "lamp"}

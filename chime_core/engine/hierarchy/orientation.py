@@ -1,0 +1,112 @@
+"""Which way an edge between two observables that explain each other points.
+
+When two observables change in the same step and each can be computed from
+the other (an effect that follows its cause at once), one-step data score
+both orientations about as well: ``Y <- X`` and ``X <- Y`` are both close to
+exact, and whichever model was built first would keep its place, since the
+other orientation closes a cycle. What tells them apart is the policy that
+drives them from below. In a chain ``P -> X -> Y`` whatever ``P`` does to
+``Y`` passes through ``X``, and ``Y`` adds dynamics of its own (it settles,
+drifts, is noisy): ``P`` predicts ``X``'s change at least as well as
+``Y``'s (the data processing inequality). So the model ``Y <- X`` is
+reversed when
+
+1. ``X`` acting through ``Y`` explains ``X`` at least as well as ``X``'s own
+   model does (the two explain each other), and
+2. ``X``'s policy ``P`` predicts ``Y``'s change better than it predicts
+   ``X``'s, by the margin a policy further from the primitives must add
+   (:func:`.candidates.deeper_margin`) and by no less than chance reaches on
+   that many rows (creation's floor): ``Y`` is then the one closer to ``P``.
+
+Both models change at once: ``Y`` acts through ``P`` (in the form and with
+the context creation would give it), ``X`` through ``Y``, each passing
+creation's test, and only if H stays acyclic. The margin keeps the reversed pair from reversing back on noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from chime_core.engine.config import HierarchyConfig
+from chime_core.engine.dataset import Dataset
+from chime_core.engine.hierarchy.candidates import Candidate, Evaluator, deeper_margin
+from chime_core.engine.hierarchy.dataset_memo import DatasetMemo
+from chime_core.engine.hierarchy.events import REVERSE_EDGE
+from chime_core.engine.hierarchy.structure import Hierarchy
+from chime_core.engine.hierarchy.variants import creation_candidates, swap_candidates
+from chime_core.engine.model import ContextRef, ModelStructure
+
+__all__ = ["Orientation", "Reversal"]
+
+
+@dataclass(frozen=True)
+class Reversal:
+    """The two models that replace an edge ``Y <- X``: ``Y`` through ``X``'s former policy, ``X`` through ``Y``."""
+
+    downstream: Candidate  # the new model of Y (the outcome of the reversed model)
+    upstream: Candidate  # the new model of X (its former policy)
+    gains: tuple[float, float]  # the gains of the models replaced: Y's, X's
+
+
+class Orientation:
+    """Finds the reversal of a model whose policy space explains, and is explained by, its outcome."""
+
+    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, memo: DatasetMemo) -> None:
+        self.config = config
+        self.evaluator = evaluator
+        self.memo = memo
+
+    def _best(self, forms: list[ModelStructure], dataset: Dataset, pair: tuple[str, str],
+              fixed: ModelStructure | None, hierarchy: Hierarchy) -> Candidate | None:
+        """The best of ``forms`` that passes creation's test and keeps H acyclic, the models of the
+        ``pair`` of outcomes left out but for ``fixed``."""
+        best = None
+        for form in forms:
+            if not hierarchy.acyclic_among([*([fixed] if fixed else []), form], dropped=pair):
+                continue
+            gain, rows, events = self.evaluator.evaluate(form, dataset)
+            if self.evaluator.accepts(gain, rows, events) and (best is None or gain > best.score):
+                best = Candidate(form, gain, REVERSE_EDGE, rows)
+        return best
+
+    def _downstream(self, outcome: str, policy: str, turned: ModelStructure, pair: tuple[str, str],
+                    dataset: Dataset, hierarchy: Hierarchy) -> Candidate | None:
+        """The best model of ``outcome`` through ``policy`` in a form creation would try, as it is or with
+        one more stateful context, that passes creation's test and keeps H acyclic beside ``turned``:
+        what the policy does to the outcome may show only given where something else is."""
+        refs = [ContextRef(name) for name in self.memo.stateful_observables(dataset)]
+        forms: list[ModelStructure] = []
+        for form in creation_candidates(outcome, policy, dataset):
+            forms.append(form)
+            forms += [form.with_contexts((*form.contexts, ref)) for ref in refs if ref not in form.contexts]
+        return self._best(list(dict.fromkeys(forms)), dataset, pair, turned, hierarchy)
+
+    def _margin(self, gain: float, rows: int) -> float:
+        """What ``P`` must predict ``Y`` better by: the deeper margin, and no less than chance reaches on
+        ``rows`` examples (the floor of creation's test): two models change on one comparison of gains."""
+        return max(deeper_margin(gain, self.config.epsilon), self.evaluator.floor(rows))
+
+    def reversal(self, current: ModelStructure, base: float, dataset: Dataset,
+                 hierarchy: Hierarchy) -> Reversal | None:
+        """The reversal of ``current`` (``Y <- X``, whose gain is ``base``), or None when its orientation stands."""
+        upstream_model = hierarchy.models.get(current.policy)
+        if upstream_model is None:
+            return None  # a primitive policy (or one without a model): nothing to reverse
+        upstream = upstream_model.structure  # X <- P
+        if upstream.policy == current.outcome:
+            return None
+        pair = (current.outcome, upstream.outcome)
+        x_gain = self.evaluator.evaluate(upstream, dataset).gain
+        # 1. X acting through Y explains X at least as well as X's own model does (a model acting
+        # through an observable predicts the change, whatever form X's model had on its primitive)
+        as_change = replace(upstream, absolute=False)
+        turned = self._best(swap_candidates(as_change, current.outcome, None, dataset), dataset, pair, None,
+                            hierarchy)
+        if turned is None or turned.score < x_gain:
+            return None
+        # 2. X's policy predicts Y's change better than X's, by the deeper margin: Y acting through it in
+        # every form creation would try, with the context that helps it most (as a new model would get)
+        through = self._downstream(current.outcome, upstream.policy, turned.structure, pair, dataset, hierarchy)
+        if through is None or through.score <= x_gain + self._margin(x_gain, through.rows):
+            return None
+        return Reversal(through, turned, (base, x_gain))
