@@ -158,3 +158,4 @@ def test_the_learner_ends_with_the_lamp_on_the_switch(registry, seed):
     assert models["switch"].policy in ("agent", "move"), models["switch"].label
     used = {s.policy for s in models.values()} | {c.space for s in models.values() for c in s.contexts}
     assert not used & SwitchWorld().ground_truth().distractors
+

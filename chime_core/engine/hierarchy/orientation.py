@@ -18,9 +18,10 @@ reversed when
    (:func:`.candidates.deeper_margin`) and by no less than chance reaches on
    that many rows (creation's floor): ``Y`` is then the one closer to ``P``.
 
-Both models change at once: ``Y`` acts through ``P`` (in the form and with
-the context creation would give it), ``X`` through ``Y``, each passing
-creation's test, and only if H stays acyclic. The margin keeps the reversed pair from reversing back on noise.
+Both models change at once: ``Y`` acts through ``P`` (in a form creation
+would try, with one more context where that helps), ``X`` through ``Y``,
+each passing creation's test, and only if H stays acyclic. The margin keeps
+the reversed pair from turning back on noise.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from dataclasses import dataclass, replace
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.hierarchy.candidates import Candidate, Evaluator, deeper_margin
-from chime_core.engine.hierarchy.dataset_memo import DatasetMemo
 from chime_core.engine.hierarchy.events import REVERSE_EDGE
 from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.hierarchy.variants import creation_candidates, swap_candidates
@@ -51,10 +51,9 @@ class Reversal:
 class Orientation:
     """Finds the reversal of a model whose policy space explains, and is explained by, its outcome."""
 
-    def __init__(self, config: HierarchyConfig, evaluator: Evaluator, memo: DatasetMemo) -> None:
+    def __init__(self, config: HierarchyConfig, evaluator: Evaluator) -> None:
         self.config = config
         self.evaluator = evaluator
-        self.memo = memo
 
     def _best(self, forms: list[ModelStructure], dataset: Dataset, pair: tuple[str, str],
               fixed: ModelStructure | None, hierarchy: Hierarchy) -> Candidate | None:
@@ -69,14 +68,18 @@ class Orientation:
                 best = Candidate(form, gain, REVERSE_EDGE, rows)
         return best
 
-    def _downstream(self, outcome: str, policy: str, turned: ModelStructure, pair: tuple[str, str],
-                    dataset: Dataset, hierarchy: Hierarchy) -> Candidate | None:
-        """The best model of ``outcome`` through ``policy`` in a form creation would try, as it is or with
-        one more stateful context, that passes creation's test and keeps H acyclic beside ``turned``:
-        what the policy does to the outcome may show only given where something else is."""
-        refs = [ContextRef(name) for name in self.memo.stateful_observables(dataset)]
+    def _downstream(self, current: ModelStructure, upstream: ModelStructure, turned: ModelStructure,
+                    pair: tuple[str, str], dataset: Dataset, hierarchy: Hierarchy) -> Candidate | None:
+        """The best model of ``Y`` (``current.outcome``) through ``P`` (``upstream.policy``) in a form
+        creation would try, as it is or with one more context, that passes creation's test and keeps H
+        acyclic beside ``turned``. The contexts tried are those the pair's models look at and the
+        spaces ``P`` moves (the outcomes of the models acting through it): what ``P`` does to ``Y``
+        may show only given where it acts from."""
+        policy = upstream.policy
+        moved = [ContextRef(o) for o, m in hierarchy.models.items() if m.structure.policy == policy]
+        refs = list(dict.fromkeys((*current.contexts, *upstream.contexts, *moved)))
         forms: list[ModelStructure] = []
-        for form in creation_candidates(outcome, policy, dataset):
+        for form in creation_candidates(current.outcome, policy, dataset):
             forms.append(form)
             forms += [form.with_contexts((*form.contexts, ref)) for ref in refs if ref not in form.contexts]
         return self._best(list(dict.fromkeys(forms)), dataset, pair, turned, hierarchy)
@@ -104,9 +107,9 @@ class Orientation:
                             hierarchy)
         if turned is None or turned.score < x_gain:
             return None
-        # 2. X's policy predicts Y's change better than X's, by the deeper margin: Y acting through it in
-        # every form creation would try, with the context that helps it most (as a new model would get)
-        through = self._downstream(current.outcome, upstream.policy, turned.structure, pair, dataset, hierarchy)
+        # 2. X's policy predicts Y's change better than X's, by the margin: Y acting through it in every
+        # form creation would try, with one more context where that helps
+        through = self._downstream(current, upstream, turned.structure, pair, dataset, hierarchy)
         if through is None or through.score <= x_gain + self._margin(x_gain, through.rows):
             return None
         return Reversal(through, turned, (base, x_gain))

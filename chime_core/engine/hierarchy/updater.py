@@ -55,7 +55,7 @@ class HierarchyUpdater:
                                  self.schedule)
         self.contexts = ContextRefinement(config, self.evaluator, self.memo)
         self.swaps = PolicySwap(config, self.evaluator, self.screen, self.proxies)
-        self.orientation = Orientation(config, self.evaluator, self.memo)
+        self.orientation = Orientation(config, self.evaluator)
         self.refinement = Refinement(config, self.evaluator, self.proxies, self.contexts, self.swaps, self.schedule,
                                      self.counter, self.orientation)
 
