@@ -4,6 +4,8 @@ One step = one primitive held for ``primitive_duration`` seconds of physics,
 then the observation. What the room does by itself — scheduled world changes,
 then the periodic reset — happens at the end of :meth:`RoomEnvironment.step`,
 after the returned observation was taken (the contract of ``Environment``).
+Wandering discs (:mod:`.wanderers`) take their step before the observation,
+every step, whatever the primitive.
 
 "On a spot" is decided geometrically (centre distance < spot radius), not by
 the sensor shapes: a sensor's contacts are stale until the space has stepped
@@ -25,6 +27,7 @@ from chime_core.spaces import Space
 from chime_plugins_pymunk.params import PLACEMENT_CLEARANCE, RoomParams, WorldChange
 from chime_plugins_pymunk.placement import Layout, object_margin, random_free_position, reset_layout
 from chime_plugins_pymunk.room_spaces import WHEELS, constant_values, observable_spaces, primitive_spaces
+from chime_plugins_pymunk.wanderers import Walk, start_walk, walk_step
 from chime_plugins_pymunk.world import RoomWorld
 
 __all__ = ["RoomEnvironment", "RoomSnapshot"]
@@ -38,6 +41,7 @@ class _RoomState:
 
     world: RoomWorld
     rng: np.random.Generator
+    walk: Walk
     steps: int = 0
     noise: np.ndarray = field(default_factory=lambda: np.zeros(0))
     frozen_offsets: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
@@ -70,7 +74,7 @@ class RoomEnvironment(Environment):
         self._obstacles = np.asarray(p.obstacle_positions, dtype=float)
         self._spots = np.asarray(p.spot_positions, dtype=float)
         self._constants = np.asarray(constant_values(p), dtype=float)
-        self._dim = _N_REAL + p.noise_observables + p.constant_observables
+        self._dim = _N_REAL + p.noise_observables + p.constant_observables + 2 * p.wanderers
         self._changes: dict[int, list[WorldChange]] = {}
         for change in p.changes:
             self._changes.setdefault(change.at, []).append(change)
@@ -88,9 +92,11 @@ class RoomEnvironment(Environment):
         return self._observables
 
     def reset(self, seed: int) -> np.ndarray:
-        """A fresh room (new pymunk space, so no history survives), the generator seeded with ``seed``."""
+        """A fresh room (new pymunk space, so no history survives), the generator seeded with ``seed``
+        (and the wandering discs' own generator from the same seed, see :mod:`.wanderers`)."""
         p = self.params
-        st = _RoomState(world=RoomWorld(p), rng=np.random.default_rng(seed))
+        world = RoomWorld(p)
+        st = _RoomState(world=world, rng=np.random.default_rng(seed), walk=start_walk(seed, p, world))
         self._state = st
         if p.random_placement:
             self._place(reset_layout(st.rng, p))
@@ -103,7 +109,11 @@ class RoomEnvironment(Environment):
         p = self.params
         n = _N_REAL + p.noise_observables
         out[_N_REAL:n] = self._state.noise
-        out[n:] = self._constants
+        m = n + p.constant_observables
+        out[n:m] = self._constants
+        world = self._state.world
+        for i in range(p.wanderers):
+            out[m + 2 * i : m + 2 * i + 2] = world.wanderer_position(i)
         return out
 
     def step(self, primitive: str, value: np.ndarray) -> np.ndarray:
@@ -126,6 +136,7 @@ class RoomEnvironment(Environment):
         st.steps += 1
         if p.noise_observables:
             st.noise = st.rng.random(p.noise_observables)
+        walk_step(st.walk, p, st.world)
         obs = self.observe()
         self._end_of_step()
         return obs
@@ -151,7 +162,8 @@ class RoomEnvironment(Environment):
     def ground_truth(self) -> GroundTruth:
         """The room's truth: wheels → robot; robot (obstacle as context) → object 1, object 2;
         object 1 or 2 (spot as context) → r_spots. Models of the offsets, the obstacle or the
-        spot are legitimate extras; nothing may be built on a distractor."""
+        spot are legitimate extras; nothing may be built on a distractor (the wandering discs are
+        distractors too: they change every step, but nothing the robot does changes them)."""
         names = [s.name for s in (*self._primitives, *self._observables)]
         return GroundTruth(
             edges=(
@@ -161,7 +173,8 @@ class RoomEnvironment(Environment):
                 TrueEdge("r_spots", ("object1", "object2"), ("spot",)),
             ),
             legitimate_extra=frozenset({"object1_offset", "object2_offset", "obstacle_offset", "obstacle", "spot"}),
-            distractors=GroundTruth.distractors_by_prefix(names, ("distractor_", "noise_", "constant_")),
+            distractors=GroundTruth.distractors_by_prefix(names, ("distractor_", "noise_", "constant_", "wanderer_")
+            ),
         )
 
     def draw(self, ax, trajectory=None, title: str | None = None, goal=None):

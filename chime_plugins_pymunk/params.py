@@ -14,7 +14,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["PAPER_PRESET", "Point", "RoomParams", "WorldChange"]
+__all__ = ["PAPER_PRESET", "PAPER_WANDERING_PRESET", "PRESETS", "Point", "RoomParams", "WorldChange"]
 
 Point = tuple[float, float]
 
@@ -28,6 +28,13 @@ PAPER_PRESET: dict[str, int] = {
     "constant_observables": 47,
     "reset_every": 10,
 }
+
+#: What ``preset="paper_wandering"`` sets: the paper's benchmark plus one wandering disc, a
+#: distractor that changes by itself every step (predictable from its past, never controllable).
+PAPER_WANDERING_PRESET: dict[str, int] = {**PAPER_PRESET, "wanderers": 1}
+
+#: Every preset but ``plain`` (which sets nothing), by name.
+PRESETS: dict[str, dict[str, int]] = {"paper": PAPER_PRESET, "paper_wandering": PAPER_WANDERING_PRESET}
 
 #: Gap (cm) kept between any two bodies placed at a reset, so nothing starts in contact.
 PLACEMENT_CLEARANCE = 2.0
@@ -55,11 +62,12 @@ class RoomParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    preset: Literal["plain", "paper"] = Field(
+    preset: Literal["plain", "paper", "paper_wandering"] = Field(
         "plain",
         description="'plain': the room alone. 'paper': the paper's benchmark (§IV) — 9 distractor primitives, "
         "47 noise and 47 constant observables and reset_every=10, each unless given explicitly. "
-        "The geometry is the same for both.",
+        "'paper_wandering': 'paper' plus one wandering disc (wanderers=1). "
+        "The geometry is the same for all.",
     )
     width: float = Field(240.0, gt=0.0, description="Inner width of the room along x (cm).")
     height: float = Field(240.0, gt=0.0, description="Inner height of the room along y (cm).")
@@ -118,6 +126,22 @@ class RoomParams(BaseModel):
     constant_observables: int = Field(
         0, ge=0, description="Number of 1-D observables 'constant_i' with a fixed value (low == high)."
     )
+    wanderers: int = Field(
+        0,
+        ge=0,
+        description="Number of wandering discs 'wanderer_i': distractors that walk at random by themselves, "
+        "observed by their centre x, y; they touch nothing and nothing the robot does changes their walk.",
+    )
+    wanderer_radius: float = Field(8.0, gt=0.0, description="Radius of a wandering disc (cm), for drawing and walls.")
+    wanderer_step: float = Field(
+        6.0, gt=0.0, description="Distance a wandering disc moves each step (cm), in its current direction."
+    )
+    wanderer_turn: float = Field(
+        0.5,
+        ge=0.0,
+        description="Standard deviation of the change of a wandering disc's direction each step (rad): "
+        "small values walk in long straight runs, large ones jitter in place.",
+    )
     changes: list[WorldChange] = Field(
         [], description="Scheduled world changes (remove / add an object or a spot), in order of application."
     )
@@ -126,8 +150,8 @@ class RoomParams(BaseModel):
     @classmethod
     def _apply_preset(cls, data: object) -> object:
         """Fill in what the preset sets before validation, so frozen subclasses work too."""
-        if isinstance(data, dict) and data.get("preset") == "paper":
-            data = {**{k: v for k, v in PAPER_PRESET.items() if k not in data}, **data}
+        if isinstance(data, dict) and isinstance(data.get("preset"), str) and data["preset"] in PRESETS:
+            data = {**{k: v for k, v in PRESETS[data["preset"]].items() if k not in data}, **data}
         return data
 
     @model_validator(mode="after")
@@ -142,6 +166,11 @@ class RoomParams(BaseModel):
         self._check_inside("object_positions", self.object_positions, self.object_radius)
         self._check_inside("obstacle_positions", self.obstacle_positions, self.obstacle_radius)
         self._check_inside("spot_positions", self.spot_positions, 0.0)
+        if self.wanderers and 2.0 * self.wanderer_radius >= min(self.width, self.height):
+            raise ValueError(
+                f"wanderer_radius {self.wanderer_radius} cm: a wandering disc does not fit in the "
+                f"{self.width} x {self.height} cm room"
+            )
         bodies = [("robot", self.robot_position, self.robot_radius)]
         bodies += [(f"object{i + 1}", p, self.object_radius) for i, p in enumerate(self.object_positions)]
         bodies += [(f"obstacle{i + 1}", p, self.obstacle_radius) for i, p in enumerate(self.obstacle_positions)]

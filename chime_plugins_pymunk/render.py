@@ -3,7 +3,8 @@
 :func:`draw_room` draws on any matplotlib axes (for run reports);
 :func:`draw_episode` adds where an episode ended and the goal it pursued;
 :func:`render_room` writes a PNG. Removed objects and spots are drawn as
-dashed outlines where they were.
+dashed outlines where they were; wandering discs as translucent purple discs
+(they touch nothing, so they may lie over anything).
 """
 
 from __future__ import annotations
@@ -21,6 +22,15 @@ from chime_plugins_pymunk.world import WALL_THICKNESS
 __all__ = ["draw_episode", "draw_goal", "draw_room", "render_room"]
 
 _OBJECT_COLOURS = ("tab:orange", "tab:blue")
+_WANDERER_COLOUR = "tab:purple"
+
+
+def _track_colour(name: str) -> str:
+    if name == "robot":
+        return "tab:red"
+    if name.startswith("wanderer_"):
+        return _WANDERER_COLOUR
+    return _OBJECT_COLOURS[int(name[-1]) - 1]
 
 
 def _tracks(env: RoomEnvironment, trajectory: Any) -> dict[str, np.ndarray]:
@@ -37,7 +47,8 @@ def _tracks(env: RoomEnvironment, trajectory: Any) -> dict[str, np.ndarray]:
     dim = sum(s.dim for s in env.observable_spaces)
     if arr.shape[1] == dim:
         sl = env.observation_slices()
-        return {k: arr[:, sl[k]][:, :2] for k in ("robot", "object1", "object2")}
+        names = ("robot", "object1", "object2", *(f"wanderer_{i}" for i in range(env.params.wanderers)))
+        return {k: arr[:, sl[k]][:, :2] for k in names}
     return {"robot": arr[:, :2]}
 
 
@@ -58,7 +69,7 @@ def draw_room(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str 
     for c in p.obstacle_positions:
         ax.add_patch(Circle(c, p.obstacle_radius, facecolor="0.45", edgecolor="0.2", zorder=2))
     for name, track in _tracks(env, trajectory).items():
-        colour = "tab:red" if name == "robot" else _OBJECT_COLOURS[int(name[-1]) - 1]
+        colour = _track_colour(name)
         ax.plot(track[:, 0], track[:, 1], color=colour, lw=0.8, alpha=0.7, marker=".", ms=2.5, zorder=3)
     for i, obj in enumerate(world.objects):
         pos = world.object_position(i)
@@ -66,6 +77,11 @@ def draw_room(ax: Any, env: RoomEnvironment, trajectory: Any = None, title: str 
                             edgecolor=_OBJECT_COLOURS[i], linestyle="-" if obj.present else "--", zorder=4))
         ax.annotate(str(i + 1), pos, ha="center", va="center", fontsize=7,
                     color="white" if obj.present else "k", zorder=5)
+    for i in range(p.wanderers):
+        pos = world.wanderer_position(i)
+        ax.add_patch(Circle(pos, p.wanderer_radius, facecolor=_WANDERER_COLOUR, alpha=0.6,
+                            edgecolor=_WANDERER_COLOUR, linestyle="--", zorder=6.5))
+        ax.annotate(f"w{i}", pos, ha="center", va="center", fontsize=7, color="white", zorder=6.6)
     x, y, heading = world.robot_pose()
     r = p.robot_radius
     ax.add_patch(Circle((x, y), r, facecolor="tab:red", edgecolor="darkred", zorder=4))
@@ -110,6 +126,8 @@ _OFFSETS = {"object1_offset": "object1", "object2_offset": "object2", "obstacle_
 
 
 def _goal_colour(name: str) -> str:
+    if name.startswith("wanderer_"):
+        return _WANDERER_COLOUR
     if name.startswith("object"):
         return _OBJECT_COLOURS[int(name[6]) - 1]
     return {"robot": "tab:red", "spot": "#2d6b2d"}.get(name, "k")
@@ -128,7 +146,7 @@ def draw_goal(ax: Any, env: RoomEnvironment, space: str, goal: Any, final: np.nd
     obs = env.observe() if final is None else np.asarray(final, dtype=float)
     sl = env.observation_slices()
     style = dict(marker="*", ms=16, mec="k", mew=0.8, ls="none", zorder=7)
-    if space in _POSITIONS and g.size >= 2:
+    if (space in _POSITIONS or space.startswith("wanderer_")) and g.size >= 2:
         start = env.observe()[sl[space]][:2]  # the state drawn: where the episode began
         ax.annotate("", (g[0], g[1]), (start[0], start[1]), zorder=6,
                     arrowprops=dict(arrowstyle="->", color=_goal_colour(space), lw=1.2, ls=":", shrinkA=4, shrinkB=8))

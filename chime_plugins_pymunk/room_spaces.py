@@ -3,7 +3,8 @@
 Order follows the paper (§III-B): robot, object(s), nearest obstacle, nearest
 spot, r_spots; then the robot-relative offsets, kept as
 *context* helpers (outcomes are world-frame, so an object's Δ is zero unless it
-really moved); then the benchmark distractors (§IV).
+really moved); then the benchmark distractors (§IV), and last the wandering
+discs (distractors that change by themselves).
 """
 
 from __future__ import annotations
@@ -90,5 +91,10 @@ def observable_spaces(p: RoomParams) -> list[Space]:
     spaces += [
         Space(f"constant_{i}", "observable", (c,), (c,), "distractor: a fixed value")
         for i, c in enumerate(constant_values(p))
+    ]
+    spaces += [
+        Space(f"wanderer_{i}", "observable", *floor,
+              "distractor: centre x, y (cm, world frame) of a disc that wanders by itself, untouchable")
+        for i in range(p.wanderers)
     ]
     return spaces

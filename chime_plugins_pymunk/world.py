@@ -36,7 +36,9 @@ WALL_THICKNESS = 10.0
 SHAPE_FRICTION = 0.4  # Coulomb friction between touching shapes (robot/object/wall/obstacle)
 
 # Collision types, for anyone who wants to query the space (no callbacks are installed).
-ROBOT, OBJECT, OBSTACLE, WALL, SPOT = 1, 2, 3, 4, 5
+ROBOT, OBJECT, OBSTACLE, WALL, SPOT, WANDERER = 1, 2, 3, 4, 5, 6
+#: Collision category of the wandering discs; their mask is empty, so they collide with nothing.
+WANDERER_CATEGORY = 0b10
 
 
 @dataclass
@@ -107,6 +109,18 @@ class RoomWorld:
             obj = MovableObject(body, shape, joints)
             space.add(*obj.parts)
             self.objects.append(obj)
+
+        # Wandering discs: kinematic bodies moved by hand between primitives, their shapes sensors
+        # that match no category, so no contact with anything is ever even considered.
+        self.wanderers: list[pymunk.Body] = []
+        for _ in range(p.wanderers):
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            shape = pymunk.Circle(body, p.wanderer_radius)
+            shape.sensor = True
+            shape.collision_type = WANDERER
+            shape.filter = pymunk.ShapeFilter(categories=WANDERER_CATEGORY, mask=0)
+            space.add(body, shape)
+            self.wanderers.append(body)
 
     def _add_walls(self, p: RoomParams) -> None:
         h = WALL_THICKNESS / 2.0
@@ -182,6 +196,12 @@ class RoomWorld:
         if self.objects[index].present:
             self.space.reindex_shapes_for_body(body)
 
+    def place_wanderer(self, index: int, position: Point) -> None:
+        """Put wandering disc ``index`` at ``position`` (it touches nothing, so nothing else moves)."""
+        body = self.wanderers[index]
+        body.position = tuple(position)
+        self.space.reindex_shapes_for_body(body)
+
     def remove_object(self, index: int) -> None:
         obj = self.objects[index]
         if obj.present:
@@ -209,6 +229,10 @@ class RoomWorld:
 
     def object_position(self, index: int) -> tuple[float, float]:
         pos = self.objects[index].body.position
+        return pos.x, pos.y
+
+    def wanderer_position(self, index: int) -> tuple[float, float]:
+        pos = self.wanderers[index].position
         return pos.x, pos.y
 
 
