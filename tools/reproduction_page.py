@@ -250,9 +250,23 @@ def spec_differences(run: SeedResult, spec: Path, overrides: Sequence[str], regi
     expected = resolved_spec_dict(chime_core.load_spec(spec, registry, [*overrides, f"seed={run.seed}"]))
     translated, problems = present_layout(run.spec)
     have, want = _flatten(without_speed_settings(translated)), _flatten(without_speed_settings(expected))
+    have = {**_added_defaults(translated, registry, have), **have}
     keys = sorted(k for k in set(have) | set(want) if k.split(".")[0] not in IGNORED_SPEC_KEYS)
     return problems + [f"{k}: {have.get(k)!r} in the run, {want.get(k)!r} now"
                        for k in keys if have.get(k) != want.get(k)]
+
+
+def _added_defaults(translated: dict[str, Any], registry: Any, have: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings added since ``translated`` was recorded, at their present defaults: a setting is added
+    with the default that does what the code did before it existed. Nothing when the present code cannot
+    read the spec (a retired setting, reported as such)."""
+    from chime_core.spec import resolved_spec_dict, without_speed_settings
+
+    try:
+        filled = resolved_spec_dict(chime_core.validate_spec(translated, registry))
+    except (chime_core.ChimeError, ValueError):
+        return {}
+    return {k: v for k, v in _flatten(without_speed_settings(filled)).items() if k not in have}
 
 
 def _git(*args: str) -> str | None:
