@@ -6,8 +6,9 @@ only when the models below are practised in the right way (the lower
 models must drive the exploration that reveals the higher ones). This
 keeps, for every observable space, how often it changed, and how often it
 changed on the rows where an *unexplained* space changed: a stateful
-observable that no model has as its outcome yet (white noise carries no
-state and is never counted). The **lift** of a space,
+observable that no model has as its outcome yet and that changes on fewer
+than half the rows (white noise carries no state, and a space that changes
+on most rows has no events to reproduce: neither is counted). The **lift** of a space,
 
     P(space changed | an unexplained space changed) / P(space changed),
 
@@ -61,10 +62,15 @@ class FrontierAssociation:
     def update_unexplained(self, stateful: list[str], modelled: set[str]) -> None:
         """Spaces to explain: stateful now or before (a rarely changing space looks flat in a recent window), or
         changed on some rows but fewer than half (a space that changed once, on the last step before a
-        reset, never shows its new value in a row's *before*, so it never looks stateful), and no model."""
+        reset, never shows its new value in a row's *before*, so it never looks stateful); in either case
+        changing on fewer than half the rows so far, and with no model."""
         for name in stateful:
             self._unexplained[self._index[name]] = True
         self._unexplained |= (self.changed > 0) & self._rare()
+        # A space that changes on most rows whatever is done has no events to reproduce, and with it
+        # every row would count as an unexplained change: every lift would fall to 1 (e.g. a random
+        # walk no policy moves).
+        self._unexplained &= self._rare()
         self._modelled[:] = False
         for name in modelled:
             self._unexplained[self._index[name]] = False
