@@ -264,6 +264,31 @@ def test_a_reward_that_changed_once_is_to_be_explained_though_it_never_looked_st
     assert frontier.event_rows("object") == [49]
 
 
+def test_a_stateful_space_that_changes_on_most_rows_is_never_to_be_explained():
+    """A random walk that nothing moves is stateful and has no model, but it changes on every row: it
+    has no events to reproduce, and counting it would put every row among the unexplained changes and
+    every lift at 1. The reward's rare changes still point at the object."""
+    from chime_core.engine.curiosity import FrontierAssociation
+
+    layout = SpaceLayout(
+        [Space("wheels", "primitive", (-1, -1), (1, 1))],
+        [Space("object", "observable", (0, 0), (1, 1)), Space("reward", "observable", (0,), (1,)),
+         Space("walk", "observable", (0,), (1,))],
+    )
+    frontier = FrontierAssociation(layout)
+    rng = np.random.default_rng(0)
+    for row in range(2000):
+        obj = rng.random() < 0.1
+        reward = obj and rng.random() < 0.2
+        frontier.add(row, np.array([0.02 * obj, 0.0, 0.5 * reward, 0.01]))
+        if row % 50 == 49:
+            frontier.update_unexplained(["object", "walk", "reward"], modelled={"object"})
+    assert frontier.unexplained == ["reward"]
+    assert frontier.lift("object") > 3.0
+    assert frontier.event_rows("object")  # the pushes that went with a reward change, to re-enact
+    assert all(changed[0] or changed[1] for _, changed in frontier._events)  # the walk alone is no event
+
+
 class _Evidence:
     """An inverse model whose every answer rests on one example: pushed by ``policy`` from ``source``."""
 
