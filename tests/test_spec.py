@@ -438,10 +438,26 @@ def test_schema_includes_the_installed_plugins():
 
 
 def _shipped_specs() -> list[Path]:
-    return sorted(p for suffix in ("yaml", "yml", "toml", "json") for p in (REPO / "specs").glob(f"*.{suffix}"))
+    """The run specs of ``specs/`` and of the suite of worlds (``specs/worlds/``)."""
+    folders = (REPO / "specs", REPO / "specs" / "worlds")
+    suffixes = ("yaml", "yml", "toml", "json")
+    return sorted(p for folder in folders for suffix in suffixes for p in folder.glob(f"*.{suffix}"))
 
 
-@pytest.mark.parametrize("path", _shipped_specs(), ids=lambda p: p.name)
+def test_the_worlds_of_the_suite_differ_in_their_environment_and_budget_only():
+    """One learner for all: every world's spec has the same components and no learner section."""
+    worlds = sorted((REPO / "specs" / "worlds").glob("*.yaml"))
+    assert len(worlds) >= 5
+    shared = None
+    for path in worlds:
+        data = load_spec_file(path)
+        assert "learner" not in data, path.name
+        components = {k: data.get(k) for k in ("inverse_model", "competence", "planner", "interest")}
+        shared = components if shared is None else shared
+        assert components == shared, path.name
+
+
+@pytest.mark.parametrize("path", _shipped_specs(), ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_shipped_specs_validate_with_the_installed_plugins(path):
     registry = load_registry()
     data = load_spec_file(path)
