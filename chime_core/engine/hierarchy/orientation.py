@@ -17,6 +17,8 @@ reversed when
    ``X``'s, by the margin a policy further from the primitives must add
    (:func:`.candidates.deeper_margin`) and by no less than chance reaches on
    that many rows (creation's floor): ``Y`` is then the one closer to ``P``.
+   Both predictions are the best of the same family of candidate models, so
+   that neither orientation is favoured by being searched more.
 
 Both models change at once: ``Y`` acts through ``P`` (in a form creation
 would try, with one more context where that helps), ``X`` through ``Y``,
@@ -55,7 +57,7 @@ class Orientation:
         self.config = config
         self.evaluator = evaluator
 
-    def _best(self, forms: list[ModelStructure], dataset: Dataset, pair: tuple[str, str],
+    def _best(self, forms: list[ModelStructure], dataset: Dataset, pair: tuple[str, ...],
               fixed: ModelStructure | None, hierarchy: Hierarchy) -> Candidate | None:
         """The best of ``forms`` that passes creation's test and keeps H acyclic, the models of the
         ``pair`` of outcomes left out but for ``fixed``."""
@@ -68,21 +70,16 @@ class Orientation:
                 best = Candidate(form, gain, REVERSE_EDGE, rows)
         return best
 
-    def _downstream(self, current: ModelStructure, upstream: ModelStructure, turned: ModelStructure,
-                    pair: tuple[str, str], dataset: Dataset, hierarchy: Hierarchy) -> Candidate | None:
-        """The best model of ``Y`` (``current.outcome``) through ``P`` (``upstream.policy``) in a form
-        creation would try, as it is or with one more context, that passes creation's test and keeps H
-        acyclic beside ``turned``. The contexts tried are those the pair's models look at and the
-        spaces ``P`` moves (the outcomes of the models acting through it): what ``P`` does to ``Y``
-        may show only given where it acts from."""
-        policy = upstream.policy
-        moved = [ContextRef(o) for o, m in hierarchy.models.items() if m.structure.policy == policy]
-        refs = list(dict.fromkeys((*current.contexts, *upstream.contexts, *moved)))
+    def _through(self, outcome: str, policy: str, refs: list[ContextRef], dataset: Dataset, hierarchy: Hierarchy,
+                 pair: tuple[str, ...], fixed: ModelStructure | None) -> Candidate | None:
+        """The best model of ``outcome`` through ``policy`` in a form creation would try, as it is or with
+        one of ``refs`` as one more context, that passes creation's test and keeps H acyclic (the models
+        of the ``pair`` left out but for ``fixed``)."""
         forms: list[ModelStructure] = []
-        for form in creation_candidates(current.outcome, policy, dataset):
+        for form in creation_candidates(outcome, policy, dataset):
             forms.append(form)
             forms += [form.with_contexts((*form.contexts, ref)) for ref in refs if ref not in form.contexts]
-        return self._best(list(dict.fromkeys(forms)), dataset, pair, turned, hierarchy)
+        return self._best(list(dict.fromkeys(forms)), dataset, pair, fixed, hierarchy)
 
     def _margin(self, gain: float, rows: int) -> float:
         """What ``P`` must predict ``Y`` better by: the deeper margin, and no less than chance reaches on
@@ -107,9 +104,19 @@ class Orientation:
                             hierarchy)
         if turned is None or turned.score < x_gain:
             return None
-        # 2. X's policy predicts Y's change better than X's, by the margin: Y acting through it in every
-        # form creation would try, with one more context where that helps
-        through = self._downstream(current, upstream, turned.structure, pair, dataset, hierarchy)
-        if through is None or through.score <= x_gain + self._margin(x_gain, through.rows):
+        # 2. X's policy predicts Y's change better than X's, by the margin. Both are measured alike, as
+        # the best of the same family (every form creation would try, as it is or with one more context
+        # among those the pair's models look at and the spaces P moves: what P does to a space may show
+        # only given where it acts from): the best of many candidates against one model would favour
+        # whichever orientation H does not have, and the pair would turn back and forth.
+        policy = upstream.policy
+        moved = [ContextRef(o) for o, m in hierarchy.models.items() if m.structure.policy == policy]
+        refs = list(dict.fromkeys((*current.contexts, *upstream.contexts, *moved)))
+        through = self._through(current.outcome, policy, refs, dataset, hierarchy, pair, turned.structure)
+        if through is None:
+            return None
+        x_best = self._through(upstream.outcome, policy, refs, dataset, hierarchy, (upstream.outcome,), None)
+        reference = max(x_gain, x_best.score if x_best is not None else x_gain)
+        if through.score <= reference + self._margin(reference, through.rows):
             return None
         return Reversal(through, turned, (base, x_gain))
