@@ -77,6 +77,8 @@ class Orientation:
         of the ``pair`` left out but for ``fixed``)."""
         forms: list[ModelStructure] = []
         for form in creation_candidates(outcome, policy, dataset):
+            if form.absolute:
+                continue  # what the policy does to a space is its change (a value tells where it was already)
             forms.append(form)
             forms += [form.with_contexts((*form.contexts, ref)) for ref in refs if ref not in form.contexts]
         return self._best(list(dict.fromkeys(forms)), dataset, pair, fixed, hierarchy)
