@@ -11,7 +11,9 @@ Every ``every`` iterations the updater
    options does not pick noise), or else replaces a context by a better one
    by more than ε, removes a context whose loss costs less than ε/2 (the
    hysteresis band that stops flapping) (:mod:`.contexts`), or swaps its
-   policy for a controllable one better by ε (:mod:`.policy_swap`).
+   policy for a controllable one better by ε (:mod:`.policy_swap`), or turns
+   an edge between two observables that explain each other the way their
+   common policy says (:mod:`.orientation`).
 
 Two judges (:mod:`.candidates`): the *gain* over the context-only baseline
 decides whether a policy controls an outcome (creation, swaps); the *skill* of
