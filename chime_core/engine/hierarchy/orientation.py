@@ -15,8 +15,7 @@ reversed when
    model does (the two explain each other), and
 2. ``X``'s policy ``P`` predicts ``Y``'s change better than it predicts
    ``X``'s, by the margin a policy further from the primitives must add
-   (:func:`.candidates.deeper_margin`) and by no less than chance reaches on
-   that many rows (creation's floor): ``Y`` is then the one closer to ``P``.
+   (:func:`.candidates.deeper_margin`): ``Y`` is then the one closer to ``P``.
    Both predictions are the best of the same family of candidate models, so
    that neither orientation is favoured by being searched more.
 
@@ -83,10 +82,9 @@ class Orientation:
             forms += [form.with_contexts((*form.contexts, ref)) for ref in refs if ref not in form.contexts]
         return self._best(list(dict.fromkeys(forms)), dataset, pair, fixed, hierarchy)
 
-    def _margin(self, gain: float, rows: int) -> float:
-        """What ``P`` must predict ``Y`` better by: the deeper margin, and no less than chance reaches on
-        ``rows`` examples (the floor of creation's test): two models change on one comparison of gains."""
-        return max(deeper_margin(gain, self.config.epsilon), self.evaluator.floor(rows))
+    def _margin(self, gain: float) -> float:
+        """What ``P`` must predict ``Y`` better by: the margin a policy further from the primitives must add."""
+        return deeper_margin(gain, self.config.epsilon)
 
     def reversal(self, current: ModelStructure, base: float, dataset: Dataset,
                  hierarchy: Hierarchy) -> Reversal | None:
@@ -119,6 +117,6 @@ class Orientation:
             return None
         x_best = self._through(upstream.outcome, policy, refs, dataset, hierarchy, (upstream.outcome,), None)
         reference = max(x_gain, x_best.score if x_best is not None else x_gain)
-        if through.score <= reference + self._margin(reference, through.rows):
+        if through.score <= reference + self._margin(reference):
             return None
         return Reversal(through, turned, (base, x_gain))
