@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from chime_core.engine.config import HierarchyConfig
-from chime_core.engine.dataset import CHANGE_THRESHOLD, Dataset
+from chime_core.engine.dataset import Dataset
 from chime_core.engine.hierarchy.dataset_memo import DatasetMemo
 from chime_core.engine.hierarchy.mediation import screens_off
 from chime_core.engine.hierarchy.structure import Hierarchy
@@ -30,7 +30,6 @@ PROXY_FITS = 3  # fit, keep the better half, fit again: rounds of the robust aff
 KEPT_QUANTILE = 0.5  # each round keeps the rows whose residual is at most this quantile
 EXACT_RESIDUAL = 0.05  # a residual within this share of the feature's typical change is an exact fit ...
 EXACT_SHARE = 0.6  # ... and a restatement fits exactly on at least this share of the rows
-RESTING_SHARE = 0.5  # a feature that changes on fewer than this share of the outcome's rows restates nothing
 DIRECT_EVENTS_DIVISOR = 2  # a direct parent needs min_events / this many outcome changes on its rows
 
 
@@ -54,11 +53,6 @@ def is_proxy(policy: ModelStructure, other: ModelStructure, dataset: Dataset) ->
     if len(rows) < MIN_PROXY_ROWS:
         return False
     y = model_arrays(policy, dataset, rows)[0]
-    # A restatement changes with what it restates. A feature at rest on most of the rows where the
-    # outcome moved (a cause the outcome keeps following after it stopped) fits any space "exactly"
-    # there, and restates nothing.
-    if (np.linalg.norm(y, axis=1) > CHANGE_THRESHOLD).mean() < RESTING_SHARE:
-        return False
     x = np.column_stack([model_arrays(other, dataset, rows)[0], np.ones(len(rows))])
     keep = np.ones(len(rows), dtype=bool)
     for _ in range(PROXY_FITS):  # jumps do not bend the fit
