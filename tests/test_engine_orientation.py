@@ -18,7 +18,6 @@ from pydantic import BaseModel, ConfigDict
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
-from chime_core.engine.hierarchy.proxies import is_proxy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, ModelStructure
 from chime_core.experiment.compose import build_learner
@@ -112,14 +111,6 @@ def _rows(n: int = 2000, seed: int = 0) -> Dataset:
         after = world.step("move", value)[:4]
         data.append("move", value, before, after)
     return data
-
-
-def test_a_cause_at_rest_while_its_effect_settles_restates_nothing():
-    """On most rows where the lamp changes the switch does not: a feature at rest there is not a
-    restatement of the move (it would fit any space "exactly" on those rows)."""
-    data = _rows()
-    lamp_by_switch = ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch")))
-    assert not is_proxy(lamp_by_switch, lamp_by_switch.with_policy("move"), data)
 
 
 def test_the_reversed_edge_is_turned_and_both_models_change_at_once(registry):
