@@ -66,11 +66,12 @@ class FrontierAssociation:
         changing on fewer than half the rows so far, and with no model."""
         for name in stateful:
             self._unexplained[self._index[name]] = True
-        self._unexplained |= (self.changed > 0) & self._rare()
+        rare = self._rare()
+        self._unexplained |= (self.changed > 0) & rare
         # A space that changes on most rows whatever is done has no events to reproduce, and with it
         # every row would count as an unexplained change: every lift would fall to 1 (e.g. a random
         # walk no policy moves).
-        self._unexplained &= self._rare()
+        self._unexplained &= rare
         self._modelled[:] = False
         for name in modelled:
             self._unexplained[self._index[name]] = False

@@ -11,9 +11,6 @@ from pathlib import Path
 from typing import Any
 
 from chime_core.engine.hierarchy.diagnosis import Diagnosis, diagnose
-from chime_core.errors import ChimeError
-from chime_core.experiment.checkpoint import load_final_learner
-from chime_core.experiment.run_folder import RunFolder
 from chime_core.interfaces import ground_truth_of
 from chime_core.portable_simd import pin_numpy_simd
 from chime_core.registry import Registry
@@ -29,16 +26,8 @@ def explain_learner(learner: Any) -> Diagnosis:
 
 def explain_run(run_dir: Path, registry: Registry) -> Diagnosis:
     """The diagnosis of finished run ``run_dir``'s final hierarchy."""
-    from chime_core.spec import load_spec
+    from chime_core.experiment.retest import load_for_retest
 
     pin_numpy_simd()  # too late here to pin (numpy is loaded): warns if it runs CPU-specific loops
-    run_dir = Path(run_dir)
-    folder = RunFolder(run_dir)
-    if not folder.spec.exists():
-        raise ChimeError(f"{run_dir} is not a run folder: it has no {folder.spec.name}")
-    if not folder.is_finished:
-        raise ChimeError(
-            f"{run_dir} holds no finished run (no {folder.summary.name}); finish it with `chime resume` first"
-        )
-    spec = load_spec(folder.spec, registry)
-    return explain_learner(load_final_learner(run_dir, spec, registry))
+    _, learner = load_for_retest(Path(run_dir), registry, [])  # the folder's checks and its final learner
+    return explain_learner(learner)

@@ -34,6 +34,10 @@ RARE_CHANGE_SHARE = 0.5  # an outcome changing on fewer than this share of rows 
 SEED_BOUND = 2**63  # a decision's seed is drawn from [0, SEED_BOUND)
 DEEPER_MARGIN_SHARE = 0.1  # share of the gain a policy further from the primitives must add, when above ε
 SLACK = 0.5  # share of ε a simpler or leaner model may lose and still be taken (the hysteresis band)
+# The parts of creation's test (:meth:`Evaluator.failed_test`).
+ROWS = "too few rows"  # the policy was used on fewer rows than statistics.min_samples
+EVENTS = "too few events"  # the scored rows hold fewer changes of the outcome than statistics.min_events
+FLOOR = "gain below floor"  # the gain does not reach β, or what chance reaches on that many rows
 
 
 @dataclass(frozen=True)
@@ -137,6 +141,13 @@ class Evaluator:
 
     def accepts(self, gain: float, n_rows: int, n_events: int) -> bool:
         """Does a gain pass creation's test: the floor, on enough events and examples?"""
-        floor = self.floor(n_rows)
+        return self.failed_test(gain, n_rows, n_events) is None
+
+    def failed_test(self, gain: float, n_rows: int, n_events: int) -> str | None:
+        """The part of creation's test a gain fails first (``ROWS``, ``EVENTS`` or ``FLOOR``), or None."""
         statistics = self.config.statistics
-        return gain >= floor and n_events >= statistics.min_events and n_rows >= statistics.min_samples
+        if n_rows < statistics.min_samples:
+            return ROWS
+        if n_events < statistics.min_events:
+            return EVENTS
+        return FLOOR if gain < self.floor(n_rows) else None

@@ -27,7 +27,8 @@ import numpy as np
 
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
-from chime_core.engine.hierarchy.candidates import Candidate, deeper_margin
+from chime_core.engine.hierarchy.candidates import EVENTS, FLOOR, ROWS, Candidate, deeper_margin
+from chime_core.engine.hierarchy.creation import NULL_TRIALS
 from chime_core.engine.hierarchy.events import HierarchyEvent
 from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.hierarchy.updater import MIN_ROWS, HierarchyUpdater
@@ -57,9 +58,9 @@ class Rule:
     FEW_CHANGES = "too few changes"  # fewer rows where it changed than statistics.min_events
     NOT_UPDATED = "no update yet"  # D is too short, or the hierarchy update is off
     SCREEN = "screen"  # no policy space passes the distance-correlation screen
-    FLOOR = "gain below floor"  # the best candidate's gain does not reach β or chance's level
-    FEW_EVENTS = "too few events"  # the candidate's scored rows hold too few changes of the outcome
-    FEW_ROWS = "too few rows"  # the candidate's policy was used on too few rows
+    FLOOR = FLOOR  # the best candidate's gain does not reach β or chance's level
+    FEW_EVENTS = EVENTS  # the candidate's scored rows hold too few changes of the outcome
+    FEW_ROWS = ROWS  # the candidate's policy was used on too few rows
     NO_CYCLE = "no-cycle"  # the candidate would close a cycle in H
     NULL = "shuffled-policy null"  # the gain does not beat the same model with its policy shuffled
     PENDING = "passes now"  # the update would take it: the schedule waits for new evidence
@@ -205,18 +206,11 @@ class _Judge:
         """``structure`` scored as creation scores it, with the first test it fails."""
         if not self.hierarchy.acyclic_with(structure):
             return CandidateCheck(structure.label, None, None, 0, 0, Rule.NO_CYCLE, self.cycle(structure))
-        evaluator, stats = self.updater.evaluator, self.config.statistics
+        evaluator = self.updater.evaluator
         gain, rows, events = evaluator.evaluate(structure, self.dataset)
-        floor = evaluator.floor(rows)
-        if rows < stats.min_samples:
-            verdict = Rule.FEW_ROWS
-        elif events < stats.min_events:
-            verdict = Rule.FEW_EVENTS
-        elif gain < floor:
-            verdict = Rule.FLOOR
-        else:
-            verdict = "passes"
-        return CandidateCheck(structure.label, float(gain), float(floor), int(rows), int(events), verdict)
+        verdict = evaluator.failed_test(gain, rows, events) or "passes"
+        return CandidateCheck(structure.label, float(gain), float(evaluator.floor(rows)), int(rows), int(events),
+                              verdict)
 
     def checks(self, outcome: str, features: list[str]) -> list[CandidateCheck]:
         """Every creation form of each of ``features``, nearest to passing first."""
@@ -335,7 +329,7 @@ class _Judge:
         with self.updater.evaluator.decision():
             check = self.check(model.structure)
             null = max(self.updater.evaluator.evaluate(model.structure, self.dataset, permute_policy=True,
-                                                        trial=t).gain for t in range(3))
+                                                        trial=t).gain for t in range(NULL_TRIALS))
         reason = (f"its model scores a gain of {check.gain:.3f} on {check.rows} rows (floor {check.floor:.3f}); with "
                   f"its policy shuffled, {null:.3f}: models are never removed, so a lucky creation stays")
         return OutcomeDiagnosis(outcome=outcome, situation=situation, model=model.structure.label, declared=(),

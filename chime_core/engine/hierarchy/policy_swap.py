@@ -95,14 +95,7 @@ class PolicySwap:
         swap = self._swap_decision(current, base, dataset, hierarchy)
         simpler = hierarchy.parsimony_key(option.policy) < hierarchy.parsimony_key(current.policy)
         deeper = hierarchy.depth(option.policy) > hierarchy.depth(current.policy)
-        if self._standing(swap, current.with_policy(option.policy, option.policy_dims), simpler, deeper) is not None:
-            return None
-        if simpler and self.proxies.is_direct_over(current, option, dataset, hierarchy):
-            return f"{current.policy} screens {option.policy} off (it is the direct parent), and never gives way to it"
-        if swap.screened:
-            return (f"{current.policy} screens off {', '.join(s.policy for s in swap.screened)}; only a policy "
-                    "that screens those off too may replace it")
-        return f"{option.policy} restates a space below it (a proxy), and a restatement never wins"
+        return self._refusal(swap, current.with_policy(option.policy, option.policy_dims), simpler, deeper)
 
     def _swap_decision(self, current: ModelStructure, base: float, dataset: Dataset,
                        hierarchy: Hierarchy) -> _SwapDecision:
@@ -128,22 +121,32 @@ class PolicySwap:
             deeper and self.proxies.is_direct_over(option, swap.current, swap.dataset, swap.hierarchy)
         ) and not self._over_restated(swap, option)
 
+    def _refusal(self, swap: _SwapDecision, option: ModelStructure, simpler: bool, deeper: bool) -> str | None:
+        """Why ``option`` may not replace the current policy whatever it scores, in words; None if it may."""
+        current, dataset, hierarchy = swap.current, swap.dataset, swap.hierarchy
+        if simpler and self.proxies.is_direct_over(current, option, dataset, hierarchy):
+            return (f"{current.policy} screens {option.policy} off (it is the direct parent), and never gives "
+                    "way to it")
+        if swap.screened and not all(self.proxies.is_direct_over(option, s, dataset, hierarchy) for s in swap.screened):
+            return (f"{current.policy} screens off {', '.join(s.policy for s in swap.screened)}; only a policy "
+                    "that screens those off too may replace it")
+        direct = deeper and self.proxies.is_direct_over(option, current, dataset, hierarchy)
+        if not direct and ((deeper and is_proxy(option, current, dataset)) or (
+            not simpler and self.proxies.proxy_source(option, dataset, hierarchy) is not None
+        )):
+            return f"{option.policy} restates a space below it (a proxy), and a restatement never wins"
+        return None
+
     def _standing(self, swap: _SwapDecision, option: ModelStructure, simpler: bool, deeper: bool) -> _Standing | None:
-        """How ``option`` stands against the current policy, or None if it may not replace it.
+        """How ``option`` stands against the current policy, or None if it may not replace it
+        (:meth:`_refusal`).
 
         Whether a policy restates another depends on the policies alone, not on the contexts:
         judged once per policy option, for all its swap candidates.
         """
-        current, dataset, hierarchy = swap.current, swap.dataset, swap.hierarchy
-        if simpler and self.proxies.is_direct_over(current, option, dataset, hierarchy):
-            return None  # the current policy is the direct parent: never back to the indirect one
-        direct = deeper and self.proxies.is_direct_over(option, current, dataset, hierarchy)
-        if swap.screened and not all(self.proxies.is_direct_over(option, s, dataset, hierarchy) for s in swap.screened):
-            return None  # the current policy is a direct parent: only another direct one may replace it
-        if not direct and ((deeper and is_proxy(option, current, dataset)) or (
-            not simpler and self.proxies.proxy_source(option, dataset, hierarchy) is not None
-        )):
-            return None  # a restatement (of the current policy, or of any space below) never wins
+        if self._refusal(swap, option, simpler, deeper) is not None:
+            return None
+        direct = deeper and self.proxies.is_direct_over(option, swap.current, swap.dataset, swap.hierarchy)
         back_to_source = option in swap.restated or self._over_restated(swap, option)
         return _Standing(simpler, deeper, direct, back_to_source)
 
