@@ -127,3 +127,36 @@ def test_registered_by_name():
     registry = load_registry(autoload=False, plugins={"competence": plugin})
     measure = registry.build("competence", "knn_gain", {"k": 5})
     assert isinstance(measure, KnnGain) and measure.params.k == 5
+
+
+def test_neighbour_memo_gives_the_search_s_answers_and_is_not_pickled():
+    import pickle
+
+    from chime_competence.screening import NeighbourMemo
+
+    rng = np.random.default_rng(3)
+    x = rng.random((500, 3))
+    y1, y2 = x @ [1.0, -2.0, 0.5], np.sin(4 * x[:, 0])
+    memo = NeighbourMemo(size=2)
+    for y in (y1, y2, y1):  # the same inputs with the same random numbers: the lists are read from the memo
+        fresh = knn_skill(x, y, 7, np.random.default_rng(9))
+        assert knn_skill(x, y, 7, np.random.default_rng(9), memo=memo) == fresh
+    assert len(memo._kept) == 1
+    other = knn_skill(x, y1, 7, np.random.default_rng(10), memo=memo)  # other jitter: searched again
+    assert other == knn_skill(x, y1, 7, np.random.default_rng(10)) and len(memo._kept) == 2
+    knn_skill(x[:100], y1[:100], 7, np.random.default_rng(9), memo=memo)
+    assert len(memo._kept) == 2  # the oldest is forgotten
+    copy = pickle.loads(pickle.dumps(memo))
+    assert copy.size == 2 and not copy._kept
+
+
+def test_a_measure_s_memo_does_not_change_its_scores():
+    rng = np.random.default_rng(4)
+    policy, context = rng.uniform(-1, 1, (800, 2)), rng.uniform(-1, 1, (800, 1))
+    change = policy[:, :1] * (context > 0) + 0.05 * rng.normal(size=(800, 1))
+    remembering, fresh = KnnGain(), KnnGain()
+    for _ in range(2):
+        fresh._neighbours = type(fresh._neighbours)()  # forget: every search made afresh
+        for outcome in (change, np.abs(change)):
+            assert (remembering.data_competence(outcome, policy, context, np.random.default_rng(5))
+                    == fresh.data_competence(outcome, policy, context, np.random.default_rng(5)))

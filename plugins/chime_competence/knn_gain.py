@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from chime_competence.params import KnnGainParams  # re-exported from the light module
-from chime_competence.screening import _ZERO_VARIANCE, as_columns, knn_skill
+from chime_competence.screening import _ZERO_VARIANCE, NeighbourMemo, as_columns, knn_skill
 from chime_core.interfaces import CompetenceMeasure
 
 __all__ = ["KnnGain", "KnnGainParams"]
@@ -38,6 +38,13 @@ class KnnGain(CompetenceMeasure):
 
     def __init__(self, params: KnnGainParams | None = None):
         self.params = params or KnnGainParams()
+        # The candidates of one decision share their random numbers, so forms and outcomes scored on the
+        # same rows ask for the same neighbour lists (about a third of the searches of a room run).
+        self._neighbours = NeighbourMemo()
+
+    def __setstate__(self, state: dict) -> None:
+        state.setdefault("_neighbours", NeighbourMemo())  # a measure pickled before it kept neighbour lists
+        self.__dict__.update(state)
 
     def goal_competence(self, goal: np.ndarray, reached: np.ndarray) -> float:
         goal = np.asarray(goal, dtype=float).reshape(-1)
@@ -89,10 +96,11 @@ class KnnGain(CompetenceMeasure):
         X = np.hstack([F, C])
         scales = self.params.feature_scales if C.shape[1] else [1.0]  # without contexts only ratios matter
         full = max(
-            knn_skill(X, Y, k, rng, jitter, np.concatenate([np.full(F.shape[1], s), np.ones(C.shape[1])]))
+            knn_skill(X, Y, k, rng, jitter, np.concatenate([np.full(F.shape[1], s), np.ones(C.shape[1])]),
+                      self._neighbours)
             for s in scales
         )
         if not baseline:
             return float(np.clip(full, -1.0, 1.0))
-        context_only = knn_skill(C, Y, k, rng, jitter) if C.shape[1] else 0.0
+        context_only = knn_skill(C, Y, k, rng, jitter, memo=self._neighbours) if C.shape[1] else 0.0
         return float(np.clip(full - max(0.0, context_only), -1.0, 1.0))

@@ -15,13 +15,16 @@ subsamples.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
-__all__ = ["as_columns", "distance_correlation", "knn_skill"]
+__all__ = ["NeighbourMemo", "as_columns", "distance_correlation", "knn_skill"]
 
 _ZERO_VARIANCE = 1e-20
+_NEIGHBOURS_KEPT = 32  # leave-one-out neighbour lists a memo keeps (the most recently searched)
 
 
 def as_columns(name: str, values: np.ndarray, rows: int | None = None) -> np.ndarray:
@@ -36,6 +39,53 @@ def as_columns(name: str, values: np.ndarray, rows: int | None = None) -> np.nda
     return arr
 
 
+class NeighbourMemo:
+    """The leave-one-out neighbour lists of the last few inputs searched, kept by their exact content.
+
+    Which rows are a row's nearest depends on the (standardised, weighted,
+    jittered) inputs and ``k`` alone, not on the outcome predicted from them;
+    a judge that scores several outcomes, or several forms of one outcome,
+    on the same inputs drawn with the same random numbers asks for the same
+    lists again. A hit is an equal array, compared in full, so an answer
+    from the memo is the search's to the last bit. A memo is not pickled
+    (a copy searches afresh and finds the same lists).
+    """
+
+    def __init__(self, size: int = _NEIGHBOURS_KEPT) -> None:
+        self.size = int(size)
+        self._kept: OrderedDict[tuple[int, tuple[int, ...], int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+    def neighbours(self, Z: np.ndarray, k: int) -> np.ndarray:
+        """The ``(n, k)`` indices of each row's ``k`` nearest other rows of ``Z`` (see :func:`knn_skill`)."""
+        key = (hash(Z.tobytes()), Z.shape, k)
+        kept = self._kept.pop(key, None)
+        if kept is None or not np.array_equal(kept[0], Z):
+            kept = (Z.copy(), _loo_neighbours(Z, k))
+        self._kept[key] = kept
+        if len(self._kept) > self.size:
+            self._kept.popitem(last=False)
+        return kept[1]
+
+    def __getstate__(self) -> dict:
+        return {"size": self.size}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["size"])
+
+
+def _loo_neighbours(Z: np.ndarray, k: int) -> np.ndarray:
+    """Each row's ``k`` nearest other rows of ``Z`` (cKDTree query of ``k + 1``, self dropped)."""
+    n = Z.shape[0]
+    # Larger leaves pay off from 5 columns on (2,000 rows: 7.5 instead of 8.7 ms at 6, 12 instead of 16 at 8).
+    _, idx = cKDTree(Z, leafsize=16 if Z.shape[1] < 5 else 48).query(Z, k=k + 1)
+    idx = np.asarray(idx).reshape(n, k + 1)
+    # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.
+    is_self = idx == np.arange(n)[:, None]
+    is_self[~is_self.any(axis=1), -1] = True
+    neighbours: np.ndarray = idx[~is_self].reshape(n, k)
+    return neighbours
+
+
 def knn_skill(
     X: np.ndarray,
     Y: np.ndarray,
@@ -43,6 +93,7 @@ def knn_skill(
     rng: np.random.Generator,
     jitter: float = 1e-6,
     weights: np.ndarray | None = None,
+    memo: NeighbourMemo | None = None,
 ) -> float:
     """Leave-one-out k-NN skill of predicting ``Y`` from ``X``: 1 − MSE / Var.
 
@@ -55,6 +106,7 @@ def knn_skill(
     of ``k + 1``, self dropped). 0 means "no better than the mean"; it can
     be negative. No input columns, or a constant ``Y``, give 0.0.
     ``weights`` (one per column of ``X``) scale the standardised columns.
+    ``memo`` keeps the neighbour lists of recent inputs (:class:`NeighbourMemo`).
     """
     X = as_columns("X", X)
     Y = as_columns("Y", Y, X.shape[0])
@@ -72,13 +124,7 @@ def knn_skill(
     if jitter > 0:
         Z = Z + rng.normal(0.0, jitter, Z.shape)
     k = max(1, min(int(k), n - 1))
-    # Larger leaves pay off from 5 columns on (2,000 rows: 7.5 instead of 8.7 ms at 6, 12 instead of 16 at 8).
-    _, idx = cKDTree(Z, leafsize=16 if Z.shape[1] < 5 else 48).query(Z, k=k + 1)
-    idx = np.asarray(idx).reshape(n, k + 1)
-    # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.
-    is_self = idx == np.arange(n)[:, None]
-    is_self[~is_self.any(axis=1), -1] = True
-    neighbours = idx[~is_self].reshape(n, k)
+    neighbours = _loo_neighbours(Z, k) if memo is None else memo.neighbours(Z, k)
     pred = Y[neighbours].mean(axis=1)
     mse = ((pred - Y) ** 2).mean(axis=0)
     return float(1.0 - mse.sum() / var.sum())

@@ -115,6 +115,10 @@ class Orientation:
         through = self._through(current.outcome, policy, refs, dataset, hierarchy, pair, turned.structure)
         if through is None:
             return None
+        # the reference is at least X's gain, and a reference plus its margin grows with it: a model of
+        # Y that does not beat X's gain by its margin cannot beat the reference, whatever X's best is
+        if through.score <= x_gain + self._margin(x_gain):
+            return None
         x_best = self._through(upstream.outcome, policy, refs, dataset, hierarchy, (upstream.outcome,), None)
         reference = max(x_gain, x_best.score if x_best is not None else x_gain)
         if through.score <= reference + self._margin(reference):
