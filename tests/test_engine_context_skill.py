@@ -72,22 +72,3 @@ def test_refinement_replaces_a_stand_in_context_with_the_right_one():
         replaced = updater.contexts.replaced(stand_in, updater.skill(stand_in, data), data, hierarchy, ["offset"])
     assert replaced is not None
     assert replaced.structure.contexts == (ContextRef("offset"),) and replaced.action == REPLACE_CONTEXT
-
-
-def test_a_decision_measures_each_question_once():
-    """Inside a decision an evaluation depends on its arguments alone (the decision's seed), so it is read back."""
-    data = _goal_directed_pushes(600)
-    updater = _updater()
-    asked = []
-    judge = updater.evaluator.competence.data_competence
-    updater.evaluator.competence.data_competence = lambda *a: asked.append(1) or judge(*a)
-    own = ModelStructure("object", "move", (ContextRef("offset"),))
-    with updater.decision():
-        first, again = updater.evaluate(own, data), updater.evaluate(own, data)
-        updater.evaluate(own, data, permute=0)
-    assert first == again and len(asked) == 2
-    with updater.decision():  # another decision, other random numbers: measured afresh
-        updater.evaluate(own, data)
-    updater.evaluate(own, data)  # outside a decision the updater's generator moves on: never read back
-    updater.evaluate(own, data)
-    assert len(asked) == 5

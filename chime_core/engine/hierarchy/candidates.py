@@ -74,9 +74,6 @@ class Evaluator:
         self.competence = competence
         self.rng = rng
         self.decision_seed: int | None = None  # set while candidates of one decision are compared
-        # What was measured inside the current decision: there an evaluation is a function of its
-        # arguments alone (its random numbers come from the decision's seed), so asking again is reading.
-        self._measured: dict[tuple, Evaluation] = {}
 
     @contextmanager
     def decision(self) -> Iterator[None]:
@@ -86,7 +83,6 @@ class Evaluator:
             yield
         finally:
             self.decision_seed = None
-            self._measured.clear()
 
     def evaluate(
         self,
@@ -104,18 +100,6 @@ class Evaluator:
         ``baseline=False`` scores the skill of policy and contexts together,
         with no context-only baseline: see :meth:`skill`.
         """
-        if self.decision_seed is None:
-            return self._evaluate(structure, dataset, permute, permute_policy, trial, baseline)
-        key = (structure, id(dataset), len(dataset), permute, permute_policy, trial, baseline)
-        measured = self._measured.get(key)
-        if measured is None:
-            measured = self._measured[key] = self._evaluate(structure, dataset, permute, permute_policy, trial,
-                                                            baseline)
-        return measured
-
-    def _evaluate(self, structure: ModelStructure, dataset: Dataset, permute: int | None, permute_policy: bool,
-                  trial: int, baseline: bool) -> Evaluation:
-        """:meth:`evaluate`, measured."""
         rows = model_rows(structure, dataset)
         if len(rows) < MIN_ROWS:
             return Evaluation(UNSCORED, len(rows), 0)
