@@ -8,7 +8,9 @@ For each seed the spec's learner runs its budget without a testbench
 of ``CHUNK`` iterations so that the cost per iteration can be read at any point
 of the run; every call into the environment, the inverse models, the planner,
 the interest models and the hierarchy update is timed by wrapping those
-objects' methods (inverse-model time spent inside planning counts in both).
+objects' methods (inverse-model time spent inside planning counts in both), and
+each bucket's cost per iteration is given over the whole run and over the
+windows ending at 1,000 iterations and at the end (what grows as H and D grow).
 Then the spec's own testbench scores the learner once, at the end of its
 budget, on ``--workers`` processes; the final hierarchy is compared with the
 environment's ground truth. Last, ``chime validate SPEC`` is timed as a
@@ -98,8 +100,17 @@ def ms_per_iteration_at(clock: dict[int, float], at: int) -> float | None:
     return 1000 * (clock[at] - clock[start]) / WINDOW
 
 
+def bucket_ms_at(parts: dict[int, dict[str, float]], at: int) -> dict[str, float]:
+    """Mean ms per iteration of each bucket over the ``WINDOW`` iterations ending at ``at`` (empty if shorter)."""
+    start = at - WINDOW
+    if at not in parts or start not in parts:
+        return {}
+    return {b: 1000 * (parts[at].get(b, 0.0) - parts[start].get(b, 0.0)) / WINDOW for b in BUCKETS}
+
+
 def learn(spec_path: str, iterations: int, seed: int, registry):
-    """The learner after its budget, the clock at every chunk, and the time per bucket."""
+    """The learner after its budget, the clock at every chunk, the time per bucket, and the time per bucket
+    so far at every chunk."""
     spec = load_spec(spec_path, registry, [f"iterations={iterations}", f"seed={seed}", "evaluation.every=0"])
     totals: dict[str, float] = defaultdict(float)
     learner = build_learner(spec, registry)
@@ -108,11 +119,13 @@ def learn(spec_path: str, iterations: int, seed: int, registry):
     timed(learner.updater, ["update"], "hierarchy_update", totals)
     learner.build_model = timed_builder(learner.build_model, totals)
     clock = {0: 0.0}
+    parts = {0: dict(totals)}  # the time per bucket so far, at every reading of the clock
     t0 = time.perf_counter()
     while learner.iteration < iterations:
         learner.run(until=(learner.iteration // CHUNK + 1) * CHUNK)
         clock[learner.iteration] = time.perf_counter() - t0
-    return learner, clock, totals
+        parts[learner.iteration] = dict(totals)
+    return learner, clock, totals, parts
 
 
 def evaluate_once(spec_path: str, seed: int, registry, learner, workers: int) -> tuple[dict, float]:
@@ -136,13 +149,17 @@ def cli_startup(spec_path: str) -> float:
     return statistics.median(times)
 
 
-def report_seed(seed: int, learner, clock, totals, record, evaluation_s) -> None:
+def report_seed(seed: int, learner, clock, totals, parts, record, evaluation_s) -> None:
     wall = clock[learner.iteration]
     truth = ground_truth_of(learner.env)
     print(f"seed {seed}: learning {wall:.1f} s, {1000 * wall / learner.iteration:.2f} ms/iteration; "
           f"testbench {evaluation_s:.1f} s")
+    windows = {at: bucket_ms_at(parts, at) for at in (1000, learner.iteration)}
+    heads = "".join(f"  at {at:5d}" for at, ms in windows.items() if ms)
+    print(f"  {'ms/iteration':17s}    whole run{heads}")
     for bucket in BUCKETS:
-        print(f"  {bucket:17s} {1000 * totals[bucket] / learner.iteration:7.3f} ms/iteration")
+        cells = "".join(f"  {ms[bucket]:8.3f}" for ms in windows.values() if ms)
+        print(f"  {bucket:17s} {1000 * totals[bucket] / learner.iteration:12.3f}{cells}")
     for _name, m in sorted(learner.hierarchy.models.items()):
         tested = record["models"].get(m.structure.outcome, {}).get("competence")
         score = f"test {tested:.2f}" if tested is not None else f"practice {m.recent_competence:.2f}"
@@ -166,9 +183,9 @@ def main() -> None:
     registry = load_registry()
     figures: dict[str, list[float]] = defaultdict(list)
     for seed in range(args.seeds):
-        learner, clock, totals = learn(args.spec, args.iterations, seed, registry)
+        learner, clock, totals, parts = learn(args.spec, args.iterations, seed, registry)
         record, evaluation_s = evaluate_once(args.spec, seed, registry, learner, args.workers)
-        report_seed(seed, learner, clock, totals, record, evaluation_s)
+        report_seed(seed, learner, clock, totals, parts, record, evaluation_s)
         wall = clock[learner.iteration]
         figures[f"paper_learn_{args.iterations}_s"].append(wall)
         for at in (1000, args.iterations):

@@ -150,3 +150,29 @@ def test_the_learner_ends_with_the_lamp_on_the_switch(registry, seed):
     used = {s.policy for s in models.values()} | {c.space for s in models.values() for c in s.contexts}
     assert not used & SwitchWorld().ground_truth().distractors
 
+
+
+def test_a_restatement_goes_back_to_its_source_only_where_the_source_explains_about_as_well(registry, monkeypatch):
+    """A restatement carries nothing its source does not, so the source scores about as well; a policy
+    that beats its "source" by more than a deeper policy must is no restatement and keeps its place."""
+    data = _rows()
+    updater = HierarchyUpdater(HierarchyConfig(), registry.build("competence", "knn_gain"), np.random.default_rng(0))
+    hierarchy = Hierarchy()
+    switch = ModelStructure("switch", "agent", (ContextRef("agent"), ContextRef("switch")))
+    lamp = ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch")))
+    for s in (ModelStructure("agent", "move", (ContextRef("agent"),)), switch, lamp):
+        hierarchy.models[s.outcome] = SimpleNamespace(structure=s, created_at=0)
+    # the verdicts, forced: the switch's change restating the move (as it does away from the walls), and a
+    # degenerate one, the lamp's policy at rest on most rows where the lamp moved "restating" the move
+    cases = {switch: switch.with_policy("move"),
+             lamp: ModelStructure("lamp", "move", (ContextRef("agent"), ContextRef("lamp")))}
+    for current, source in cases.items():
+        monkeypatch.setattr(updater.proxies, "proxy_source", lambda *a, _source=source: _source)
+        with updater.decision():
+            base, source_gain = updater.evaluate(current, data).gain, updater.evaluate(source, data)
+            assert updater.evaluator.accepts(*source_gain)  # the source passes creation's test in both
+            back = updater.refinement._back_to_source(current, base, data, hierarchy)
+        if current is switch:
+            assert source_gain.gain >= base - 0.1 * base and back is not None and back.structure == source
+        else:
+            assert source_gain.gain < 0.6 * base and back is None, (base, source_gain)
