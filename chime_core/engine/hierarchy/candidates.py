@@ -26,7 +26,8 @@ from chime_core.engine.hierarchy.subsample import enriched_subsample
 from chime_core.engine.model import ModelStructure, model_arrays, model_rows
 from chime_core.interfaces import CompetenceMeasure
 
-__all__ = ["RARE_CHANGE_SHARE", "SLACK", "Candidate", "Evaluation", "Evaluator", "deeper_margin"]
+__all__ = ["RARE_CHANGE_SHARE", "SLACK", "Candidate", "Evaluation", "Evaluator", "back_to_source_needs",
+           "deeper_margin"]
 
 MIN_ROWS = 10  # examples below which a structure is not scored at all (its gain is UNSCORED)
 UNSCORED = -1.0  # the gain of a structure with too few examples: below every floor
@@ -64,6 +65,17 @@ def deeper_margin(base: float, epsilon: float) -> float:
     A proxy (an observable that restates a space closer to the primitives) explains an outcome
     about as well as the true parent; noise alone must not promote it."""
     return max(epsilon, DEEPER_MARGIN_SHARE * abs(base))
+
+
+def back_to_source_needs(base: float, epsilon: float) -> float:
+    """The gain the space a policy restates must reach for the model to go back to it, ``base`` being the
+    restating policy's gain: that gain less the margin a deeper policy must add (:func:`deeper_margin`).
+
+    A restatement carries nothing its source does not, so the source explains the outcome about as
+    well; a "restatement" that beats its source by more than a deeper policy must is no restatement
+    (e.g. a feature at rest on most rows where the outcome moved fits any space on those rows, yet the
+    outcome follows it), and keeps its place."""
+    return base - deeper_margin(base, epsilon)
 
 
 class Evaluator:

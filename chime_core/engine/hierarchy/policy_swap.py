@@ -13,11 +13,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
-from chime_core.engine.hierarchy.candidates import SLACK, Candidate, Evaluator, deeper_margin
+from chime_core.engine.hierarchy.candidates import SLACK, Candidate, Evaluator, back_to_source_needs, deeper_margin
 from chime_core.engine.hierarchy.events import SWAP_POLICY
 from chime_core.engine.hierarchy.proxies import ProxyJudge, is_proxy
 from chime_core.engine.hierarchy.screen import ScreenCache
@@ -152,9 +150,9 @@ class PolicySwap:
 
     def _needed(self, standing: _Standing, ref: float) -> float:
         """The gain a candidate must exceed, ``ref`` being the current policy's on its contexts."""
-        if standing.back_to_source:
-            return -np.inf  # the current policy restates this one: go back to the source
         eps = self.config.epsilon
+        if standing.back_to_source:
+            return back_to_source_needs(ref, eps)  # the current policy restates this one: go back to the source
         if standing.simpler or standing.direct:
             return ref - eps * SLACK
         return ref + (deeper_margin(ref, eps) if standing.deeper else eps)

@@ -15,7 +15,7 @@ from __future__ import annotations
 from chime_core.engine.config import HierarchyConfig
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.hierarchy.adoption import BuildModel, adopt
-from chime_core.engine.hierarchy.candidates import Candidate, Evaluator
+from chime_core.engine.hierarchy.candidates import Candidate, Evaluator, back_to_source_needs
 from chime_core.engine.hierarchy.contexts import ContextRefinement
 from chime_core.engine.hierarchy.events import PREDICT_CHANGE, SWAP_POLICY, HierarchyEvent
 from chime_core.engine.hierarchy.orientation import Orientation
@@ -52,12 +52,15 @@ class Refinement:
         with self.evaluator.decision():
             return self.refine_model(iteration, dataset, hierarchy, build, outcome, hierarchy.models[outcome])
 
-    def _back_to_source(self, current: ModelStructure, dataset: Dataset, hierarchy: Hierarchy) -> Candidate | None:
-        """``current`` acting through the space its policy restates, if that passes creation's test."""
+    def _back_to_source(self, current: ModelStructure, base: float, dataset: Dataset,
+                        hierarchy: Hierarchy) -> Candidate | None:
+        """``current`` (whose gain is ``base``) acting through the space its policy restates, if that passes
+        creation's test and explains the outcome about as well (:func:`.candidates.back_to_source_needs`)."""
         source = self.proxies.proxy_source(current, dataset, hierarchy)
         if source is not None and hierarchy.acyclic_with(source):
             gain, rows_s, events_s = self.evaluator.evaluate(source, dataset)
-            if self.evaluator.accepts(gain, rows_s, events_s):
+            if self.evaluator.accepts(gain, rows_s, events_s) and gain >= back_to_source_needs(base,
+                                                                                                self.config.epsilon):
                 return Candidate(source, gain, SWAP_POLICY)
         return None
 
@@ -67,7 +70,7 @@ class Refinement:
         current = model.structure
         base, n_rows, n_events = self.evaluator.evaluate(current, dataset)
         controllable = self.config.policies == "controllable"
-        source = self._back_to_source(current, dataset, hierarchy) if controllable else None
+        source = self._back_to_source(current, base, dataset, hierarchy) if controllable else None
         if source is not None:  # a proxy goes back to the space it restates first
             return [adopt(hierarchy, build, self.schedule, iteration, source, current.label, base, n_rows)]
         reversal = self.orientation.reversal(current, base, dataset, hierarchy) if controllable else None
