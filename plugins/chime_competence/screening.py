@@ -56,11 +56,14 @@ class NeighbourMemo:
         self._kept: OrderedDict[tuple[int, tuple[int, ...], int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
     def neighbours(self, Z: np.ndarray, k: int) -> np.ndarray:
-        """The ``(n, k)`` indices of each row's ``k`` nearest other rows of ``Z`` (see :func:`knn_skill`)."""
+        """The ``(n, k)`` indices of each row's ``k`` nearest other rows of ``Z`` (see :func:`knn_skill`),
+        not to be written to."""
         key = (hash(Z.tobytes()), Z.shape, k)
         kept = self._kept.pop(key, None)
         if kept is None or not np.array_equal(kept[0], Z):
-            kept = (Z.copy(), _loo_neighbours(Z, k))
+            found = _loo_neighbours(Z, k)
+            found.flags.writeable = False  # handed out as kept
+            kept = (Z.copy(), found)
         self._kept[key] = kept
         if len(self._kept) > self.size:
             self._kept.popitem(last=False)
