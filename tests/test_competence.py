@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
 from chime_competence import plugin
 from chime_competence.knn_gain import KnnGain, KnnGainParams
-from chime_competence.screening import distance_correlation, knn_skill
+from chime_competence.screening import NeighbourMemo, distance_correlation, knn_skill
 from chime_core.registry import load_registry
 
 N = 2000
@@ -130,10 +132,6 @@ def test_registered_by_name():
 
 
 def test_neighbour_memo_gives_the_search_s_answers_and_is_not_pickled():
-    import pickle
-
-    from chime_competence.screening import NeighbourMemo
-
     rng = np.random.default_rng(3)
     x = rng.random((500, 3))
     y1, y2 = x @ [1.0, -2.0, 0.5], np.sin(4 * x[:, 0])
@@ -156,7 +154,7 @@ def test_a_measure_s_memo_does_not_change_its_scores():
     change = policy[:, :1] * (context > 0) + 0.05 * rng.normal(size=(800, 1))
     remembering, fresh = KnnGain(), KnnGain()
     for _ in range(2):
-        fresh._neighbours = type(fresh._neighbours)()  # forget: every search made afresh
+        fresh._neighbours = NeighbourMemo()  # forget: every search made afresh
         for outcome in (change, np.abs(change)):
             assert (remembering.data_competence(outcome, policy, context, np.random.default_rng(5))
                     == fresh.data_competence(outcome, policy, context, np.random.default_rng(5)))

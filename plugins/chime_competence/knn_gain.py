@@ -39,7 +39,7 @@ class KnnGain(CompetenceMeasure):
     def __init__(self, params: KnnGainParams | None = None):
         self.params = params or KnnGainParams()
         # The candidates of one decision share their random numbers, so forms and outcomes scored on the
-        # same rows ask for the same neighbour lists (about a third of the searches of a room run).
+        # same rows ask for the same neighbour lists again (docs/decisions/0093).
         self._neighbours = NeighbourMemo()
 
     def __setstate__(self, state: dict) -> None:
@@ -97,7 +97,7 @@ class KnnGain(CompetenceMeasure):
         scales = self.params.feature_scales if C.shape[1] else [1.0]  # without contexts only ratios matter
         full = max(
             knn_skill(X, Y, k, rng, jitter, np.concatenate([np.full(F.shape[1], s), np.ones(C.shape[1])]),
-                      self._neighbours)
+                      memo=self._neighbours)
             for s in scales
         )
         if not baseline:

@@ -79,9 +79,9 @@ class NeighbourMemo:
 def _loo_neighbours(Z: np.ndarray, k: int) -> np.ndarray:
     """Each row's ``k`` nearest other rows of ``Z`` (cKDTree query of ``k + 1``, self dropped)."""
     n = Z.shape[0]
-    # Leaves of 32, sliding-midpoint splits, nodes uncompacted: the fastest build and query of those
-    # measured on the inputs of a room run (docs/decisions/0093); which tree finds the neighbours
-    # never changes them (exact distances, ties apart).
+    # Leaves of 32, sliding-midpoint splits, nodes uncompacted: the fastest tree of those measured
+    # (docs/decisions/0093); which tree finds the neighbours never changes them (exact distances,
+    # ties apart).
     _, idx = cKDTree(Z, leafsize=32, balanced_tree=False, compact_nodes=False).query(Z, k=k + 1)
     idx = np.asarray(idx).reshape(n, k + 1)
     # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.

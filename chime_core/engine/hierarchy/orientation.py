@@ -82,9 +82,10 @@ class Orientation:
             forms += [form.with_contexts((*form.contexts, ref)) for ref in refs if ref not in form.contexts]
         return self._best(list(dict.fromkeys(forms)), dataset, pair, fixed, hierarchy)
 
-    def _margin(self, gain: float) -> float:
-        """What ``P`` must predict ``Y`` better by: the margin a policy further from the primitives must add."""
-        return deeper_margin(gain, self.config.epsilon)
+    def _beats(self, score: float, reference: float) -> bool:
+        """Does ``P`` predict ``Y`` with ``score`` better than ``reference`` by the margin a policy further
+        from the primitives must add?"""
+        return score > reference + deeper_margin(reference, self.config.epsilon)
 
     def reversal(self, current: ModelStructure, base: float, dataset: Dataset,
                  hierarchy: Hierarchy) -> Reversal | None:
@@ -117,10 +118,10 @@ class Orientation:
             return None
         # the reference is at least X's gain, and a reference plus its margin grows with it: a model of
         # Y that does not beat X's gain by its margin cannot beat the reference, whatever X's best is
-        if through.score <= x_gain + self._margin(x_gain):
+        if not self._beats(through.score, x_gain):
             return None
         x_best = self._through(upstream.outcome, policy, refs, dataset, hierarchy, (upstream.outcome,), None)
         reference = max(x_gain, x_best.score if x_best is not None else x_gain)
-        if through.score <= reference + self._margin(reference):
+        if not self._beats(through.score, reference):
             return None
         return Reversal(through, turned, (base, x_gain))
