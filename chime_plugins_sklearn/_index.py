@@ -1,6 +1,6 @@
 """Exact k-nearest-neighbour search over a growing point set.
 
-A static KD-tree (``scipy.spatial.cKDTree``) indexes the *head* of the data;
+A static KD-tree (:class:`_Tree`, ``pykdtree``) indexes the *head* of the data;
 the rows added since the last build (the *tail*) are searched by brute force
 and the two answers are merged, so every query is exact. The tree is rebuilt
 lazily, at query time, once the tail outgrows ``max(min_tail, tail_factor ·
@@ -10,7 +10,7 @@ lazily, at query time, once the tail outgrows ``max(min_tail, tail_factor ·
 Why √n and not a fixed fraction of n: a rebuild costs ≈ n log n and is paid
 once per tail length T of adds, while every query pays ≈ T for the tail, so
 the amortised per-iteration cost ``n log n / T + T`` is smallest for T ≈ √n.
-Measured on 5-D points (2 cores): a single cKDTree query costs ≈ 14 µs at any
+Measured on 5-D points (2 cores): a single tree query costs ≈ 14 µs at any
 size from 1k to 100k, a build ≈ 0.3 ms at 1k and ≈ 18 ms at 100k, a brute
 scan ≈ 4 µs + 4 ns per tail row; a 10 % tail would cost ≈ 50 µs per query at
 100k, the √n tail (≤ ≈ 3,800 rows) ≈ 20 µs.
@@ -51,7 +51,7 @@ import math
 from collections import OrderedDict
 
 import numpy as np
-from scipy.spatial import cKDTree
+from pykdtree.kdtree import KDTree
 
 from chime_plugins_sklearn._growable import GrowableRows
 
@@ -82,8 +82,8 @@ def _tail_cost(rows: int, tail: int, fixed: bool = True) -> float:
 
 
 def _distances(diff: np.ndarray) -> np.ndarray:
-    """Euclidean norms over the last axis, summed in cKDTree's order: four running sums over blocks of
-    four columns, added left to right, then the remaining columns one by one.
+    """Euclidean norms over the last axis, the squares summed column by column, left to right: the
+    tree's own order (:class:`_Tree`).
 
     The brute scan of the tail then gives the tree's distances to the last
     bit, so which rows the tree covers never changes an answer. (An einsum
@@ -91,16 +91,8 @@ def _distances(diff: np.ndarray) -> np.ndarray:
     columns.)
     """
     sq = diff * diff
-    d = sq.shape[-1]
-    blocks = d // 4 * 4
-    if blocks:
-        acc = sq[..., 0:4]
-        for j in range(4, blocks, 4):
-            acc = acc + sq[..., j : j + 4]
-        total = ((acc[..., 0] + acc[..., 1]) + acc[..., 2]) + acc[..., 3]
-    else:
-        total = np.zeros(sq.shape[:-1])
-    for j in range(blocks, d):
+    total = sq[..., 0]
+    for j in range(1, sq.shape[-1]):
         total = total + sq[..., j]
     return np.sqrt(total)
 
@@ -108,23 +100,51 @@ def _distances(diff: np.ndarray) -> np.ndarray:
 def _distance(diff: list[float]) -> float:
     """:func:`_distances` of one row given as Python floats: the same sums in the same order, the same bits
     (IEEE products, sums and square roots are exact to the rounding in Python as in numpy)."""
-    d = len(diff)
-    blocks = d // 4 * 4
-    sq = [x * x for x in diff]
     total = 0.0
-    if blocks:
-        a0, a1, a2, a3 = sq[0:4]
-        for j in range(4, blocks, 4):
-            a0, a1, a2, a3 = a0 + sq[j], a1 + sq[j + 1], a2 + sq[j + 2], a3 + sq[j + 3]
-        total = ((a0 + a1) + a2) + a3
-    for j in range(blocks, d):
-        total = total + sq[j]
+    for x in diff:
+        total = total + x * x
     return math.sqrt(total)
 
 
-def _tree(points: np.ndarray) -> cKDTree:
-    # Sliding-midpoint, uncompacted: builds ≈ 2× faster, queries as fast (measured).
-    return cKDTree(points, balanced_tree=False, compact_nodes=False)
+class _Tree:
+    """A static KD-tree over ``points`` (``pykdtree``): exact k nearest neighbours, nearest first.
+
+    ``pykdtree`` sums squared differences column by column and takes the
+    square root last, exactly as :func:`_distances` does, and its queries
+    cost about half of ``scipy.spatial.cKDTree``'s on the engine's batches
+    (a few thousand points, two to seven columns). Its queries run on one
+    thread (:func:`_one_thread`): one run is sequential, parallelism comes
+    from running several, and a parallel region per batch of 64 rows costs
+    more than it saves.
+    """
+
+    def __init__(self, points: np.ndarray) -> None:
+        self._tree = KDTree(np.ascontiguousarray(points, dtype=float), leafsize=16)
+
+    def query(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Distances and indices ``(m, k)`` of the ``k`` nearest points to each of ``queries`` ``(m, dim)``,
+        nearest first, and of equally near points the older first (as the brute scan ranks them)."""
+        m = queries.shape[0]
+        dist, idx = self._tree.query(np.ascontiguousarray(queries, dtype=float), k=k)
+        dist, idx = np.reshape(dist, (m, k)), np.reshape(idx, (m, k)).astype(np.intp)
+        if k > 1 and np.any(dist[:, 1:] == dist[:, :-1]):  # exact ties: the tree lists them in its own order
+            order = np.lexsort((idx, dist), axis=-1)
+            rows = np.arange(m)[:, None]
+            dist, idx = dist[rows, order], idx[rows, order]
+        return dist, idx
+
+
+def _one_thread() -> None:
+    """Run the OpenMP runtime ``pykdtree`` ships in its wheel (a private copy, its path names the package)
+    on one thread; any other runtime the process loaded is left as it is."""
+    from threadpoolctl import ThreadpoolController
+
+    for library in ThreadpoolController().select(user_api="openmp").lib_controllers:
+        if "pykdtree" in library.filepath:
+            library.set_num_threads(1)
+
+
+_one_thread()
 
 
 class _Recall:
@@ -197,9 +217,9 @@ class IncrementalKnnIndex:
         self._points = GrowableRows(dim)
         self.min_tail = int(min_tail)
         self.tail_factor = float(tail_factor)
-        self._tree: cKDTree | None = None
+        self._tree: _Tree | None = None
         self._n_tree = 0
-        self._tail_tree: tuple[int, cKDTree] | None = None  # (n at build, tree)
+        self._tail_tree: tuple[int, _Tree] | None = None  # (n at build, tree)
         self._debt = 0.0  # the rent paid since the last build, its part that grows with the tail
         # The rent of the queries since the last add (at the tail they began with) and of those before it.
         self._rent, self._last_rent = 0.0, 0.0
@@ -244,9 +264,9 @@ class IncrementalKnnIndex:
         parts_d, parts_i = [], []
         if self._n_tree:
             kt = min(k, self._n_tree)
-            d, i = self._tree.query(queries, k=kt)
-            parts_d.append(np.reshape(d, (m, kt)))
-            parts_i.append(np.reshape(i, (m, kt)))
+            d, i = self._tree.query(queries, kt)
+            parts_d.append(d)
+            parts_i.append(i)
         if n > self._n_tree:
             d, i = self._query_tail(queries, min(k, n - self._n_tree))
             parts_d.append(d)
@@ -288,8 +308,8 @@ class IncrementalKnnIndex:
         n = len(self)
         n_tree = self._n_tree
         if n_tree:
-            d, i = self._tree.query(query, k=min(k, n_tree))
-            tree_d, tree_i = np.atleast_1d(d), np.atleast_1d(i)
+            d, i = self._tree.query(query[None], min(k, n_tree))
+            tree_d, tree_i = d[0], i[0]
             if n == n_tree:
                 return tree_d, tree_i  # the tree answers nearest first
         tail = self._points.data[n_tree:]
@@ -322,7 +342,7 @@ class IncrementalKnnIndex:
             self._build(n)
 
     def _build(self, n_tree: int) -> None:
-        self._tree = _tree(self._points.data[:n_tree]) if n_tree else None
+        self._tree = _Tree(self._points.data[:n_tree]) if n_tree else None
         self._n_tree = n_tree
         self._tail_tree = None
         self._debt = 0.0
@@ -333,9 +353,8 @@ class IncrementalKnnIndex:
         m = queries.shape[0]
         if m * tail.shape[0] > _BRUTE_BATCH_LIMIT:
             if self._tail_tree is None or self._tail_tree[0] != n:
-                self._tail_tree = (n, _tree(tail))
-            d, i = self._tail_tree[1].query(queries, k=k)
-            return np.reshape(d, (m, k)), np.reshape(i, (m, k))
+                self._tail_tree = (n, _Tree(tail))
+            return self._tail_tree[1].query(queries, k)
         # Exact distances to every tail row (at most _BRUTE_BATCH_LIMIT of them): ranking by
         # |x|² − 2 x·q instead loses points within ~1e-8 of the query, the jittered ties, to rounding.
         every = _distances(tail[None, :, :] - queries[:, None, :])

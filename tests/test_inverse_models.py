@@ -283,9 +283,9 @@ def test_incremental_index_is_exact_across_rebuilds():
     assert len(rebuilds) > 10  # the test crossed many rebuild boundaries
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3, 4, 5, 7, 8, 9])
+@pytest.mark.parametrize("dim", [1, 2, 3, 4, 5, 7, 8, 9, 12])
 def test_the_tail_and_the_tree_give_the_same_answers_to_the_last_bit(dim):
-    """Where the tree ends never changes an answer: the brute scan sums distances in cKDTree's order."""
+    """Where the tree ends never changes an answer: the brute scan sums distances in the tree's order."""
     rng = np.random.default_rng(dim)
     points = rng.random((700, dim))
     split = IncrementalKnnIndex(dim)

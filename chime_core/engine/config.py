@@ -148,6 +148,9 @@ class ChainConfig(_Frozen):
         1.0, ge=0.0, description="Weight of the outcome model's forward variance in a rollout's error: 1 scores "
         "the expected squared error, so an action the evidence is split on loses to one it agrees on. 0: the "
         "mean prediction alone.")
+    warm_start: bool = Field(
+        False, description="Seed each step's draw with the sequence chosen at the previous step of the same "
+        "pursuit, moved on by one command: a search keeps what the last one found.")
 
 
 class LearningChain(ChainConfig):

@@ -97,6 +97,9 @@ class ChainShooter:
     config: PursuitConfig
     rng: np.random.Generator
     obs_unit: np.ndarray
+    #: The sequence each model's last chained step chose (``chain.warm_start``), by outcome: read to seed the
+    #: next draw, written when a step acts.
+    plans: dict[str, np.ndarray] | None = None
 
     def first_command(self, model: LearnedModel, chain: Chain, wanted: np.ndarray, weights: np.ndarray,
                       horizon: int | None = None) -> np.ndarray | None:
@@ -121,6 +124,9 @@ class ChainShooter:
         horizon = cfg.chain.horizon if horizon is None else horizon
         dim = self.layout.by_name[chain.driver.structure.policy].space.dim
         sequences = self.draw_sequences(cfg.chain.samples, horizon, dim)
+        kept = self._kept_plan(model.outcome, horizon)
+        if kept is not None:
+            sequences[0] = kept  # the last step's plan, moved on by one command, competes with the fresh draw
         sequences, scores = cross_entropy(
             sequences, lambda batch: self.errors(model, chain, batch, wanted, weights).score,
             cfg.chain.refinements, CHAIN_ELITE_SCALE * cfg.shooting.elites, self.rng)
@@ -132,7 +138,22 @@ class ChainShooter:
             acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
         else:
             acts = scores[best] <= CHAIN_GAIN * gap
-        return np.clip(sequences[best, 0], 0.0, 1.0) if acts else None
+        if not acts:
+            return None
+        if self.plans is not None and cfg.chain.warm_start:
+            self.plans[model.outcome] = sequences[best]
+        return np.clip(sequences[best, 0], 0.0, 1.0)
+
+    def _kept_plan(self, outcome: str, horizon: int) -> np.ndarray | None:
+        """The sequence the last step chose for ``outcome``, its first command dropped and its last held to
+        ``horizon`` commands; None without ``chain.warm_start`` or such a step."""
+        if not self.config.chain.warm_start or self.plans is None or outcome not in self.plans:
+            return None
+        rest = self.plans[outcome][1:]
+        if len(rest) == 0:
+            return None
+        held = np.concatenate([rest, np.repeat(rest[-1:], max(horizon - len(rest), 0), axis=0)])
+        return held[:horizon]
 
     def draw_sequences(self, n: int, horizon: int, dim: int) -> np.ndarray:
         """``n`` random sequences ``(n, horizon, dim)`` of 1 to ``SEGMENTS`` commands, each held from its cut on."""

@@ -74,6 +74,12 @@ class Executor:
         self.trajectory_hook: Callable[[str, np.ndarray, np.ndarray], None] | None = None
         #: Models whose context is being reached: until then their outcomes should not be moved away.
         self.guards = Guards()
+        #: Per outcome, the command sequence its last chained step chose (``chain.warm_start``): a goal's own.
+        self.plans: dict[str, np.ndarray] = {}
+
+    def __setstate__(self, state: dict) -> None:
+        state.setdefault("plans", {})  # an executor pickled before chained steps kept their plans
+        self.__dict__.update(state)
 
     # -- the world ----------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
@@ -120,6 +126,8 @@ class Executor:
                 f"(executor.budget = {self.budget}; a learner's run() spends all of its `iterations`). Give it "
                 "more first, e.g. `learner.executor.budget = 100`: each primitive it executes is then one more "
                 "iteration of the run, recorded in its dataset and learned from")
+        if depth == 0:
+            self.plans.clear()  # what was planned for another goal
         return pursuit.pursue(self, model, target, budget=budget, weights=weights, depth=depth, tolerance=tolerance)
 
     def act(self, model: LearnedModel, wanted: np.ndarray, weights: np.ndarray, depth: int) -> int:

@@ -129,7 +129,7 @@ def _act_through_chain(ex: Executor, model: LearnedModel, wanted: np.ndarray, we
     chain = chain_for(model, ex.hierarchy, ex.layout, ex.config)
     if chain is None:
         return None
-    shooter = ChainShooter(ex.layout, ex.config, ex.rng, ex.obs_unit)
+    shooter = ChainShooter(ex.layout, ex.config, ex.rng, ex.obs_unit, ex.plans)
     unit = shooter.first_command(model, chain, wanted, weights)
     if unit is None and not ex.strategy.chain_falls_back:
         unit = shooter.first_command(model, chain, wanted, weights, horizon=FURTHER_LOOK * ex.config.chain.horizon)
