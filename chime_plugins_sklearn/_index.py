@@ -1,6 +1,6 @@
 """Exact k-nearest-neighbour search over a growing point set.
 
-A static KD-tree (:class:`_Tree`, ``pykdtree``) indexes the *head* of the data;
+A static KD-tree (:class:`~chime_plugins_sklearn.kdtree.KdTree`) indexes the *head* of the data;
 the rows added since the last build (the *tail*) are searched by brute force
 and the two answers are merged, so every query is exact. The tree is rebuilt
 lazily, at query time, once the tail outgrows ``max(min_tail, tail_factor ·
@@ -37,7 +37,7 @@ keys): 222 instead of 380 µs per 128-row forward call at 1,000 examples,
 3.3–3.6 ms per iteration instead of 5.0.
 
 The tree and the brute scan find the same neighbours at the same
-distances, to the last bit (:func:`_distances`), so when the index rebuilds
+distances, to the last bit (:func:`~chime_plugins_sklearn.kdtree.distances`), so when the index rebuilds
 never changes an answer. For the same reason a single query asked again
 after a few adds can start from its remembered answer and scan only the rows
 added since (:class:`_Recall`): the engine asks the same goal, and the same
@@ -51,9 +51,9 @@ import math
 from collections import OrderedDict
 
 import numpy as np
-from pykdtree.kdtree import KDTree
 
 from chime_plugins_sklearn._growable import GrowableRows
+from chime_plugins_sklearn.kdtree import KdTree, distance, distances
 
 __all__ = ["IncrementalKnnIndex"]
 
@@ -81,78 +81,12 @@ def _tail_cost(rows: int, tail: int, fixed: bool = True) -> float:
     return min(_TAIL_US_BATCH * fixed + _TAIL_US_BATCH_PER_PAIR * rows * tail, _TAIL_US_BATCH_MAX)
 
 
-def _distances(diff: np.ndarray) -> np.ndarray:
-    """Euclidean norms over the last axis, the squares summed column by column, left to right: the
-    tree's own order (:class:`_Tree`).
-
-    The brute scan of the tail then gives the tree's distances to the last
-    bit, so which rows the tree covers never changes an answer. (An einsum
-    sums in another order: 1 ulp off in about one distance in seven from 3
-    columns.)
-    """
-    sq = diff * diff
-    total = sq[..., 0]
-    for j in range(1, sq.shape[-1]):
-        total = total + sq[..., j]
-    return np.sqrt(total)
-
-
-def _distance(diff: list[float]) -> float:
-    """:func:`_distances` of one row given as Python floats: the same sums in the same order, the same bits
-    (IEEE products, sums and square roots are exact to the rounding in Python as in numpy)."""
-    total = 0.0
-    for x in diff:
-        total = total + x * x
-    return math.sqrt(total)
-
-
-class _Tree:
-    """A static KD-tree over ``points`` (``pykdtree``): exact k nearest neighbours, nearest first.
-
-    ``pykdtree`` sums squared differences column by column and takes the
-    square root last, exactly as :func:`_distances` does, and its queries
-    cost about half of ``scipy.spatial.cKDTree``'s on the engine's batches
-    (a few thousand points, two to seven columns). Its queries run on one
-    thread (:func:`_one_thread`): one run is sequential, parallelism comes
-    from running several, and a parallel region per batch of 64 rows costs
-    more than it saves.
-    """
-
-    def __init__(self, points: np.ndarray) -> None:
-        self._tree = KDTree(np.ascontiguousarray(points, dtype=float), leafsize=16)
-
-    def query(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Distances and indices ``(m, k)`` of the ``k`` nearest points to each of ``queries`` ``(m, dim)``,
-        nearest first, and of equally near points the older first (as the brute scan ranks them)."""
-        m = queries.shape[0]
-        dist, idx = self._tree.query(np.ascontiguousarray(queries, dtype=float), k=k)
-        dist, idx = np.reshape(dist, (m, k)), np.reshape(idx, (m, k)).astype(np.intp)
-        if k > 1 and np.any(dist[:, 1:] == dist[:, :-1]):  # exact ties: the tree lists them in its own order
-            order = np.lexsort((idx, dist), axis=-1)
-            rows = np.arange(m)[:, None]
-            dist, idx = dist[rows, order], idx[rows, order]
-        return dist, idx
-
-
-def _one_thread() -> None:
-    """Run the OpenMP runtime ``pykdtree`` ships in its wheel (a private copy, its path names the package)
-    on one thread; any other runtime the process loaded is left as it is."""
-    from threadpoolctl import ThreadpoolController
-
-    for library in ThreadpoolController().select(user_api="openmp").lib_controllers:
-        if "pykdtree" in library.filepath:
-            library.set_num_threads(1)
-
-
-_one_thread()
-
-
 class _Recall:
     """The answers to the last few single queries, each brought up to date from the rows added since.
 
     The ``k`` nearest of ``n`` points are the ``k`` nearest of the remembered
     answer over the first ``n_seen`` points and the rows added after them, so
-    scanning those rows (:func:`_distances`, the tree's own sums) gives what
+    scanning those rows (:func:`~chime_plugins_sklearn.kdtree.distances`, the tree's own sums) gives what
     a fresh search gives. Entries are keyed by the query's bytes and ``k``;
     the least recently asked is forgotten first.
     """
@@ -190,14 +124,14 @@ def _brought_up(dist: np.ndarray, idx: np.ndarray, query: np.ndarray, points: np
     """The ``limit`` nearest of ``points`` from the answer (``dist``, ``idx``) over its first ``n_seen``."""
     n = points.shape[0]
     if n - n_seen == 1:  # one row since (an attempt's example): insert it, after any equal distance
-        new = _distance([a - b for a, b in zip(points[n_seen].tolist(), query.tolist())])
+        new = distance([a - b for a, b in zip(points[n_seen].tolist(), query.tolist())])
         if len(dist) == limit and not new < dist[-1]:
             return dist, idx  # not nearer than the farthest kept: the answer stands
         at = bisect.bisect_right(dist.tolist(), new)
         dist = np.concatenate((dist[:at], (new,), dist[at : limit - 1]))
         idx = np.concatenate((idx[:at], (n_seen,), idx[at : limit - 1]))
     else:
-        dist = np.concatenate([dist, _distances(points[n_seen:] - query)])
+        dist = np.concatenate([dist, distances(points[n_seen:] - query)])
         idx = np.concatenate([idx, np.arange(n_seen, n)])
         order = np.argsort(dist, kind="stable")[:limit]  # a tie goes to the older row, as in a search
         dist, idx = dist[order], idx[order]
@@ -217,9 +151,9 @@ class IncrementalKnnIndex:
         self._points = GrowableRows(dim)
         self.min_tail = int(min_tail)
         self.tail_factor = float(tail_factor)
-        self._tree: _Tree | None = None
+        self._tree: KdTree | None = None
         self._n_tree = 0
-        self._tail_tree: tuple[int, _Tree] | None = None  # (n at build, tree)
+        self._tail_tree: tuple[int, KdTree] | None = None  # (n at build, tree)
         self._debt = 0.0  # the rent paid since the last build, its part that grows with the tail
         # The rent of the queries since the last add (at the tail they began with) and of those before it.
         self._rent, self._last_rent = 0.0, 0.0
@@ -313,7 +247,7 @@ class IncrementalKnnIndex:
             if n == n_tree:
                 return tree_d, tree_i  # the tree answers nearest first
         tail = self._points.data[n_tree:]
-        dist = _distances(tail - query)  # exact, so that near-duplicates (jittered ties) rank right
+        dist = distances(tail - query)  # exact, so that near-duplicates (jittered ties) rank right
         if k == 1:  # the nearest only: no partition, no merge (a tie goes to the tree, as in the merge below)
             j = int(dist.argmin())
             if n_tree and not dist[j] < tree_d[0]:
@@ -342,7 +276,7 @@ class IncrementalKnnIndex:
             self._build(n)
 
     def _build(self, n_tree: int) -> None:
-        self._tree = _Tree(self._points.data[:n_tree]) if n_tree else None
+        self._tree = KdTree(self._points.data[:n_tree]) if n_tree else None
         self._n_tree = n_tree
         self._tail_tree = None
         self._debt = 0.0
@@ -353,11 +287,11 @@ class IncrementalKnnIndex:
         m = queries.shape[0]
         if m * tail.shape[0] > _BRUTE_BATCH_LIMIT:
             if self._tail_tree is None or self._tail_tree[0] != n:
-                self._tail_tree = (n, _Tree(tail))
+                self._tail_tree = (n, KdTree(tail))
             return self._tail_tree[1].query(queries, k)
         # Exact distances to every tail row (at most _BRUTE_BATCH_LIMIT of them): ranking by
         # |x|² − 2 x·q instead loses points within ~1e-8 of the query, the jittered ties, to rounding.
-        every = _distances(tail[None, :, :] - queries[:, None, :])
+        every = distances(tail[None, :, :] - queries[:, None, :])
         rows = np.arange(m)[:, None]
         if k < tail.shape[0]:
             idx = np.argpartition(every, k - 1, axis=1)[:, :k]

@@ -630,6 +630,31 @@ def test_a_chained_push_acts_through_the_primitive_and_gives_way_when_no_push_is
     assert _push_command(executor, push, np.array([0.05, 0.0])) is None
 
 
+def test_with_warm_start_a_chained_step_draws_the_last_steps_plan_moved_on_by_one_command(monkeypatch):
+    """The plan a step acted on is kept for the goal; the next step's first sequence is that plan without
+    its first command, its last command held to the horizon. A new goal starts from nothing."""
+    executor, push, _ = _chained_pusher(0.12, chain={"warm_start": True})
+    executor.execute_primitive = lambda name, value: None
+    drawn = []
+    errors = ChainShooter.errors
+    def spy(self, model, chain, sequences, wanted, weights):
+        drawn.append(sequences.copy())
+        return errors(self, model, chain, sequences, wanted, weights)
+
+    monkeypatch.setattr(ChainShooter, "errors", spy)
+    assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1
+    plan = executor.plans["object"]
+    first_draw_of_step_two = len(drawn)
+    assert executor.act(push, np.array([0.05, 0.0]), np.ones(2), 0) == 1
+    moved_on = np.concatenate([plan[1:], plan[-1:]])
+    np.testing.assert_array_equal(drawn[first_draw_of_step_two][0], moved_on)
+    assert not np.array_equal(drawn[0][0], moved_on)  # the first step drew afresh
+
+    executor.budget = 5
+    executor.pursue(push, executor.value_of("object"))  # already there: a new goal, nothing to do
+    assert executor.plans == {}
+
+
 def test_a_step_cost_relative_to_the_gap_lets_a_small_push_far_off_be_accepted():
     """The object 0.25 ahead, wanted 0.02 further: three commands at least to get there and push. An
     absolute cost of 1e-4 per command reaches half the squared gap (2e-4) by the third, so the chain sees

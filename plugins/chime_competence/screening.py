@@ -18,8 +18,9 @@ from __future__ import annotations
 from collections import OrderedDict
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
+
+from chime_plugins_sklearn.kdtree import KdTree
 
 __all__ = ["NeighbourMemo", "as_columns", "distance_correlation", "knn_skill"]
 
@@ -77,13 +78,10 @@ class NeighbourMemo:
 
 
 def _loo_neighbours(Z: np.ndarray, k: int) -> np.ndarray:
-    """Each row's ``k`` nearest other rows of ``Z`` (cKDTree query of ``k + 1``, self dropped)."""
+    """Each row's ``k`` nearest other rows of ``Z`` (a KD-tree query of ``k + 1``, self dropped)."""
     n = Z.shape[0]
-    # Leaves of 32, sliding-midpoint splits, nodes uncompacted: the fastest tree of those measured
-    # (docs/decisions/0093); which tree finds the neighbours never changes them (exact distances,
-    # ties apart).
-    _, idx = cKDTree(Z, leafsize=32, balanced_tree=False, compact_nodes=False).query(Z, k=k + 1)
-    idx = np.asarray(idx).reshape(n, k + 1)
+    # Which exact tree finds the neighbours never changes them (exact distances, ties apart).
+    _, idx = KdTree(Z).query(Z, k + 1)
     # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.
     is_self = idx == np.arange(n)[:, None]
     is_self[~is_self.any(axis=1), -1] = True
@@ -107,7 +105,7 @@ def knn_skill(
     (constant columns dropped) and get a tiny Gaussian jitter from ``rng``
     (``jitter`` in standard deviations) so that tied inputs — objects at
     rest, a discrete reward — do not all share one neighbour list. Each row
-    is predicted by the mean of its ``k`` nearest other rows (cKDTree query
+    is predicted by the mean of its ``k`` nearest other rows (KD-tree query
     of ``k + 1``, self dropped). 0 means "no better than the mean"; it can
     be negative. No input columns, or a constant ``Y``, give 0.0.
     ``weights`` (one per column of ``X``) scale the standardised columns.
