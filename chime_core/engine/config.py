@@ -138,7 +138,7 @@ class ChainConfig(_Frozen):
         True, description="Chain where a model acts through a learned space whose model drives primitives and "
         "whose other contexts are outcomes of that space's models; otherwise the inverse look-up and context "
         "planning decide.")
-    samples: int = Field(256, ge=1, description="Random command sequences drawn first.")
+    samples: int = Field(128, ge=1, description="Random command sequences drawn first.")
     horizon: int = Field(8, ge=1, description="Commands per sequence.")
     refinements: int = Field(3, ge=0, description="Cross-entropy rounds, each as many sequences again, always all.")
     step_cost: float | None = Field(
@@ -149,7 +149,7 @@ class ChainConfig(_Frozen):
         "the expected squared error, so an action the evidence is split on loses to one it agrees on. 0: the "
         "mean prediction alone.")
     warm_start: bool = Field(
-        False, description="Seed each step's draw with the sequence chosen at the previous step of the same "
+        True, description="Seed each step's draw with the sequence chosen at the previous step of the same "
         "pursuit, moved on by one command: a search keeps what the last one found.")
 
 
@@ -164,6 +164,9 @@ class LearningChain(ChainConfig):
         "close. None: a fixed 1e-4 per command.")
     spread: float = Field(0.0, ge=0.0, description="Weight of the outcome model's forward variance in a rollout's "
                           "error (0: the mean alone; while learning, an unsure action is data).")
+    warm_start: bool = Field(
+        False, description="Seed each step's draw with the previous step's plan (off while learning: each step "
+        "draws afresh, and explores other sequences).")
 
 
 class TestingChain(ChainConfig):
