@@ -142,7 +142,8 @@ class ChainShooter:
             return None
         if self.plans is not None and cfg.chain.warm_start:
             self.plans[model.outcome] = sequences[best]
-        return np.clip(sequences[best, 0], 0.0, 1.0)
+        first: np.ndarray = np.clip(sequences[best, 0], 0.0, 1.0)
+        return first
 
     def _kept_plan(self, outcome: str, horizon: int) -> np.ndarray | None:
         """The sequence the last step chose for ``outcome``, its first command dropped and its last held to

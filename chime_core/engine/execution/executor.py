@@ -14,6 +14,7 @@ primitive go through its :meth:`pursue`, :meth:`act` and
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -77,7 +78,7 @@ class Executor:
         #: Per outcome, the command sequence its last chained step chose (``chain.warm_start``): a goal's own.
         self.plans: dict[str, np.ndarray] = {}
 
-    def __setstate__(self, state: dict) -> None:
+    def __setstate__(self, state: dict[str, Any]) -> None:
         state.setdefault("plans", {})  # an executor pickled before chained steps kept their plans
         self.__dict__.update(state)
 
