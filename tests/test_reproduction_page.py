@@ -119,12 +119,15 @@ def _as_run(spec: dict, seed: int = 0):
 def test_a_spec_of_the_earlier_layout_is_compared_at_the_present_places(registry):
     earlier = json.loads(EARLIER_LAYOUT.read_text())
     spec = REPO / "specs" / "paper-chime.yaml"
-    assert page.spec_differences(_as_run(earlier), spec, ["evaluation.every=0"], registry) == []
+    # the testbench's chained search drew 256 sequences then (record 0095); nothing else moved
+    assert page.spec_differences(_as_run(earlier), spec, ["evaluation.every=0"], registry) == [
+        "learner.execution.testing.chain.samples: 256 in the run, 128 now",
+    ]
     changed = copy.deepcopy(earlier)
     changed["learner"]["hierarchy"]["min_events"] = 12
     changed["evaluation"]["execution"]["chain_samples"] = 512
     assert page.spec_differences(_as_run(changed), spec, ["evaluation.every=0"], registry) == [
-        "learner.execution.testing.chain.samples: 512 in the run, 256 now",
+        "learner.execution.testing.chain.samples: 512 in the run, 128 now",
         "learner.hierarchy.statistics.min_events: 12 in the run, 20 now",
     ]
     retired = copy.deepcopy(earlier)

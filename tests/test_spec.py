@@ -80,7 +80,7 @@ def test_resolved_dict_is_json_ready_complete_and_round_trips(fake_registry):
     assert json.loads(json.dumps(resolved)) == resolved
     assert list(resolved["planner"]) == ["type", "max_nodes", "step"]  # `type` first, defaults filled
     assert resolved["learner"]["execution"]["learning"]["step_budget"] == 10
-    assert resolved["learner"]["execution"]["testing"]["chain"]["samples"] == 256
+    assert resolved["learner"]["execution"]["testing"]["chain"]["samples"] == 128
     assert validate_spec(resolved, fake_registry) == spec
 
 
