@@ -10,31 +10,22 @@ lazily, at query time, once the tail outgrows ``max(min_tail, tail_factor ·
 Why √n and not a fixed fraction of n: a rebuild costs ≈ n log n and is paid
 once per tail length T of adds, while every query pays ≈ T for the tail, so
 the amortised per-iteration cost ``n log n / T + T`` is smallest for T ≈ √n.
-Measured on 5-D points (2 cores): a single tree query costs ≈ 14 µs at any
-size from 1k to 100k, a build ≈ 0.3 ms at 1k and ≈ 18 ms at 100k, a brute
-scan ≈ 4 µs + 4 ns per tail row; a 10 % tail would cost ≈ 50 µs per query at
-100k, the √n tail (≤ ≈ 3,800 rows) ≈ 20 µs.
 
 Batches (random-shooting MPC sends 64–256 rows) would make the brute scan
 quadratic, so for large ``rows × tail`` the tail gets its own small tree,
 cached until the next add.
 
-The √n rule prices a tail by one query per add. The engine's shooting sends
-≈ 15 batches of 128 rows per add, and any tail adds ≈ 60 µs (+ 0.015 µs per
-row × tail row) to such a batch, against 120 µs for the tree alone (3-D,
-5,000 points): its tail costs more than a rebuild (≈ 0.008 µs · n log₂ n,
-0.5 ms there). So the index also counts the *rent* of the queries, what the
-tail adds to them by that cost model, and rebuilds at a query once a build
-is cheaper: when the part of the rent that grows with the tail, paid since
-the last build, reaches the cost of a build (rent until the rent has paid
-for buying: the √n rule's balance, for any number of queries per add), or
-when the queries between the previous two adds rented for more than a
-build (they predict the next ones, and rebuilding at the first of them
-spares all their rent). A testbench's copy, queried without adds, rebuilds
-once. Measured as the shooting calls it (``benchmarks/bench_knn.py``, 4-D
-keys): 222 instead of 380 µs per 128-row forward call at 1,000 examples,
-362 instead of 472 at 10,000; in the paper run the inverse models take
-3.3–3.6 ms per iteration instead of 5.0.
+The √n rule prices a tail by one query per add, but the engine's shooting
+sends many batches per add, and then a tail costs more than a rebuild. So
+the index also counts the *rent* of the queries, what the tail adds to them
+by a cost model (``_tail_cost``), and rebuilds at a query once a build is
+cheaper: when the part of the rent that grows with the tail, paid since the
+last build, reaches the cost of a build (rent until the rent has paid for
+buying: the √n rule's balance, for any number of queries per add), or when
+the queries between the previous two adds rented for more than a build
+(they predict the next ones, and rebuilding at the first of them spares all
+their rent). A testbench's copy, queried without adds, rebuilds once. The
+measurements behind the cost model are in docs/decisions/0096.
 
 The tree and the brute scan find the same neighbours at the same
 distances, to the last bit (:func:`~chime_plugins_sklearn.kdtree.distances`), so when the index rebuilds
@@ -61,7 +52,7 @@ _BRUTE_BATCH_LIMIT = 16_384  # rows × tail above which a batch searches the tai
 _RECALLED = 32  # single queries whose answers an index remembers (the most recently asked)
 _RECALL_SCAN = 64  # rows added since a remembered answer beyond which a fresh search is asked instead
 
-# The cost model of the rent (µs, measured on 3-D points, 2 cores; only the ratios matter).
+# The cost model of the rent (µs; only the ratios matter: docs/decisions/0096).
 _BUILD_US_PER_NLOGN = 0.008
 _TAIL_US_ONE, _TAIL_US_ONE_PER_ROW = 10.0, 0.004  # what a tail adds to a single query
 _TAIL_US_BATCH, _TAIL_US_BATCH_PER_PAIR = 60.0, 0.015  # ... and to a batch, per query row × tail row
