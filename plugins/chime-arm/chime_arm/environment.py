@@ -113,6 +113,18 @@ class ArmEnvironment(Environment):
         """The one true model: the joints control the hand (optional capability, see chime_core.interfaces)."""
         return GroundTruth(edges=(TrueEdge("hand", ("joints",)),))
 
+    def test_goal(self, outcome: str, rng: np.random.Generator) -> np.ndarray | None:
+        """The hand of a random command, joint angles uniform within their limits (explauto's reachable goals).
+
+        A random change of the hand from where a test starts (fully extended, at reset) mostly asks for a place
+        outside the unit disc no arm of total length 1 can reach, so a generic test scores the world's geometry
+        rather than the learner. Other spaces get ``None`` (the engine's generic goal).
+        """
+        if outcome != "hand":
+            return None
+        angles = rng.uniform(-JOINT_LIMIT, JOINT_LIMIT, self.params.n_joints)
+        return hand_position(angles, self.lengths)
+
     def get_state(self) -> dict:
         return {"angles": self._angles.copy(), "hand": self._hand.copy(), "rng": copy.deepcopy(self._rng)}
 

@@ -101,3 +101,14 @@ def test_a_geometry_whose_links_overflow_is_refused_at_validation():
     with pytest.raises(ValidationError, match="gives link lengths that are not finite positive numbers"):
         ArmParams(length_ratio=1e-300)
     assert ArmParams(length_ratio=1e-3, n_joints=7).length_ratio == 1e-3  # extreme but computable
+
+
+def test_test_goals_are_hands_some_command_reaches_and_are_seeded():
+    """A test asks for a place the arm can reach: the hand of joint angles within their limits."""
+    env = ArmEnvironment(ArmParams(n_joints=3))
+    goals = np.array([env.test_goal("hand", np.random.default_rng(seed)) for seed in range(200)])
+    assert np.all(np.linalg.norm(goals, axis=1) <= 1.0 + 1e-12)
+    assert len({tuple(goal) for goal in goals}) == 200  # not one fixed place
+    angles = np.random.default_rng(1).uniform(-np.pi / 3, np.pi / 3, 3)
+    np.testing.assert_array_equal(env.test_goal("hand", np.random.default_rng(1)), hand_position(angles, env.lengths))
+    assert env.test_goal("joints", np.random.default_rng(0)) is None
