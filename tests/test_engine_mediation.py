@@ -296,3 +296,48 @@ def test_a_model_that_no_longer_passes_looks_for_another_policy_before_changing_
     assert [e.action for e in events] == ["swap_policy"], events
     assert hierarchy.models["reward"].structure.policy == "object2"
     assert [e.action for e in refined(0.3)] == ["add_context"]  # passing: contexts first, as before
+
+
+def test_a_screen_under_the_threshold_never_hides_the_other_forms_of_the_space_a_model_acts_through():
+    """``stick <- hand[1,2] | hand, stick``, the hand's screen for the stick taken early and under the
+    threshold: a refinement still scores the whole hand (the model acting through it is the evidence
+    against that verdict) and swaps to it when it explains better; a space the model does not act
+    through stays skipped."""
+    layout = SpaceLayout(
+        [Space("arm", "primitive", (-1, -1, -1), (1, 1, 1))],
+        [Space("hand", "observable", (0, 0, 0), (1, 1, 1)), Space("stick", "observable", (0, 0, 0), (1, 1, 1)),
+         Space("cup", "observable", (0, 0, 0), (1, 1, 1))],
+    )
+    data = Dataset(layout)
+    rng = np.random.default_rng(0)
+    state = np.full(9, 0.5)
+    for _ in range(600):
+        after = state.copy()
+        after[0:3] = np.clip(after[0:3] + rng.normal(0, 0.05, 3), 0.0, 1.0)
+        after[3:6] = np.clip(after[3:6] + (after[0:3] - state[0:3]), 0.0, 1.0)  # the stick follows the whole hand
+        data.append("arm", rng.uniform(-1, 1, 3), state, after)
+        state = after
+    hierarchy = Hierarchy()
+    hierarchy.models["hand"] = SimpleNamespace(structure=ModelStructure("hand", "arm", (ContextRef("hand"),)))
+    hierarchy.models["cup"] = SimpleNamespace(structure=ModelStructure("cup", "arm", (ContextRef("cup"),)))
+    current = ModelStructure("stick", "hand", (ContextRef("hand"), ContextRef("stick")), (1, 2))
+    hierarchy.models["stick"] = SimpleNamespace(structure=current)
+    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=10)),
+                               load_registry().build("competence", "knn_gain"), np.random.default_rng(0))
+    threshold = updater.config.statistics.screen_threshold
+    for feature in ("hand", "cup"):
+        updater.screen.remember("stick", feature, len(data), threshold / 2)
+    scored = []
+    gains = {None: 0.6, (1, 2): 0.5}
+
+    def evaluate(structure, dataset, **_):
+        scored.append(structure)
+        gain = {"hand": gains.get(structure.policy_dims, 0.0), "cup": 0.9}.get(structure.policy, 0.0)
+        return Evaluation(gain, 600, 600)
+
+    updater.evaluator.evaluate = evaluate
+    updater.evaluator.accepts = lambda *_: True
+    with updater.decision():
+        best = updater.swaps.best_swap(current, 0.5, data, hierarchy, trust_screen=True)
+    assert best is not None and best.structure == current.with_policy("hand", None), best
+    assert all(s.policy != "cup" for s in scored)  # the screen's verdict still holds for other spaces

@@ -67,8 +67,9 @@ class PolicySwap:
                   trust_screen: bool) -> Candidate | None:
         """The best other policy for the model (judged by gain), or None. ``trust_screen``: skip the
         spaces whose creation screen fell under the threshold (taken while the outcome had no model,
-        and not again); a model that no longer passes creation's test hears every policy
-        (docs/decisions/0018)."""
+        and not again), except the space the model acts through, whose other dimensions are always
+        heard (the model itself is the evidence against that verdict); a model that no longer passes
+        creation's test hears every policy (docs/decisions/0018)."""
         swap = self._swap_decision(current, base, dataset, hierarchy)
         best = None
         for feature in controllable(self.config.policies, dataset, hierarchy):
@@ -76,7 +77,7 @@ class PolicySwap:
                 continue
             simpler = hierarchy.parsimony_key(feature) < hierarchy.parsimony_key(current.policy)
             deeper = hierarchy.depth(feature) > hierarchy.depth(current.policy)
-            if trust_screen and self._screened_out(swap, feature, deeper):
+            if trust_screen and feature != current.policy and self._screened_out(swap, feature, deeper):
                 continue  # the screen's verdict, unless the data say this space screens the current one off
             for dims in policy_options(feature, dataset):
                 if (feature, dims) == (current.policy, current.policy_dims):
