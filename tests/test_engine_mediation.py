@@ -341,3 +341,52 @@ def test_a_screen_under_the_threshold_never_hides_the_other_forms_of_the_space_a
         best = updater.swaps.best_swap(current, 0.5, data, hierarchy, trust_screen=True)
     assert best is not None and best.structure == current.with_policy("hand", None), best
     assert all(s.policy != "cup" for s in scored)  # the screen's verdict still holds for other spaces
+
+
+def test_a_policy_leaves_a_dimension_out_only_when_that_explains_better_by_epsilon():
+    """Of one policy space, creation takes the whole space unless some of its dimensions beat it by ε,
+    and a model acting through some dimensions swaps back to the whole space when it loses less than
+    ε/2 there (the simpler claim): a dimension left out cannot be asked for when acting."""
+    from chime_core.engine.hierarchy.choice import whole_unless_clearly_beaten
+
+    eps = HierarchyConfig().epsilon
+    whole = Candidate(ModelStructure("stick", "hand", (ContextRef("stick"),)), 0.60, CREATE, 600)
+    some = Candidate(ModelStructure("stick", "hand", (ContextRef("stick"),), (0, 1)), 0.60 + eps / 2, CREATE, 600)
+    other = Candidate(ModelStructure("stick", "arm", (ContextRef("stick"),), (0, 1)), 0.9, CREATE, 600)
+    assert whole_unless_clearly_beaten(some, [some, whole, other], eps) is whole
+    clearly = Candidate(some.structure, 0.60 + 2 * eps, CREATE, 600)
+    assert whole_unless_clearly_beaten(clearly, [clearly, whole], eps) is clearly
+    assert whole_unless_clearly_beaten(some, [some, other], eps) is some  # no whole form passed
+    assert whole_unless_clearly_beaten(whole, [some, whole], eps) is whole
+
+
+def test_a_model_acting_through_some_dimensions_goes_back_to_the_whole_space_within_half_epsilon():
+    layout = SpaceLayout([Space("arm", "primitive", (-1, -1, -1), (1, 1, 1))],
+                         [Space("hand", "observable", (0, 0, 0), (1, 1, 1)),
+                          Space("stick", "observable", (0, 0), (1, 1))])
+    data = Dataset(layout)
+    rng = np.random.default_rng(0)
+    state = np.full(5, 0.5)
+    for _ in range(300):
+        after = state.copy()
+        after[0:3] = np.clip(after[0:3] + rng.normal(0, 0.05, 3), 0.0, 1.0)
+        after[3:5] = np.clip(after[3:5] + (after[0:2] - state[0:2]), 0.0, 1.0)
+        data.append("arm", rng.uniform(-1, 1, 3), state, after)
+        state = after
+    hierarchy = Hierarchy()
+    hierarchy.models["hand"] = SimpleNamespace(structure=ModelStructure("hand", "arm", (ContextRef("hand"),)))
+    current = ModelStructure("stick", "hand", (ContextRef("hand"), ContextRef("stick")), (0, 1))
+    hierarchy.models["stick"] = SimpleNamespace(structure=current)
+    updater = HierarchyUpdater(HierarchyConfig(statistics=StatisticsConfig(min_events=10)),
+                               load_registry().build("competence", "knn_gain"), np.random.default_rng(0))
+    eps = updater.config.epsilon
+    for lost, swapped in ((eps / 4, True), (eps, False)):
+        def evaluate(structure, dataset, lost=lost, **_):
+            by_dims = {None: 0.5 - lost, (0, 1): 0.5}
+            return Evaluation(by_dims.get(structure.policy_dims, 0.0) if structure.policy == "hand" else 0.0, 300, 300)
+
+        updater.evaluator.evaluate = evaluate
+        updater.evaluator.accepts = lambda *_: True
+        with updater.decision():
+            best = updater.swaps.best_swap(current, 0.5, data, hierarchy, trust_screen=False)
+        assert (best is not None and best.structure.policy_dims is None) == swapped, (lost, best)

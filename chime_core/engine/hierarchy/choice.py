@@ -21,7 +21,7 @@ from chime_core.engine.hierarchy.structure import Hierarchy
 from chime_core.engine.hierarchy.variants import controllable, creation_candidates
 from chime_core.engine.model import ContextRef, ModelStructure
 
-__all__ = ["TOP_POLICIES", "CreationChoice"]
+__all__ = ["TOP_POLICIES", "CreationChoice", "whole_unless_clearly_beaten"]
 
 TOP_POLICIES = 5  # the best policy spaces whose best candidate is tried with one more context
 
@@ -93,12 +93,15 @@ class CreationChoice:
         explanation is the one that reflects how the world is built. Unless a
         deeper candidate screens it off (:meth:`.ProxyJudge.is_direct_over`): the
         space the outcome responds to, not the space that moves it, explains the outcome.
+        Of one policy space, the whole space is taken unless some of its dimensions
+        explain better by ε (:func:`whole_unless_clearly_beaten`).
         """
         if not scored:
             return None
         top = max(c.score for c in scored)
         near = [c for c in scored if c.score >= top - deeper_margin(top, self.config.epsilon)]
         best = min(near, key=lambda c: (*hierarchy.parsimony_key(c.structure.policy), -c.score))
+        best = whole_unless_clearly_beaten(best, near, self.config.epsilon)
         return self.screening_off(best, scored, dataset, hierarchy)
 
     def screening_off(self, best: Candidate, scored: list[Candidate], dataset: Dataset,
@@ -153,3 +156,23 @@ class CreationChoice:
                 if self.evaluator.accepts(gain, n_rows, n_events) and (found is None or gain > found.score):
                     found = Candidate(cand, gain, CREATE, n_rows)
         return found
+
+
+def whole_unless_clearly_beaten(best: Candidate, near: list[Candidate], epsilon: float) -> Candidate:
+    """``best``, or the best form of its policy space taken whole when ``best`` acts through some of its
+    dimensions and does not beat that form by ``epsilon``.
+
+    Leaving a dimension out claims that it does not act on the outcome. A k-NN gain
+    cannot tell a dimension that acts on a rare event from one that does not (the
+    neighbour search is blurred by one more dimension about as much as it is helped),
+    and a model without a dimension that acts cannot ask for it when acting; so the
+    claim needs a clear gain, the margin a swap needs.
+    """
+    if best.structure.policy_dims is None:
+        return best
+    whole = [c for c in near if c.structure.policy == best.structure.policy and c.structure.policy_dims is None
+             and c.structure.absolute == best.structure.absolute]
+    if not whole:
+        return best
+    form = max(whole, key=lambda c: c.score)
+    return form if form.score >= best.score - epsilon else best

@@ -82,7 +82,9 @@ class PolicySwap:
             for dims in policy_options(feature, dataset):
                 if (feature, dims) == (current.policy, current.policy_dims):
                     continue
-                standing = self._standing(swap, current.with_policy(feature, dims), simpler, deeper)
+                # the whole of the space a model acts through some dimensions of: the simpler claim
+                whole_again = feature == current.policy and dims is None
+                standing = self._standing(swap, current.with_policy(feature, dims), simpler or whole_again, deeper)
                 if standing is not None:
                     best = self._best_form(swap, feature, dims, standing, best)
         return best

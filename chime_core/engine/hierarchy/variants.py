@@ -46,7 +46,9 @@ def policy_options(feature: str, dataset: Dataset) -> list[PolicyDims]:
     dimensions that do: the unused one blurs the true parent's neighbour
     search (e.g. in the room of the paper, the robot's heading change beside
     its x, y, against another object's offset, which changes exactly as the
-    robot's x, y).
+    robot's x, y). A form without a dimension must beat the whole space by ε to be
+    chosen (:func:`.choice.whole_unless_clearly_beaten`): the claim that a dimension
+    does not act needs a clear gain.
     """
     space = dataset.layout.by_name[feature].space
     if space.kind == "primitive" or space.dim < MIN_DIMS_TO_DROP_ONE:
