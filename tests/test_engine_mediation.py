@@ -298,25 +298,32 @@ def test_a_model_that_no_longer_passes_looks_for_another_policy_before_changing_
     assert [e.action for e in refined(0.3)] == ["add_context"]  # passing: contexts first, as before
 
 
+def _held_stick_rows(n: int, stick_dim: int, cup: bool = False) -> Dataset:
+    """An arm moves a 3-D hand at random; a held stick of ``stick_dim`` dimensions follows the hand's
+    first ``stick_dim``; with ``cup``, a 3-D observable that never moves."""
+    observables = [Space("hand", "observable", (0, 0, 0), (1, 1, 1)),
+                   Space("stick", "observable", (0,) * stick_dim, (1,) * stick_dim)]
+    if cup:
+        observables.append(Space("cup", "observable", (0, 0, 0), (1, 1, 1)))
+    data = Dataset(SpaceLayout([Space("arm", "primitive", (-1, -1, -1), (1, 1, 1))], observables))
+    rng = np.random.default_rng(0)
+    state = np.full(3 + stick_dim + 3 * cup, 0.5)
+    for _ in range(n):
+        after = state.copy()
+        after[0:3] = np.clip(after[0:3] + rng.normal(0, 0.05, 3), 0.0, 1.0)
+        stick = slice(3, 3 + stick_dim)
+        after[stick] = np.clip(after[stick] + (after[0:stick_dim] - state[0:stick_dim]), 0.0, 1.0)
+        data.append("arm", rng.uniform(-1, 1, 3), state, after)
+        state = after
+    return data
+
+
 def test_a_screen_under_the_threshold_never_hides_the_other_forms_of_the_space_a_model_acts_through():
     """``stick <- hand[1,2] | hand, stick``, the hand's screen for the stick taken early and under the
     threshold: a refinement still scores the whole hand (the model acting through it is the evidence
     against that verdict) and swaps to it when it explains better; a space the model does not act
     through stays skipped."""
-    layout = SpaceLayout(
-        [Space("arm", "primitive", (-1, -1, -1), (1, 1, 1))],
-        [Space("hand", "observable", (0, 0, 0), (1, 1, 1)), Space("stick", "observable", (0, 0, 0), (1, 1, 1)),
-         Space("cup", "observable", (0, 0, 0), (1, 1, 1))],
-    )
-    data = Dataset(layout)
-    rng = np.random.default_rng(0)
-    state = np.full(9, 0.5)
-    for _ in range(600):
-        after = state.copy()
-        after[0:3] = np.clip(after[0:3] + rng.normal(0, 0.05, 3), 0.0, 1.0)
-        after[3:6] = np.clip(after[3:6] + (after[0:3] - state[0:3]), 0.0, 1.0)  # the stick follows the whole hand
-        data.append("arm", rng.uniform(-1, 1, 3), state, after)
-        state = after
+    data = _held_stick_rows(600, stick_dim=3, cup=True)
     hierarchy = Hierarchy()
     hierarchy.models["hand"] = SimpleNamespace(structure=ModelStructure("hand", "arm", (ContextRef("hand"),)))
     hierarchy.models["cup"] = SimpleNamespace(structure=ModelStructure("cup", "arm", (ContextRef("cup"),)))
@@ -361,18 +368,7 @@ def test_a_policy_leaves_a_dimension_out_only_when_that_explains_better_by_epsil
 
 
 def test_a_model_acting_through_some_dimensions_goes_back_to_the_whole_space_within_half_epsilon():
-    layout = SpaceLayout([Space("arm", "primitive", (-1, -1, -1), (1, 1, 1))],
-                         [Space("hand", "observable", (0, 0, 0), (1, 1, 1)),
-                          Space("stick", "observable", (0, 0), (1, 1))])
-    data = Dataset(layout)
-    rng = np.random.default_rng(0)
-    state = np.full(5, 0.5)
-    for _ in range(300):
-        after = state.copy()
-        after[0:3] = np.clip(after[0:3] + rng.normal(0, 0.05, 3), 0.0, 1.0)
-        after[3:5] = np.clip(after[3:5] + (after[0:2] - state[0:2]), 0.0, 1.0)
-        data.append("arm", rng.uniform(-1, 1, 3), state, after)
-        state = after
+    data = _held_stick_rows(300, stick_dim=2)
     hierarchy = Hierarchy()
     hierarchy.models["hand"] = SimpleNamespace(structure=ModelStructure("hand", "arm", (ContextRef("hand"),)))
     current = ModelStructure("stick", "hand", (ContextRef("hand"), ContextRef("stick")), (0, 1))
