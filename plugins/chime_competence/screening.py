@@ -80,7 +80,8 @@ class NeighbourMemo:
 def _loo_neighbours(Z: np.ndarray, k: int) -> np.ndarray:
     """Each row's ``k`` nearest other rows of ``Z`` (a KD-tree query of ``k + 1``, self dropped)."""
     n = Z.shape[0]
-    # Which exact tree finds the neighbours never changes them (exact distances, ties apart).
+    # Exact neighbours; the tree's distances are the squares summed column by column (chime_plugins_sklearn.kdtree),
+    # so another tree that sums in another order could rank rows a last bit apart differently.
     _, idx = KdTree(Z).query(Z, k + 1)
     # Drop self wherever it appears (first, unless exact ties remain); else drop the farthest.
     is_self = idx == np.arange(n)[:, None]
