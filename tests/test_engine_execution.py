@@ -12,7 +12,7 @@ from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import Executor, Exploiting, Exploring
 from chime_core.engine.execution.chain import ChainShooter, chain_for
 from chime_core.engine.execution.contexts import reach_context, reach_free_context
-from chime_core.engine.execution.pursuit import first_step
+from chime_core.engine.execution.pursuit import first_step, pursue
 from chime_core.engine.hierarchy import Hierarchy, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, ModelStructure
@@ -739,3 +739,54 @@ def test_a_model_chains_only_with_the_chained_search_enabled_and_a_model_moving_
     executor, push, _ = _chained_pusher(0.12)
     del executor.hierarchy.models["offset"]  # a context no model on the robot moves: nothing to roll it out with
     assert _chain(executor, push) is None
+
+
+class _Follower:
+    """A level that goes a fifth of the way toward its switch each step, whatever is commanded: the exact
+    forward model of ``lamp <- switch | lamp, switch`` in normalised units; its inverse proposes the switch's
+    change toward the wanted sign."""
+
+    def forward(self, policies, contexts):
+        lamp, switch = contexts[:, 0], contexts[:, 1]
+        return (0.2 * (np.clip(switch + policies[:, 0], 0.0, 1.0) - lamp))[:, None]
+
+    def predict(self, wanted, context):
+        from chime_core.interfaces import Prediction
+
+        switch = 1.0 if wanted[0] > 0 else 0.0
+        return Prediction(policy=np.array([switch - context[1]]), source_context=context.copy(), distance=0.0)
+
+
+def _lamp_pursuit(strategy, lamp: float, switch: float, target: float) -> tuple[int, list]:
+    """Pursue ``target`` of a following level from ``lamp`` with the switch at ``switch``: the steps spent
+    and the changes handed to the lamp's model."""
+    layout = SpaceLayout(
+        [Space("move", "primitive", (-1, -1), (1, 1))],
+        [Space("switch", "observable", (0,), (1,)), Space("lamp", "observable", (0,), (1,))],
+    )
+    env = SimpleNamespace(observe=lambda: np.array([switch, lamp]))
+    hierarchy = Hierarchy()
+    hierarchy.models["switch"] = SimpleNamespace(outcome="switch", structure=ModelStructure("switch", "move"))
+    model = SimpleNamespace(inverse=_Follower(), outcome="lamp", max_step=None,
+                            structure=ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch"))))
+    model.context_now = lambda layout, obs: obs[..., [1, 0]]
+    hierarchy.models["lamp"] = model
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(tolerance=0.01),
+                        np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
+    acted = []
+    executor.act = lambda model, wanted, weights, depth: acted.append(wanted) or 1
+    executor.budget = 3
+    result = pursue(executor, model, np.array([target]), budget=3)
+    return result.steps, acted
+
+
+def test_a_test_ends_where_every_change_it_could_ask_for_would_widen_the_gap():
+    """The level stands 0.044 above its goal and falls by 0.11 with the switch off; on, it rises: no change
+    of the switch brings it closer, so the test keeps where it stands. Further off, falling helps: it acts.
+    The learner acts either way (what an overshoot does is data)."""
+    steps, acted = _lamp_pursuit(Exploiting(), lamp=0.552, switch=0.0, target=0.508)
+    assert steps == 0 and acted == []
+    steps, acted = _lamp_pursuit(Exploiting(), lamp=0.70, switch=0.0, target=0.508)
+    assert steps == 3 and len(acted) == 3
+    steps, acted = _lamp_pursuit(Exploring(), lamp=0.552, switch=0.0, target=0.508)
+    assert steps == 3

@@ -30,7 +30,7 @@ from chime_core.errors import NoPlanError
 if TYPE_CHECKING:
     from chime_core.engine.execution.executor import Executor
 
-__all__ = ["FURTHER_LOOK", "MAX_DEPTH", "SubGoal", "act", "first_step", "policy_change", "pursue"]
+__all__ = ["FURTHER_LOOK", "MAX_DEPTH", "SubGoal", "act", "first_step", "policy_change", "pursue", "widens_gap"]
 
 #: Deepest nesting of the decomposition and of context pursuits: a model this deep neither hands its
 #: change down nor reaches its contexts.
@@ -71,6 +71,8 @@ def pursue(ex: Executor, model: LearnedModel, target: np.ndarray, budget: int | 
             break
         wanted = first_step(ex, model, current, target, remaining)
         wanted = np.where(mask, wanted, 0.0)
+        if depth == 0 and ex.strategy.declines_widening and widens_gap(ex, model, wanted, remaining, mask):
+            break  # the closest this model sees how to get: a step that overshoots is not taken
         used = ex.act(model, wanted, w, depth)
         steps += max(used, 1)
         if ex.jumped or used == 0:
@@ -82,6 +84,34 @@ def pursue(ex: Executor, model: LearnedModel, target: np.ndarray, budget: int | 
     remaining = ex.layout.wrap(target - end, name)
     ok = bool(np.linalg.norm(remaining[mask]) <= tol)
     return PursuitResult(start, end, goal, reached, steps, ok, remaining)
+
+
+def widens_gap(ex: Executor, model: LearnedModel, wanted: np.ndarray, remaining: np.ndarray,
+               mask: np.ndarray) -> bool:
+    """Whether ``model``'s own forward model predicts, from the context now, that every change of its
+    policy space it could ask for leaves the outcome further from the target (``remaining`` away) than
+    it stands: the change its inverse model proposes for ``wanted``, none, and a full change up and
+    down each dimension it acts through.
+
+    Where every step moves the outcome whatever is commanded (a level that keeps following its cause),
+    a pursuit that goes on past its closest approach is scored where the budget happens to end it; the
+    chained shooting weighs its best sequence against doing nothing likewise (``chain.first_command``).
+    A model on primitives, or with a chain, chooses its command by such a comparison already: False.
+    """
+    if ex.layout.is_primitive(model.structure.policy) or chain_for(model, ex.hierarchy, ex.layout, ex.config):
+        return False
+    context = model.context_now(ex.layout, ex.obs_unit)
+    try:
+        proposal = model.inverse.predict(ex.query(model, wanted), context).policy
+        eye = np.eye(len(proposal))
+        candidates = np.vstack([proposal, np.zeros_like(proposal), eye, -eye])
+        changes = model.inverse.forward(candidates, np.repeat(context[None], len(candidates), axis=0))
+    except ValueError:
+        return False
+    if model.structure.absolute:  # an absolute model predicts the value the policy leads to
+        changes = changes - ex.value_of(model.outcome)
+    after = ex.layout.wrap(remaining[None] - changes, model.outcome)
+    return bool(np.all(np.linalg.norm(after[:, mask], axis=1) > np.linalg.norm(remaining[mask])))
 
 
 def first_step(ex: Executor, model: LearnedModel, current: np.ndarray, target: np.ndarray,

@@ -12,7 +12,9 @@ those the pursuit of the policy space puts in place or undoes, keeps an
 outcome still while reaching the context to act on it from, first brings a
 dimension its caller leaves free to where the evidence was gathered, and
 when a chained search sees no way to its goal it looks twice as far, then
-ends the pursuit. docs/decisions/0026 records why the two differ.
+ends the pursuit; it also ends a pursuit where the outcome's model predicts
+that what it proposes would widen the gap (where each step moves the outcome,
+as a level that always follows its cause, the closest approach is kept). docs/decisions/0026 records why the two differ.
 """
 
 from __future__ import annotations
@@ -38,6 +40,9 @@ class ExecutionStrategy(ABC):
     #: Whether a chained search that sees no way to the goal gives way to the inverse look-up (else it
     #: looks twice as far, then ends the pursuit).
     chain_falls_back: ClassVar[bool]
+    #: Whether a pursuit ends where its model predicts that the change its inverse model proposes would
+    #: leave the outcome further from the target than it stands (``pursuit.widens_gap``).
+    declines_widening: ClassVar[bool]
 
     @property
     @abstractmethod
@@ -60,6 +65,7 @@ class Exploring(ExecutionStrategy):
     skips_undone_contexts: ClassVar[bool] = False
     guards_reached_contexts: ClassVar[bool] = False
     chain_falls_back: ClassVar[bool] = True
+    declines_widening: ClassVar[bool] = False
 
     @property
     def free_context_tolerance(self) -> float | None:
@@ -82,6 +88,7 @@ class Exploiting(ExecutionStrategy):
     skips_undone_contexts: ClassVar[bool] = True
     guards_reached_contexts: ClassVar[bool] = True
     chain_falls_back: ClassVar[bool] = False
+    declines_widening: ClassVar[bool] = True
 
     @property
     def free_context_tolerance(self) -> float | None:
