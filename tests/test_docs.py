@@ -11,6 +11,7 @@ page, and every repository path in code spans and code blocks must exist.
 
 from __future__ import annotations
 
+import fnmatch
 import re
 from collections import Counter
 from pathlib import Path
@@ -33,7 +34,11 @@ LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)\)|!\[[^\]]*\]\(([^)\s]+)\)")
 CODE_SPAN = re.compile(r"`([^`\n]+)`")
 FENCE = re.compile(r"^\s*(```|~~~)")
 #: Top-level entries of the repository: a token starting with one of these and a slash is a repository path.
-TOP_LEVEL = sorted(p.name for p in REPO.iterdir() if not p.name.startswith(".") or p.name == ".ci")
+#: What a checkout leaves out of the repository (runs, builds): a page's ``runs/...`` is an output, wherever one lies.
+_IGNORED = [line.strip().rstrip("/") for line in (REPO / ".gitignore").read_text(encoding="utf-8").splitlines()
+            if line.strip() and not line.startswith("#")] if (REPO / ".gitignore").exists() else []
+TOP_LEVEL = sorted(p.name for p in REPO.iterdir() if (not p.name.startswith(".") or p.name == ".ci")
+                   and not any(fnmatch.fnmatch(p.name, pattern) for pattern in _IGNORED))
 
 
 def user_docs() -> list[Path]:
