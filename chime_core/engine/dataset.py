@@ -60,8 +60,10 @@ class Dataset:
             self._arrays[key] = new
         self._cap = capacity
 
-    def append(self, primitive: str, value: np.ndarray, before: np.ndarray, after: np.ndarray) -> int:
-        """Store one iteration; return its row index."""
+    def append(self, primitive: str, value: np.ndarray, before: np.ndarray, after: np.ndarray,
+               before_unit: np.ndarray | None = None) -> int:
+        """Store one iteration; return its row index. ``before_unit``: ``before`` normalised, when the
+        caller has it already."""
         if self._n == self._cap:
             self._grow(max(2 * self._cap, 1024))
         i, lay, a = self._n, self.layout, self._arrays
@@ -71,7 +73,7 @@ class Dataset:
         a["command"][i, slot.columns] = lay.normalise_primitive(primitive, value)
         a["before"][i] = before
         a["after"][i] = after
-        a["before_unit"][i] = lay.normalise_observation(before)
+        a["before_unit"][i] = lay.normalise_observation(before) if before_unit is None else before_unit
         a["delta_unit"][i] = lay.normalised_delta(after, before)
         self._n += 1
         return i

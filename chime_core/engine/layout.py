@@ -32,6 +32,17 @@ class Slot:
         return slice(self.start, self.stop)
 
 
+@dataclass(frozen=True)
+class _Bounds:
+    """One space's bounds as arrays: ``low``, ``high``, ``width`` (``high - low``) and ``scale`` (the width,
+    1 where it is 0)."""
+
+    low: np.ndarray
+    high: np.ndarray
+    width: np.ndarray
+    scale: np.ndarray
+
+
 class SpaceLayout:
     """Primitive and observable spaces, their columns, and unit conversions."""
 
@@ -92,11 +103,28 @@ class SpaceLayout:
         return np.where(periodic, np.mod(value, 1.0), other) if periodic.any() else other
 
     def normalise_primitive(self, name: str, value: np.ndarray) -> np.ndarray:
-        slot = self.by_name[name]
-        unit: np.ndarray = (np.asarray(value, float) - slot.space.lows) / np.where(slot.space.range == 0, 1.0,
-                                                                                    slot.space.range)
+        bounds = self._bounds(name)
+        unit: np.ndarray = (np.asarray(value, float) - bounds.low) / bounds.scale
         return unit
 
     def denormalise_primitive(self, name: str, unit_value: np.ndarray) -> np.ndarray:
-        slot = self.by_name[name]
-        return slot.space.clip(slot.space.lows + np.asarray(unit_value, float) * slot.space.range)
+        bounds = self._bounds(name)
+        value: np.ndarray = np.clip(bounds.low + np.asarray(unit_value, float) * bounds.width, bounds.low, bounds.high)
+        return value
+
+    def clip_primitive(self, name: str, value: np.ndarray) -> np.ndarray:
+        """A command of primitive space ``name`` as a vector of its dimension, clipped into its bounds."""
+        bounds = self._bounds(name)
+        clipped: np.ndarray = np.clip(value.reshape(len(bounds.low)), bounds.low, bounds.high)
+        return clipped
+
+    def _bounds(self, name: str) -> _Bounds:
+        """A space's bounds as arrays, made once per space: the conversions run at every command.
+        (Made on first use, so that a layout pickled before they existed gets them too.)"""
+        cache: dict[str, _Bounds] = self.__dict__.setdefault("_bounds_cache", {})
+        bounds = cache.get(name)
+        if bounds is None:
+            space = self.by_name[name].space
+            width = space.range
+            bounds = cache[name] = _Bounds(space.lows, space.highs, width, np.where(width == 0, 1.0, width))
+        return bounds

@@ -85,18 +85,20 @@ class Executor:
     # -- the world ----------------------------------------------------------------------
     def execute_primitive(self, name: str, value: np.ndarray) -> None:
         """Run one primitive in the world, store the iteration, notify the learner."""
-        space = self.layout.by_name[name].space
-        value = space.clip(np.asarray(value, dtype=float).reshape(space.dim))
+        value = self.layout.clip_primitive(name, np.asarray(value, dtype=float))
         before = self.obs
         after = self.env.step(name, value)
         self.check_observation(after, len(self.dataset), "step", name)
-        row = self.dataset.append(name, value, before, after)
+        row = self.dataset.append(name, value, before, after, before_unit=self.obs_unit)
         now = self.env.observe()
-        self.check_observation(now, row, "observe")
         self.jumped = not np.array_equal(now, after)
         self.last_after_unit = self.layout.normalise_observation(after)
+        if self.jumped:  # else ``now`` is ``after``, checked and normalised already
+            self.check_observation(now, row, "observe")
+            self.obs_unit = self.layout.normalise_observation(now)
+        else:
+            self.obs_unit = self.last_after_unit
         self.obs = now
-        self.obs_unit = self.layout.normalise_observation(now)
         self.budget -= 1
         if self.trajectory_hook is not None:
             self.trajectory_hook(name, value, after)

@@ -72,15 +72,44 @@ class Hierarchy:
     def acyclic_with(self, structure: ModelStructure) -> bool:
         """Would H stay acyclic with ``structure`` in place of its outcome's model (if any)?"""
         others = [s for s in self.structures() if s.outcome != structure.outcome]
-        return bool(nx.is_directed_acyclic_graph(self.graph([*others, structure])))
+        return _acyclic([*others, structure])
 
     def acyclic_among(self, structures: list[ModelStructure], dropped: tuple[str, ...] = ()) -> bool:
         """Would H stay acyclic with ``structures`` in place of their outcomes' models (if any), and
         without the models of the outcomes ``dropped``?"""
         replaced = {s.outcome for s in structures} | set(dropped)
         others = [s for s in self.structures() if s.outcome not in replaced]
-        return bool(nx.is_directed_acyclic_graph(self.graph([*others, *structures])))
+        return _acyclic([*others, *structures])
 
     def node_link(self) -> dict[str, Any]:
         data: dict[str, Any] = nx.node_link_data(self.graph(), edges="edges")
         return data
+
+
+def _acyclic(structures: list[ModelStructure]) -> bool:
+    """Whether the graph of :meth:`Hierarchy.graph` over ``structures`` has no cycle (a policy that is its
+    own outcome is one; a model's own outcome among its contexts is not). Asked for every candidate of
+    every update, of a handful of models: a depth-first search over a dict, not a graph library's."""
+    inputs: dict[str, set[str]] = {}
+    for s in structures:
+        into = inputs.setdefault(s.outcome, set())
+        into.add(s.policy)
+        into.update(c.space for c in s.contexts if c.space != s.outcome)
+    done: set[str] = set()  # spaces from which no cycle can be reached
+    for start in inputs:
+        if start in done:
+            continue
+        path, stack = {start}, [(start, iter(inputs[start]))]
+        while stack:
+            node, pending = stack[-1]
+            nxt = next(pending, None)
+            if nxt is None:
+                stack.pop()
+                path.discard(node)
+                done.add(node)
+            elif nxt in path:
+                return False
+            elif nxt not in done and nxt in inputs:
+                path.add(nxt)
+                stack.append((nxt, iter(inputs[nxt])))
+    return True
