@@ -127,15 +127,21 @@ class ChainShooter:
         kept = self._kept_plan(model.outcome, horizon)
         if kept is not None:
             sequences[0] = kept  # the last step's plan, moved on by one command, competes with the fresh draw
-        sequences, scores = cross_entropy(
-            sequences, lambda batch: self.errors(model, chain, batch, wanted, weights).score,
-            cfg.chain.refinements, CHAIN_ELITE_SCALE * cfg.shooting.elites, self.rng)
+        mean_errors: list[np.ndarray] = []  # each batch's, in the order cross_entropy scores them
+
+        def score(batch: np.ndarray) -> np.ndarray:
+            errors = self.errors(model, chain, batch, wanted, weights)
+            mean_errors.append(errors.mean_error)
+            return errors.score
+
+        sequences, scores = cross_entropy(sequences, score, cfg.chain.refinements,
+                                          CHAIN_ELITE_SCALE * cfg.shooting.elites, self.rng)
         best = int(np.argmin(scores))
         gap = float(((wanted * weights) ** 2).sum())
         if cfg.chain.spread > 0.0:
             # the mean must still see a change, and the expected error beat doing nothing (the squared gap)
-            mean_error = self.errors(model, chain, sequences[best : best + 1], wanted, weights).mean_error
-            acts = mean_error[0] <= CHAIN_GAIN * gap and scores[best] < gap
+            mean_error = np.concatenate(mean_errors)[best]
+            acts = mean_error <= CHAIN_GAIN * gap and scores[best] < gap
         else:
             acts = scores[best] <= CHAIN_GAIN * gap
         if not acts:
