@@ -266,6 +266,10 @@ class IncrementalKnnIndex:
                 or max(self._debt, self._last_rent) >= _BUILD_US_PER_NLOGN * n * math.log2(max(n, 2))):
             self._build(n)
 
+    def rebuild(self) -> None:
+        """Put every point in the KD-tree now (an index filled at once, to be copied before it is asked)."""
+        self._build(len(self))
+
     def _build(self, n_tree: int) -> None:
         self._tree = KdTree(self._points.data[:n_tree]) if n_tree else None
         self._n_tree = n_tree

@@ -37,6 +37,7 @@ search's choice, so ``jitter: 0`` searches every time.
 
 from __future__ import annotations
 
+import pickle
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -143,8 +144,33 @@ class KnnInverseModel(InverseModel):
         return dist.copy(), idx.copy()
 
     def _nearest(self, goal: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        query = np.concatenate([goal, self._inverse_weight * context]) if self.context_dim else goal
+        query = np.concatenate([goal, self._inverse_scale * context]) if self.context_dim else goal
         return self._inverse_index.query_one(query, k)
+
+    def holding(self, columns: tuple[int, ...]) -> KnnInverseModel | None:
+        """A deep copy whose inverse keys weigh the context ``columns`` by ``context_weight`` (the forward
+        keys' weight) instead of ``inverse_context_weight``; None when the two weights are equal or no
+        column is named. The copy's inverse index is built anew from the stored examples: its keys are this
+        model's, the held columns recomputed without jitter (the outcome columns keep theirs)."""
+        held = sorted({int(c) for c in columns})
+        if not held or self.params.context_weight == self._inverse_weight:
+            return None
+        if held[0] < 0 or held[-1] >= self.context_dim:
+            raise ValueError(f"knn inverse: held context columns {held} outside its {self.context_dim} context "
+                             "columns")
+        copy = pickle.loads(pickle.dumps(self))  # the remembered fits and answers are not carried over
+        scale = np.full(self.context_dim, self._inverse_weight)
+        scale[held] = self.params.context_weight
+        copy._held_scale = scale
+        keys = self._inverse_index.points.copy()
+        cols = self.outcome_dim + np.asarray(held)
+        keys[:, cols] = self.params.context_weight * self._contexts.data[:, held]
+        copy._inverse_index = IncrementalKnnIndex(self.outcome_dim + self.context_dim,
+                                                  recall=self._inverse_index.recall)
+        if len(keys):
+            copy._inverse_index.add(keys)
+            copy._inverse_index.rebuild()
+        return copy
 
     def predict(self, goal: np.ndarray, context: np.ndarray) -> Prediction:
         self._require_data("predict")
@@ -248,10 +274,17 @@ class KnnInverseModel(InverseModel):
         w = self.params.inverse_context_weight
         return self.params.context_weight if w is None else w
 
+    @property
+    def _inverse_scale(self) -> float | np.ndarray:
+        """What the context is multiplied by in inverse keys: ``_inverse_weight``, or per column in a copy made
+        by :meth:`holding`."""
+        held: np.ndarray | None = self.__dict__.get("_held_scale")
+        return self._inverse_weight if held is None else held
+
     def _inverse_keys(self, outcomes: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         if not self.context_dim:
             return outcomes
-        return np.concatenate([outcomes, self._inverse_weight * contexts], axis=1)
+        return np.concatenate([outcomes, self._inverse_scale * contexts], axis=1)
 
     def _forward_keys(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         if not self.context_dim:

@@ -82,6 +82,23 @@ class InverseModel(ABC):
         predictions = self.forward(policies, contexts)
         return predictions, np.zeros(len(predictions))
 
+    def holding(self, columns: tuple[int, ...]) -> InverseModel | None:
+        """A copy of this model whose inverse look-ups count the context ``columns`` in full, or None.
+
+        An executor that exploits what was learned (the testbench's) can bring
+        a controllable context to where an example was gathered before
+        re-enacting it (context planning), but not the outcome's own value:
+        changing that is what acting is for. A look-up that lets the context
+        count less than the outcome (to pick examples by what they achieved)
+        should then count these columns as fully as its forward look-ups do,
+        so that the example it answers with was made from where the outcome
+        stands now. The copy is the caller's: what it is given later does not
+        reach this model, nor the reverse. Optional: this default returns None
+        (the model is used as it is).
+        """
+        del columns  # a model that weighs no context apart has nothing to change
+        return None
+
     @property
     @abstractmethod
     def n_samples(self) -> int:

@@ -184,8 +184,9 @@ def _feed(model: InverseModel, data: Batch, probe: Batch, dims: Dims) -> tuple[A
     return small, large
 
 
-def _same_behaviour(a: InverseModel, b: InverseModel, probe: Batch, dims: Dims, who: str) -> None:
-    ra, rb = _behaviour(a, probe, dims), _behaviour(b, probe, dims)
+def _same_behaviour(a: InverseModel, b: InverseModel | _Answering, probe: Batch, dims: Dims, who: str) -> None:
+    ra = _behaviour(a, probe, dims)
+    rb = b.answers if isinstance(b, _Answering) else _behaviour(b, probe, dims)
     require(
         ra.equals(rb),
         CHECK,
@@ -193,6 +194,29 @@ def _same_behaviour(a: InverseModel, b: InverseModel, probe: Batch, dims: Dims, 
         f"diff {np.max(np.abs(ra.inverse - rb.inverse)):.3g}); all randomness must come from the rng passed to "
         "the factory",
     )
+
+
+def _check_holding(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
+                   rng: np.random.Generator) -> None:
+    """``holding((0,))`` gives None or a model of the same dimensions that answers, and neither it nor data
+    given to the copy change the original's answers."""
+    before = _behaviour(model, probe, dims)
+    held = call(CHECK, "holding((0,))", model.holding, (0,))
+    if held is None:
+        return
+    require(isinstance(held, InverseModel), CHECK,
+            f"holding((0,)) must return an InverseModel or None, got {type(held).__name__}")
+    _behaviour(held, probe, dims)  # shapes and finiteness, as for the model itself
+    _add(held, problem.sample(N_EXTRA, rng))
+    _same_behaviour(model, _Answering(before), probe, dims, "the model, after holding() made a copy that was "
+                    "then given more data,")
+
+
+@dataclass
+class _Answering:
+    """Stands for a model in :func:`_same_behaviour`: the answers it gave earlier."""
+
+    answers: Answers
 
 
 def _rms(pred: np.ndarray, outcomes: np.ndarray) -> float:
@@ -245,7 +269,9 @@ def check_inverse_model(
     B·context`` in normalised units the forward error shrinks from 20 to
     ``n_samples`` examples and ends below half of predicting zero, and the
     inverse answers reach their goals better than not moving (a model
-    already exact with 20 examples passes).
+    already exact with 20 examples passes); ``holding`` gives None or a
+    copy that answers, and neither it nor data given to it change the
+    original's answers.
     """
     rng = np.random.default_rng(seed)
     for dims in (Dims(policy_dim, outcome_dim, context_dim), Dims(policy_dim, outcome_dim, 0)):
@@ -270,3 +296,5 @@ def check_inverse_model(
         _add(model, extra)
         _add(clone, extra)
         _same_behaviour(model, clone, probe, dims, "a pickled copy of the model (then given the same extra data)")
+        if dims.context:
+            _check_holding(model, problem, probe, dims, rng)

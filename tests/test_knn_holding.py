@@ -1,0 +1,64 @@
+"""A testbench copy of a k-NN inverse model counts the outcome's own value in full in its look-ups.
+
+Two examples made the same change of a stick: one from where the stick lies now, one from elsewhere.
+With the context counting a fifth as much as the outcome, the look-up answers with the example whose
+change is nearer to the goal, wherever it was made; the held copy answers with the one made from here.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from chime_core.engine.evaluation import holding_own_values
+from chime_core.engine.hierarchy import Hierarchy
+from chime_core.engine.layout import SpaceLayout
+from chime_core.engine.model import ContextRef, LearnedModel, ModelStructure
+from chime_core.spaces import Space
+from chime_plugins_sklearn import KnnInverseModel, KnnParams
+
+
+def _two_examples() -> KnnInverseModel:
+    """Context columns: (hand, stick). Example 0 moved the stick by 0.10 from stick 0.3 (elsewhere), with
+    policy 0.2; example 1 by 0.16 from stick 0.1 (where it lies now), with policy 0.7."""
+    model = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+                            policy_dim=1, outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
+    model.add(np.array([[0.2], [0.7]]), np.array([[0.10], [0.16]]), np.array([[0.5, 0.3], [0.5, 0.1]]))
+    return model
+
+
+def test_the_held_copy_answers_with_the_example_made_from_the_outcomes_own_value():
+    model = _two_examples()
+    goal, here = np.array([0.10]), np.array([0.5, 0.1])
+    assert model.predict(goal, here).policy[0] == 0.2  # the nearer change, made elsewhere
+    held = model.holding((1,))
+    assert held.predict(goal, here).policy[0] == 0.7  # made from where the stick lies now
+    policies, contexts = np.array([[0.2], [0.4]]), np.array([[0.5, 0.3], [0.2, 0.6]])
+    np.testing.assert_array_equal(held.forward(policies, contexts), model.forward(policies, contexts))
+    assert model.predict(goal, here).policy[0] == 0.2  # the original is as it was
+    held.add(np.array([[0.9]]), np.array([[0.10]]), np.array([[0.5, 0.1]]))
+    assert held.n_samples == 3 and model.n_samples == 2  # the copy's data are its own
+    assert held.predict(goal, here).policy[0] == 0.9
+
+
+def test_no_copy_when_the_look_up_already_counts_the_context_in_full_or_nothing_is_held():
+    model = KnnInverseModel(KnnParams(context_weight=1.0, inverse_context_weight=1.0), policy_dim=1,
+                            outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
+    assert model.holding((1,)) is None
+    assert _two_examples().holding(()) is None
+
+
+def test_the_testbench_holds_the_outcomes_own_value_of_each_model_that_sees_it():
+    layout = SpaceLayout([Space("arm", "primitive", (0,), (1,))],
+                         [Space("hand", "observable", (0,), (1,)), Space("stick", "observable", (0, 0), (1, 1))])
+    stick = LearnedModel(ModelStructure("stick", "hand", (ContextRef("hand"), ContextRef("stick"))),
+                         SimpleNamespace(holding=lambda columns: ("held", columns)), None, created_at=100)
+    hand = LearnedModel(ModelStructure("hand", "arm"), SimpleNamespace(holding=None), None, created_at=50)
+    hierarchy = Hierarchy()
+    hierarchy.models = {"hand": hand, "stick": stick}
+    hierarchy.gains = {"hand": 0.9, "stick": 0.4}
+    held = holding_own_values(hierarchy, layout)
+    assert held.models["hand"] is hand  # no own value among its contexts
+    assert held.models["stick"].inverse == ("held", (1, 2))  # the stick's two columns, after the hand's one
+    assert hierarchy.models["stick"] is stick and held.gains == hierarchy.gains
