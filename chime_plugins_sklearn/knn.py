@@ -85,6 +85,7 @@ class KnnInverseModel(InverseModel):
         self._inverse_index = IncrementalKnnIndex(self.outcome_dim + self.context_dim, recall=recall)
         self._forward_index = IncrementalKnnIndex(self.policy_dim + self.context_dim, recall=recall)
         self._fits: OrderedDict[int, _LocalFit] = OrderedDict()  # by anchor example, most recent last
+        self._held_scale: np.ndarray | None = None  # per context column in inverse keys, in a copy of holding()
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -93,6 +94,7 @@ class KnnInverseModel(InverseModel):
 
     def __setstate__(self, state: dict) -> None:
         state.setdefault("_fits", OrderedDict())  # a model pickled before fits were remembered
+        state.setdefault("_held_scale", None)  # ... or before holding() existed
         self.__dict__.update(state)
 
     # -- data -----------------------------------------------------------------
@@ -158,19 +160,18 @@ class KnnInverseModel(InverseModel):
         if held[0] < 0 or held[-1] >= self.context_dim:
             raise ValueError(f"knn inverse: held context columns {held} outside its {self.context_dim} context "
                              "columns")
-        copy = pickle.loads(pickle.dumps(self))  # the remembered fits and answers are not carried over
+        twin: KnnInverseModel = pickle.loads(pickle.dumps(self))  # remembered fits and answers stay behind
         scale = np.full(self.context_dim, self._inverse_weight)
         scale[held] = self.params.context_weight
-        copy._held_scale = scale
+        twin._held_scale = scale
         keys = self._inverse_index.points.copy()
-        cols = self.outcome_dim + np.asarray(held)
-        keys[:, cols] = self.params.context_weight * self._contexts.data[:, held]
-        copy._inverse_index = IncrementalKnnIndex(self.outcome_dim + self.context_dim,
+        keys[:, self.outcome_dim + np.asarray(held)] = self.params.context_weight * self._contexts.data[:, held]
+        twin._inverse_index = IncrementalKnnIndex(self.outcome_dim + self.context_dim,
                                                   recall=self._inverse_index.recall)
         if len(keys):
-            copy._inverse_index.add(keys)
-            copy._inverse_index.rebuild()
-        return copy
+            twin._inverse_index.add(keys)
+            twin._inverse_index.rebuild()
+        return twin
 
     def predict(self, goal: np.ndarray, context: np.ndarray) -> Prediction:
         self._require_data("predict")
@@ -278,8 +279,7 @@ class KnnInverseModel(InverseModel):
     def _inverse_scale(self) -> float | np.ndarray:
         """What the context is multiplied by in inverse keys: ``_inverse_weight``, or per column in a copy made
         by :meth:`holding`."""
-        held: np.ndarray | None = self.__dict__.get("_held_scale")
-        return self._inverse_weight if held is None else held
+        return self._inverse_weight if self._held_scale is None else self._held_scale
 
     def _inverse_keys(self, outcomes: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         if not self.context_dim:
