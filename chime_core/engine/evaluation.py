@@ -33,6 +33,7 @@ import numpy as np
 from chime_core.engine.config import TestingExecution
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import Executor, Exploiting
+from chime_core.engine.execution.shooting import own_context
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.testbench_pool import FrozenCopy, map_cases
@@ -266,7 +267,7 @@ def holding_own_values(hierarchy: Hierarchy, layout: SpaceLayout) -> Hierarchy:
     held = Hierarchy()
     held.gains = dict(hierarchy.gains)
     for outcome, model in hierarchy.models.items():
-        columns = model.structure.own_value_columns(layout)
+        columns = tuple(int(c) for c in own_context(model, layout).columns)
         inverse = model.inverse.holding(columns) if columns else None
         held.models[outcome] = model if inverse is None else replace(model, inverse=inverse)
     return held

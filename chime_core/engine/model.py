@@ -90,18 +90,6 @@ class ModelStructure:
         """The contexts the hierarchy update never takes away (see :meth:`sees_own_policy`)."""
         return tuple(c for c in self.contexts if self.sees_own_policy(c))
 
-    def own_value_columns(self, layout: SpaceLayout) -> tuple[int, ...]:
-        """The context columns that hold the outcome's own value (all or some of its dimensions): what
-        acting changes, so no context planning can bring them to where an example was gathered first."""
-        columns: list[int] = []
-        start = 0
-        for ref in self.contexts:
-            width = ref.width(layout)
-            if ref.space == self.outcome:
-                columns.extend(range(start, start + width))
-            start += width
-        return tuple(columns)
-
     def policy_width(self, layout: SpaceLayout) -> int:
         return layout.by_name[self.policy].space.dim if self.policy_dims is None else len(self.policy_dims)
 
