@@ -184,9 +184,11 @@ def _feed(model: InverseModel, data: Batch, probe: Batch, dims: Dims) -> tuple[A
     return small, large
 
 
-def _same_behaviour(a: InverseModel, b: InverseModel | _Answering, probe: Batch, dims: Dims, who: str) -> None:
-    ra = _behaviour(a, probe, dims)
-    rb = b.answers if isinstance(b, _Answering) else _behaviour(b, probe, dims)
+def _same_behaviour(a: InverseModel, b: InverseModel, probe: Batch, dims: Dims, who: str) -> None:
+    _same_answers(_behaviour(a, probe, dims), _behaviour(b, probe, dims), who)
+
+
+def _same_answers(ra: Answers, rb: Answers, who: str) -> None:
     require(
         ra.equals(rb),
         CHECK,
@@ -208,15 +210,8 @@ def _check_holding(model: InverseModel, problem: LinearProblem, probe: Batch, di
             f"holding((0,)) must return an InverseModel or None, got {type(held).__name__}")
     _behaviour(held, probe, dims)  # shapes and finiteness, as for the model itself
     _add(held, problem.sample(N_EXTRA, rng))
-    _same_behaviour(model, _Answering(before), probe, dims, "the model, after holding() made a copy that was "
-                    "then given more data,")
-
-
-@dataclass
-class _Answering:
-    """Stands for a model in :func:`_same_behaviour`: the answers it gave earlier."""
-
-    answers: Answers
+    _same_answers(_behaviour(model, probe, dims), before,
+                  "the model, after holding() made a copy that was then given more data,")
 
 
 def _rms(pred: np.ndarray, outcomes: np.ndarray) -> float:
