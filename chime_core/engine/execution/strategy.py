@@ -13,8 +13,9 @@ outcome still while reaching the context to act on it from, first brings a
 dimension its caller leaves free to where the evidence was gathered, and
 when a chained search sees no way to its goal it looks twice as far, then
 ends the pursuit; it also ends a pursuit where the outcome's model predicts
-that what it proposes would widen the gap (where each step moves the outcome,
-as a level that always follows its cause, the closest approach is kept). docs/decisions/0026 records why the two differ.
+that every change it could ask for would widen the gap (where each step moves
+the outcome, as a level that always follows its cause, the closest approach is
+kept). docs/decisions/0026 records why the two differ.
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ class ExecutionStrategy(ABC):
     #: Whether a chained search that sees no way to the goal gives way to the inverse look-up (else it
     #: looks twice as far, then ends the pursuit).
     chain_falls_back: ClassVar[bool]
-    #: Whether a pursuit ends where its model predicts that the change its inverse model proposes would
-    #: leave the outcome further from the target than it stands (``pursuit.widens_gap``).
+    #: Whether a pursuit ends where its model predicts that every change of its policy space it could ask
+    #: for would leave the outcome further from the target than it stands (``pursuit.widens_gap``).
     declines_widening: ClassVar[bool]
 
     @property
