@@ -61,6 +61,7 @@ __all__ = ["KnnInverseModel", "KnnParams"]
 
 _NO_DATA = "the {kind} model holds no example yet: add (policy, outcome, context) data before calling {call}()"
 _FITS_KEPT = 32  # local fits remembered (the anchors of the most recent inverse predictions)
+_SKIP_WIDENING = 8  # a look-up that passes over examples asks this many times as many, again if need be
 
 
 class KnnInverseModel(InverseModel):
@@ -86,6 +87,7 @@ class KnnInverseModel(InverseModel):
         self._forward_index = IncrementalKnnIndex(self.policy_dim + self.context_dim, recall=recall)
         self._fits: OrderedDict[int, _LocalFit] = OrderedDict()  # by anchor example, most recent last
         self._held_scale: np.ndarray | None = None  # per context column in inverse keys, in a copy of holding()
+        self._held_columns: np.ndarray | None = None  # in a copy of holding(changes=True): where unmoved examples are passed over
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -95,6 +97,7 @@ class KnnInverseModel(InverseModel):
     def __setstate__(self, state: dict) -> None:
         state.setdefault("_fits", OrderedDict())  # a model pickled before fits were remembered
         state.setdefault("_held_scale", None)  # ... or before holding() existed
+        state.setdefault("_held_columns", None)
         self.__dict__.update(state)
 
     # -- data -----------------------------------------------------------------
@@ -147,20 +150,49 @@ class KnnInverseModel(InverseModel):
 
     def _nearest(self, goal: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         query = np.concatenate([goal, self._inverse_scale * context]) if self.context_dim else goal
-        return self._inverse_index.query_one(query, k)
+        if self._held_columns is None or not np.any(goal):
+            return self._inverse_index.query_one(query, k)
+        return self._nearest_making_a_change(query, context, k)
 
-    def holding(self, columns: tuple[int, ...]) -> KnnInverseModel | None:
-        """A deep copy whose inverse keys weigh the context ``columns`` by ``context_weight`` (the forward
-        keys' weight) instead of ``inverse_context_weight``; None when the two weights are equal or no
-        column is named. The copy's inverse index is built anew from the stored examples: its keys are this
-        model's, the held columns recomputed without jitter (the outcome columns keep theirs)."""
+    def _nearest_making_a_change(self, query: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest examples to ``query`` but those that made no change from the held columns' values
+        in ``context`` (all of them when there is no other): the look-up of a copy made by :meth:`holding`
+        with ``changes``, for a goal other than no change."""
+        held, n, asked = self._held_columns, self.n_samples, min(k * _SKIP_WIDENING, self.n_samples)
+        while True:
+            dist, idx = self._inverse_index.query_one(query, asked)
+            unmoved = ~np.any(self._outcomes.data[idx], axis=1)
+            here = np.all(self._contexts.data[idx][:, held] == context[held], axis=1)
+            useful = np.flatnonzero(~(unmoved & here))
+            if len(useful) >= k or asked == n:
+                chosen = useful[:k] if len(useful) else np.arange(min(k, asked))
+                return dist[chosen], idx[chosen]
+            asked = min(asked * _SKIP_WIDENING, n)
+
+    def holding(self, columns: tuple[int, ...], *, changes: bool = False) -> KnnInverseModel | None:
+        """A deep copy whose inverse look-ups act from the context ``columns`` (the outcome's own value) as
+        they stand; None when no column is named, or when there is nothing to change (the two weights are
+        equal and the outcomes are not ``changes``).
+
+        Its inverse keys weigh those columns by ``context_weight`` (the forward keys' weight) instead of
+        ``inverse_context_weight``: the index is built anew from the stored examples, the held columns
+        recomputed without jitter (the outcome columns keep theirs). With ``changes`` (the outcomes are
+        changes: zero where the outcome did not move), a look-up for a goal other than no change passes
+        over the examples that made none from exactly the held columns' values now: the world does again
+        what it did, and re-enacting such an example from there would leave the outcome where it is again.
+        """
         held = sorted({int(c) for c in columns})
-        if not held or self.params.context_weight == self._inverse_weight:
+        reweigh = self.params.context_weight != self._inverse_weight
+        if not held or not (reweigh or changes):
             return None
         if held[0] < 0 or held[-1] >= self.context_dim:
             raise ValueError(f"knn inverse: held context columns {held} outside its {self.context_dim} context "
                              "columns")
         twin: KnnInverseModel = pickle.loads(pickle.dumps(self))  # remembered fits and answers stay behind
+        if changes:
+            twin._held_columns = np.asarray(held)
+        if not reweigh:
+            return twin
         scale = np.full(self.context_dim, self._inverse_weight)
         scale[held] = self.params.context_weight
         twin._held_scale = scale

@@ -180,3 +180,11 @@ def test_the_checks_catch_what_they_are_for(tmp_path, monkeypatch):
     assert len(links) == 3 and "no heading with anchor #no-such-heading" in links[0]
     assert "gone.md: no such file" in links[1] and "outside the repository" in links[2]
     assert [p.split(": ")[1] for p in missing_paths(fake)] == ["docs/gone.md", "specs/nothing.yaml"]
+
+
+def test_the_decision_index_lists_every_record():
+    """docs/decisions/README.md indexes every record: a record left out of it is found by no reader."""
+    index = (DECISIONS / "README.md").read_text(encoding="utf-8")
+    records = sorted(p.name for p in DECISIONS.glob("[0-9][0-9][0-9][0-9]-*.md"))
+    missing = [name for name in records if f"({name})" not in index]
+    assert not missing, f"records missing from docs/decisions/README.md: {missing}"

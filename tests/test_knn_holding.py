@@ -1,8 +1,9 @@
-"""A testbench copy of a k-NN inverse model counts the outcome's own value in full in its look-ups.
+"""A testbench copy of a k-NN inverse model acts from where the outcome's own value stands.
 
 Two examples made the same change of a stick: one from where the stick lies now, one from elsewhere.
 With the context counting a fifth as much as the outcome, the look-up answers with the example whose
 change is nearer to the goal, wherever it was made; the held copy answers with the one made from here.
+A copy of a model of changes also passes over an example that left the stick where it lies now.
 """
 
 from __future__ import annotations
@@ -47,18 +48,47 @@ def test_no_copy_when_the_look_up_already_counts_the_context_in_full_or_nothing_
                             outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
     assert model.holding((1,)) is None
     assert _two_examples().holding(()) is None
+    assert _two_examples().holding((), changes=True) is None
+
+
+def _a_still_stick() -> KnnInverseModel:
+    """Context columns: (hand, stick). From stick 0.1 (where it lies now), example 0 (policy 0.2) left it
+    where it was; example 1 (policy 0.7) moved it by 0.3. From stick 0.4, example 2 (policy 0.5) left it."""
+    model = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+                            policy_dim=1, outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
+    model.add(np.array([[0.2], [0.7], [0.5]]), np.array([[0.0], [0.3], [0.0]]),
+              np.array([[0.5, 0.1], [0.5, 0.1], [0.5, 0.4]]))
+    return model
+
+
+def test_a_copy_of_a_change_model_passes_over_what_left_the_outcome_where_it_stands_now():
+    model = _a_still_stick()
+    goal, here = np.array([0.12]), np.array([0.5, 0.1])
+    kept = model.holding((1,))
+    assert kept.predict(goal, here).policy[0] == 0.2  # the nearest change, none, made from here
+    moving = model.holding((1,), changes=True)
+    assert moving.predict(goal, here).policy[0] == 0.7  # the nearest that moved the stick from here
+    assert moving.predict(np.array([0.0]), here).policy[0] == 0.2  # asked to keep it still: the still example
+    near = np.array([0.5, 0.38])  # from stick 0.38, example 2 (made from 0.4, not from here) is an answer
+    assert moving.predict(np.array([0.05]), near).policy[0] == kept.predict(np.array([0.05]), near).policy[0] == 0.5
+    assert moving.predict(np.array([0.05]), np.array([0.5, 0.4])).policy[0] == 0.2  # from 0.4: passed over for example 0
+    only_still = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+                                 policy_dim=1, outcome_dim=1, context_dim=1, rng=np.random.default_rng(0))
+    only_still.add(np.array([[0.2]]), np.array([[0.0]]), np.array([[0.1]]))
+    assert only_still.holding((0,), changes=True).predict(goal, np.array([0.1])).policy[0] == 0.2  # no other
 
 
 def test_the_testbench_holds_the_outcomes_own_value_of_each_model_that_sees_it():
     layout = SpaceLayout([Space("arm", "primitive", (0,), (1,))],
                          [Space("hand", "observable", (0,), (1,)), Space("stick", "observable", (0, 0), (1, 1))])
     stick = LearnedModel(ModelStructure("stick", "hand", (ContextRef("hand"), ContextRef("stick"))),
-                         SimpleNamespace(holding=lambda columns: ("held", columns)), None, created_at=100)
+                         SimpleNamespace(holding=lambda columns, changes: ("held", columns, changes)), None,
+                         created_at=100)
     hand = LearnedModel(ModelStructure("hand", "arm"), SimpleNamespace(holding=None), None, created_at=50)
     hierarchy = Hierarchy()
     hierarchy.models = {"hand": hand, "stick": stick}
     hierarchy.gains = {"hand": 0.9, "stick": 0.4}
     held = holding_own_values(hierarchy, layout)
     assert held.models["hand"] is hand  # no own value among its contexts
-    assert held.models["stick"].inverse == ("held", (1, 2))  # the stick's two columns, after the hand's one
+    assert held.models["stick"].inverse == ("held", (1, 2), True)  # the stick's two columns, after the hand's one
     assert hierarchy.models["stick"] is stick and held.gains == hierarchy.gains

@@ -261,13 +261,15 @@ def holding_own_values(hierarchy: Hierarchy, layout: SpaceLayout) -> Hierarchy:
 
     A test exploits what was learned: an example made from elsewhere in the outcome's own value (a stick
     lying elsewhere) asks the context planner for a context (the hand where that stick's handle was) from
-    which acting does not move the outcome as it lies now. While learning, the look-up stays as it is:
-    which examples practice re-enacts shapes what the data show (docs/decisions/0127).
+    which acting does not move the outcome as it lies now. A model of a change tells its copy so
+    (``changes``): an example that left the outcome as it was, from where it stands now, is no answer
+    to a goal elsewhere. While learning, the look-up stays as it is: which examples practice re-enacts
+    shapes what the data show (docs/decisions/0127, 0129).
     """
     held = Hierarchy()
     held.gains = dict(hierarchy.gains)
     for outcome, model in hierarchy.models.items():
         columns = tuple(int(c) for c in own_context(model, layout).columns)
-        inverse = model.inverse.holding(columns) if columns else None
+        inverse = model.inverse.holding(columns, changes=not model.structure.absolute) if columns else None
         held.models[outcome] = model if inverse is None else replace(model, inverse=inverse)
     return held

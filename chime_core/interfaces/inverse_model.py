@@ -82,21 +82,25 @@ class InverseModel(ABC):
         predictions = self.forward(policies, contexts)
         return predictions, np.zeros(len(predictions))
 
-    def holding(self, columns: tuple[int, ...]) -> InverseModel | None:
-        """A copy of this model whose inverse look-ups count the context ``columns`` in full, or None.
+    def holding(self, columns: tuple[int, ...], *, changes: bool = False) -> InverseModel | None:
+        """A copy of this model whose inverse look-ups act from where the context ``columns`` stand, or None.
 
         An executor that exploits what was learned (the testbench's) can bring
         a controllable context to where an example was gathered before
-        re-enacting it (context planning), but not the outcome's own value:
-        changing that is what acting is for. A look-up that lets the context
-        count less than the outcome (to pick examples by what they achieved)
-        should then count these columns as fully as its forward look-ups do,
-        so that the example it answers with was made from where the outcome
-        stands now. The copy is the caller's: what it is given later does not
-        reach this model, nor the reverse. Optional: this default returns None
-        (the model is used as it is).
+        re-enacting it (context planning), but not the outcome's own value
+        (``columns``): changing that is what acting is for. A look-up that lets
+        the context count less than the outcome (to pick examples by what they
+        achieved) should then count these columns as fully as its forward
+        look-ups do, so that the example it answers with was made from where
+        the outcome stands now. With ``changes`` the outcomes it was given are
+        changes (zero where the outcome did not move, not values): a look-up for
+        a change should then not answer with an example that made none from
+        exactly where the outcome stands, which the world would repeat. The copy
+        is the caller's: what it is given later does not reach this model, nor
+        the reverse. Optional: this default returns None (the model is used as
+        it is).
         """
-        del columns  # a model that weighs no context apart has nothing to change
+        del columns, changes  # a model that weighs no context apart has nothing to change
         return None
 
     @property

@@ -200,18 +200,20 @@ def _same_answers(ra: Answers, rb: Answers, who: str) -> None:
 
 def _check_holding(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
                    rng: np.random.Generator) -> None:
-    """``holding((0,))`` gives None or a model of the same dimensions that answers, and neither it nor data
-    given to the copy change the original's answers."""
+    """``holding((0,))`` and ``holding((0,), changes=True)`` give None or a model of the same dimensions that
+    answers, and neither it nor data given to the copy change the original's answers."""
     before = _behaviour(model, probe, dims)
-    held = call(CHECK, "holding((0,))", model.holding, (0,))
-    if held is None:
-        return
-    require(isinstance(held, InverseModel), CHECK,
-            f"holding((0,)) must return an InverseModel or None, got {type(held).__name__}")
-    _behaviour(held, probe, dims)  # shapes and finiteness, as for the model itself
-    _add(held, problem.sample(N_EXTRA, rng))
-    _same_answers(_behaviour(model, probe, dims), before,
-                  "the model, after holding() made a copy that was then given more data,")
+    for changes in (False, True):
+        asked = f"holding((0,), changes={changes})"
+        held = call(CHECK, asked, model.holding, (0,), changes=changes)
+        if held is None:
+            continue
+        require(isinstance(held, InverseModel), CHECK,
+                f"{asked} must return an InverseModel or None, got {type(held).__name__}")
+        _behaviour(held, probe, dims)  # shapes and finiteness, as for the model itself
+        _add(held, problem.sample(N_EXTRA, rng))
+        _same_answers(_behaviour(model, probe, dims), before,
+                      f"the model, after {asked} made a copy that was then given more data,")
 
 
 def _rms(pred: np.ndarray, outcomes: np.ndarray) -> float:
