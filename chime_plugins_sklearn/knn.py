@@ -87,7 +87,7 @@ class KnnInverseModel(InverseModel):
         self._forward_index = IncrementalKnnIndex(self.policy_dim + self.context_dim, recall=recall)
         self._fits: OrderedDict[int, _LocalFit] = OrderedDict()  # by anchor example, most recent last
         self._held_scale: np.ndarray | None = None  # per context column in inverse keys, in a copy of holding()
-        self._held_columns: np.ndarray | None = None  # in a copy of holding(changes=True): where unmoved examples are passed over
+        self._held_columns: np.ndarray | None = None  # in a copy of holding(changes=True): the outcome's own value
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()

@@ -71,7 +71,8 @@ def test_a_copy_of_a_change_model_passes_over_what_left_the_outcome_where_it_sta
     assert moving.predict(np.array([0.0]), here).policy[0] == 0.2  # asked to keep it still: the still example
     near = np.array([0.5, 0.38])  # from stick 0.38, example 2 (made from 0.4, not from here) is an answer
     assert moving.predict(np.array([0.05]), near).policy[0] == kept.predict(np.array([0.05]), near).policy[0] == 0.5
-    assert moving.predict(np.array([0.05]), np.array([0.5, 0.4])).policy[0] == 0.2  # from 0.4: passed over for example 0
+    from_there = np.array([0.5, 0.4])  # from stick 0.4, example 2 is passed over for example 0 (made elsewhere)
+    assert moving.predict(np.array([0.05]), from_there).policy[0] == 0.2
     only_still = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
                                  policy_dim=1, outcome_dim=1, context_dim=1, rng=np.random.default_rng(0))
     only_still.add(np.array([[0.2]]), np.array([[0.0]]), np.array([[0.1]]))
