@@ -87,7 +87,7 @@ class KnnInverseModel(InverseModel):
         self._forward_index = IncrementalKnnIndex(self.policy_dim + self.context_dim, recall=recall)
         self._fits: OrderedDict[int, _LocalFit] = OrderedDict()  # by anchor example, most recent last
         self._held_scale: np.ndarray | None = None  # per context column in inverse keys, in a copy of holding()
-        self._held_columns: np.ndarray | None = None  # in a copy of holding(changes=True): the outcome's own value
+        self._answers_with_changes = False  # in a copy of holding(changes=True): unchanged examples passed over
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -97,7 +97,7 @@ class KnnInverseModel(InverseModel):
     def __setstate__(self, state: dict) -> None:
         state.setdefault("_fits", OrderedDict())  # a model pickled before fits were remembered
         state.setdefault("_held_scale", None)  # ... or before holding() existed
-        state.setdefault("_held_columns", None)
+        state.setdefault("_answers_with_changes", False)
         self.__dict__.update(state)
 
     # -- data -----------------------------------------------------------------
@@ -150,20 +150,17 @@ class KnnInverseModel(InverseModel):
 
     def _nearest(self, goal: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         query = np.concatenate([goal, self._inverse_scale * context]) if self.context_dim else goal
-        if self._held_columns is None or not np.any(goal):
+        if not self._answers_with_changes or not np.any(goal):
             return self._inverse_index.query_one(query, k)
-        return self._nearest_making_a_change(query, context, k)
+        return self._nearest_making_a_change(query, k)
 
-    def _nearest_making_a_change(self, query: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest examples to ``query`` but those that made no change from the held columns' values
-        in ``context`` (all of them when there is no other): the look-up of a copy made by :meth:`holding`
-        with ``changes``, for a goal other than no change."""
-        held, n, asked = self._held_columns, self.n_samples, min(k * _SKIP_WIDENING, self.n_samples)
+    def _nearest_making_a_change(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest examples to ``query`` that changed the outcome (all of them when none did): the
+        look-up of a copy made by :meth:`holding` with ``changes``, for a goal other than no change."""
+        n, asked = self.n_samples, min(k * _SKIP_WIDENING, self.n_samples)
         while True:
             dist, idx = self._inverse_index.query_one(query, asked)
-            unmoved = ~np.any(self._outcomes.data[idx], axis=1)
-            here = np.all(self._contexts.data[idx][:, held] == context[held], axis=1)
-            useful = np.flatnonzero(~(unmoved & here))
+            useful = np.flatnonzero(np.any(self._outcomes.data[idx], axis=1))
             if len(useful) >= k or asked == n:
                 chosen = useful[:k] if len(useful) else np.arange(min(k, asked))
                 return dist[chosen], idx[chosen]
@@ -178,8 +175,8 @@ class KnnInverseModel(InverseModel):
         ``inverse_context_weight``: the index is built anew from the stored examples, the held columns
         recomputed without jitter (the outcome columns keep theirs). With ``changes`` (the outcomes are
         changes: zero where the outcome did not move), a look-up for a goal other than no change passes
-        over the examples that made none from exactly the held columns' values now: the world does again
-        what it did, and re-enacting such an example from there would leave the outcome where it is again.
+        over the examples that made none: the nearest are those made from where the outcome lies now, and
+        most of them show a command the world ignores from there, which it would ignore again.
         """
         held = sorted({int(c) for c in columns})
         reweigh = self.params.context_weight != self._inverse_weight
@@ -189,8 +186,7 @@ class KnnInverseModel(InverseModel):
             raise ValueError(f"knn inverse: held context columns {held} outside its {self.context_dim} context "
                              "columns")
         twin: KnnInverseModel = pickle.loads(pickle.dumps(self))  # remembered fits and answers stay behind
-        if changes:
-            twin._held_columns = np.asarray(held)
+        twin._answers_with_changes = changes
         if not reweigh:
             return twin
         scale = np.full(self.context_dim, self._inverse_weight)

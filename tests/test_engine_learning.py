@@ -239,6 +239,6 @@ def test_a_testbench_runs_its_cases_with_the_executor_class_it_is_given(small_ro
 
     testbench = learner.testbench
     testbench.executor_class = Counting
-    record, _ = testbench.evaluate(learner.iteration, learner.hierarchy, learner.executor.planner)
+    record, _ = learner.score(testbench)
     assert record == learner.evaluations[-1]
     assert commands and len(commands) <= 6 * 3 * len(testbench.tested(learner.hierarchy))

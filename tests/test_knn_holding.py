@@ -3,7 +3,7 @@
 Two examples made the same change of a stick: one from where the stick lies now, one from elsewhere.
 With the context counting a fifth as much as the outcome, the look-up answers with the example whose
 change is nearer to the goal, wherever it was made; the held copy answers with the one made from here.
-A copy of a model of changes also passes over an example that left the stick where it lies now.
+A copy of a model of changes also answers a change with an example that made one.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from chime_core.engine.evaluation import holding_own_values
+from chime_core.engine.exploiting_copy import holding_own_values
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.model import ContextRef, LearnedModel, ModelStructure
@@ -61,18 +61,17 @@ def _a_still_stick() -> KnnInverseModel:
     return model
 
 
-def test_a_copy_of_a_change_model_passes_over_what_left_the_outcome_where_it_stands_now():
+def test_a_copy_of_a_change_model_answers_a_change_with_an_example_that_made_one():
     model = _a_still_stick()
     goal, here = np.array([0.12]), np.array([0.5, 0.1])
     kept = model.holding((1,))
     assert kept.predict(goal, here).policy[0] == 0.2  # the nearest change, none, made from here
     moving = model.holding((1,), changes=True)
-    assert moving.predict(goal, here).policy[0] == 0.7  # the nearest that moved the stick from here
-    assert moving.predict(np.array([0.0]), here).policy[0] == 0.2  # asked to keep it still: the still example
-    near = np.array([0.5, 0.38])  # from stick 0.38, example 2 (made from 0.4, not from here) is an answer
-    assert moving.predict(np.array([0.05]), near).policy[0] == kept.predict(np.array([0.05]), near).policy[0] == 0.5
-    from_there = np.array([0.5, 0.4])  # from stick 0.4, example 2 is passed over for example 0 (made elsewhere)
-    assert moving.predict(np.array([0.05]), from_there).policy[0] == 0.2
+    assert moving.predict(goal, here).policy[0] == 0.7  # the nearest that moved the stick
+    assert moving.predict(np.array([0.0]), here).policy[0] == 0.2  # asked to keep it still: a still example
+    there = np.array([0.5, 0.38])  # example 2 (made from 0.4) is nearest, but moved nothing
+    assert kept.predict(np.array([0.05]), there).policy[0] == 0.5
+    assert moving.predict(np.array([0.05]), there).policy[0] == 0.7
     only_still = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
                                  policy_dim=1, outcome_dim=1, context_dim=1, rng=np.random.default_rng(0))
     only_still.add(np.array([[0.2]]), np.array([[0.0]]), np.array([[0.1]]))

@@ -25,7 +25,7 @@ in its period, and must keep the run's parameters).
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,6 @@ import numpy as np
 from chime_core.engine.config import TestingExecution
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.execution import Executor, Exploiting
-from chime_core.engine.execution.shooting import own_context
 from chime_core.engine.hierarchy import Hierarchy
 from chime_core.engine.layout import SpaceLayout
 from chime_core.engine.testbench_pool import FrozenCopy, map_cases
@@ -176,10 +175,10 @@ class Testbench:
         ``current`` is a snapshot of the run's world, used when cases start from it (``start='current'``).
         Every case starts from the same copy of ``hierarchy`` and ``planner`` (predictions may draw from
         a model's generator), so the cases are independent and run on ``workers`` processes with the
-        scores of a serial run. In that copy each inverse model counts the outcome's own value in full in
-        its look-ups where it can (:func:`holding_own_values`).
+        scores of a serial run. ``hierarchy`` is tested as given: the learner gives the copy its tests act
+        with (:func:`chime_core.engine.exploiting_copy.exploiting_copy`, :meth:`Learner.score`).
         """
-        frozen = FrozenCopy(holding_own_values(hierarchy, self.layout), planner)
+        frozen = FrozenCopy(hierarchy, planner)
         tested = self.tested(hierarchy)
         cases = {
             outcome: self.cases(outcome) if self.start == "reset" else self._make_cases(outcome, current, iteration)
@@ -252,24 +251,3 @@ class Testbench:
         achieved = result.reached_nearest_goal  # a periodic dimension past its wrap is not a whole period off
         episode.competence = float(np.clip(self.competence.goal_competence(result.goal, achieved), 0.0, 1.0))
         return episode
-
-
-def holding_own_values(hierarchy: Hierarchy, layout: SpaceLayout) -> Hierarchy:
-    """``hierarchy`` with each model's inverse model replaced by its copy that counts the context columns of
-    the outcome's own value in full (:meth:`InverseModel.holding`), where the model has such columns and its
-    inverse model offers such a copy; ``hierarchy`` itself is left as it is.
-
-    A test exploits what was learned: an example made from elsewhere in the outcome's own value (a stick
-    lying elsewhere) asks the context planner for a context (the hand where that stick's handle was) from
-    which acting does not move the outcome as it lies now. A model of a change tells its copy so
-    (``changes``): an example that left the outcome as it was, from where it stands now, is no answer
-    to a goal elsewhere. While learning, the look-up stays as it is: which examples practice re-enacts
-    shapes what the data show (docs/decisions/0127, 0129).
-    """
-    held = Hierarchy()
-    held.gains = dict(hierarchy.gains)
-    for outcome, model in hierarchy.models.items():
-        columns = tuple(int(c) for c in own_context(model, layout).columns)
-        inverse = model.inverse.holding(columns, changes=not model.structure.absolute) if columns else None
-        held.models[outcome] = model if inverse is None else replace(model, inverse=inverse)
-    return held

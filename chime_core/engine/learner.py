@@ -27,6 +27,7 @@ from chime_core.engine.curiosity import FrontierAssociation
 from chime_core.engine.dataset import Dataset
 from chime_core.engine.evaluation import Episode, Testbench
 from chime_core.engine.execution import Executor, Exploring, PursuitResult
+from chime_core.engine.exploiting_copy import exploiting_copy
 from chime_core.engine.goals import GoalAttempt, PolicyAnswer, change_to_unit, value_to_unit
 from chime_core.engine.hierarchy import Hierarchy, HierarchyEvent, HierarchyUpdater
 from chime_core.engine.layout import SpaceLayout
@@ -194,9 +195,15 @@ class Learner:
         return record
 
     def score(self, testbench: Testbench) -> tuple[dict[str, Any], list[Episode]]:
-        """``testbench``'s record and episodes for the hierarchy as it is now, recording nothing."""
+        """``testbench``'s record and episodes for the hierarchy as it is now, recording nothing.
+
+        The tests act on the hierarchy's exploiting copy (:func:`exploiting_copy`), whose judgement draws
+        from a generator of the testbench's seed and the iteration, never from the run's.
+        """
         current = self.env.get_state() if testbench.start == "current" else None
-        return testbench.evaluate(self.iteration, self.hierarchy, self.executor.planner, current)
+        tested = exploiting_copy(self.hierarchy, self.layout, self.dataset, self.competence, self.config.hierarchy,
+                                 np.random.default_rng((testbench.seed, self.iteration)))
+        return testbench.evaluate(self.iteration, tested, self.executor.planner, current)
 
     def _maybe_evaluate(self) -> None:
         if self._next_evaluation is not None and self.iteration >= self._next_evaluation:

@@ -94,8 +94,9 @@ class InverseModel(ABC):
         look-ups do, so that the example it answers with was made from where
         the outcome stands now. With ``changes`` the outcomes it was given are
         changes (zero where the outcome did not move, not values): a look-up for
-        a change should then not answer with an example that made none from
-        exactly where the outcome stands, which the world would repeat. The copy
+        a change should then answer with an example that made one (the nearest
+        are those made from where the outcome lies, and most of them show a
+        command the world ignores from there). The copy
         is the caller's: what it is given later does not reach this model, nor
         the reverse. Optional: this default returns None (the model is used as
         it is).
