@@ -96,10 +96,9 @@ class InverseModel(ABC):
         changes (zero where the outcome did not move, not values): a look-up for
         a change should then answer with an example that made one (the nearest
         are those made from where the outcome lies, and most of them show a
-        command the world ignores from there). The copy
-        is the caller's: what it is given later does not reach this model, nor
-        the reverse. Optional: this default returns None (the model is used as
-        it is).
+        command the world ignores from there). The copy is the caller's: what
+        it is given later does not reach this model, nor the reverse.
+        Optional: this default returns None (the model is used as it is).
         """
         del columns, changes  # a model that weighs no context apart has nothing to change
         return None
