@@ -88,6 +88,7 @@ class KnnInverseModel(InverseModel):
         self._fits: OrderedDict[int, _LocalFit] = OrderedDict()  # by anchor example, most recent last
         self._held_scale: np.ndarray | None = None  # per context column in inverse keys, in a copy of holding()
         self._answers_with_changes = False  # in a copy of holding(changes=True): unchanged examples passed over
+        self._end_columns: np.ndarray | None = None  # in such a copy: the own-value columns its keys add to changes
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -98,6 +99,7 @@ class KnnInverseModel(InverseModel):
         state.setdefault("_fits", OrderedDict())  # a model pickled before fits were remembered
         state.setdefault("_held_scale", None)  # ... or before holding() existed
         state.setdefault("_answers_with_changes", False)
+        state.setdefault("_end_columns", None)
         self.__dict__.update(state)
 
     # -- data -----------------------------------------------------------------
@@ -149,8 +151,11 @@ class KnnInverseModel(InverseModel):
         return dist.copy(), idx.copy()
 
     def _nearest(self, goal: np.ndarray, context: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        asks_a_change = bool(np.any(goal))
+        if self._end_columns is not None:  # a copy keyed by where examples left the outcome: ask for the target
+            goal = goal + context[self._end_columns]
         query = np.concatenate([goal, self._inverse_scale * context]) if self.context_dim else goal
-        if not self._answers_with_changes or not np.any(goal):
+        if not self._answers_with_changes or not asks_a_change:
             return self._inverse_index.query_one(query, k)
         return self._nearest_making_a_change(query, k)
 
@@ -176,7 +181,12 @@ class KnnInverseModel(InverseModel):
         recomputed without jitter (the outcome columns keep theirs). With ``changes`` (the outcomes are
         changes: zero where the outcome did not move), a look-up for a goal other than no change passes
         over the examples that made none: the nearest are those made from where the outcome lies now, and
-        most of them show a command the world ignores from there, which it would ignore again.
+        most of them show a command the world ignores from there, which it would ignore again. And when
+        ``columns`` hold the whole own value (column ``i`` its dimension ``i``), the copy keys each example
+        by where it left the outcome (its value before plus its change, unwrapped) and asks for the target
+        (the value now plus the goal): keyed by the change, an example that brought the outcome from
+        elsewhere to here is half-way to any goal (``|u - g|² + |u|²`` is least at ``u = g / 2``), and
+        re-enacting it moves nothing. Start and end are then compared apart, the start in full.
         """
         held = sorted({int(c) for c in columns})
         reweigh = self.params.context_weight != self._inverse_weight
@@ -194,6 +204,9 @@ class KnnInverseModel(InverseModel):
         twin._held_scale = scale
         keys = self._inverse_index.points.copy()
         keys[:, self.outcome_dim + np.asarray(held)] = self.params.context_weight * self._contexts.data[:, held]
+        if changes and len(held) == self.outcome_dim:  # the whole own value: key each example by where it ended
+            twin._end_columns = np.asarray(held)
+            keys[:, : self.outcome_dim] += self._contexts.data[:, held]
         twin._inverse_index = IncrementalKnnIndex(self.outcome_dim + self.context_dim,
                                                   recall=self._inverse_index.recall)
         if len(keys):
@@ -312,6 +325,8 @@ class KnnInverseModel(InverseModel):
     def _inverse_keys(self, outcomes: np.ndarray, contexts: np.ndarray) -> np.ndarray:
         if not self.context_dim:
             return outcomes
+        if self._end_columns is not None:
+            outcomes = outcomes + contexts[:, self._end_columns]
         return np.concatenate([outcomes, self._inverse_scale * contexts], axis=1)
 
     def _forward_keys(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:

@@ -92,3 +92,18 @@ def test_the_testbench_holds_the_outcomes_own_value_of_each_model_that_sees_it()
     assert held.models["hand"] is hand  # no own value among its contexts
     assert held.models["stick"].inverse == ("held", (1, 2), True)  # the stick's two columns, after the hand's one
     assert hierarchy.models["stick"] is stick and held.gains == hierarchy.gains
+
+
+def test_a_copy_of_a_change_model_keys_examples_by_where_they_left_the_outcome():
+    """Stick at 0.5, goal +0.2. Example 0 brought it from 0.4 to here (policy 0.3); example 1 took it from
+    0.62 to 0.72 (policy 0.8). By their changes, example 0 is nearer (half-way to the goal, from about
+    here); by where each ended, example 1 is: it left the stick next to the target."""
+    model = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+                            policy_dim=1, outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
+    model.add(np.array([[0.3], [0.8]]), np.array([[0.1], [0.1]]), np.array([[0.5, 0.4], [0.5, 0.62]]))
+    goal, here = np.array([0.2]), np.array([0.5, 0.5])
+    assert model.holding((1,)).predict(goal, here).policy[0] == 0.3
+    ended = model.holding((1,), changes=True)
+    assert ended.predict(goal, here).policy[0] == 0.8
+    ended.add(np.array([[0.6]]), np.array([[0.19]]), np.array([[0.5, 0.5]]))  # from here to 0.69: keyed alike
+    assert ended.predict(goal, here).policy[0] == 0.6

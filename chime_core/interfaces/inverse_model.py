@@ -92,11 +92,15 @@ class InverseModel(ABC):
         the context count less than the outcome (to pick examples by what they
         achieved) should then count these columns as fully as its forward
         look-ups do, so that the example it answers with was made from where
-        the outcome stands now. With ``changes`` the outcomes it was given are
-        changes (zero where the outcome did not move, not values): a look-up for
-        a change should then answer with an example that made one (the nearest
-        are those made from where the outcome lies, and most of them show a
-        command the world ignores from there). The copy is the caller's: what
+        the outcome stands now (``columns`` are listed in the order of the
+        outcome dimensions they hold). With ``changes`` the outcomes it was
+        given are changes (zero where the outcome did not move, not values): a
+        look-up for a change should then answer with an example that made one
+        (the nearest are those made from where the outcome lies, and most of
+        them show a command the world ignores from there), and may judge an
+        example by where it left the outcome rather than by the change it made
+        (one that brought the outcome here from elsewhere made half the change
+        wanted, and re-enacting it moves nothing). The copy is the caller's: what
         it is given later does not reach this model, nor the reverse.
         Optional: this default returns None (the model is used as it is).
         """
