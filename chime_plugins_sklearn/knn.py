@@ -89,6 +89,7 @@ class KnnInverseModel(InverseModel):
         self._held_scale: np.ndarray | None = None  # per context column in inverse keys, in a copy of holding()
         self._answers_with_changes = False  # in a copy of holding(changes=True): unchanged examples passed over
         self._end_columns: np.ndarray | None = None  # in such a copy: the own-value columns its keys add to changes
+        self._corrects_within: float | None = None  # ... and how near an example must be to be corrected to here
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -100,6 +101,7 @@ class KnnInverseModel(InverseModel):
         state.setdefault("_held_scale", None)  # ... or before holding() existed
         state.setdefault("_answers_with_changes", False)
         state.setdefault("_end_columns", None)
+        state.setdefault("_corrects_within", None)
         self.__dict__.update(state)
 
     # -- data -----------------------------------------------------------------
@@ -171,7 +173,8 @@ class KnnInverseModel(InverseModel):
                 return dist[chosen], idx[chosen]
             asked = min(asked * _SKIP_WIDENING, n)
 
-    def holding(self, columns: tuple[int, ...], *, changes: bool = False) -> KnnInverseModel | None:
+    def holding(self, columns: tuple[int, ...], *, changes: bool = False,
+                near: float | None = None) -> KnnInverseModel | None:
         """A deep copy whose inverse look-ups act from the context ``columns`` (the outcome's own value) as
         they stand; None when no column is named, or when there is nothing to change (the two weights are
         equal and the outcomes are not ``changes``).
@@ -186,7 +189,15 @@ class KnnInverseModel(InverseModel):
         by where it left the outcome (its value before plus its change, unwrapped) and asks for the target
         (the value now plus the goal): keyed by the change, an example that brought the outcome from
         elsewhere to here is half-way to any goal (``|u - g|² + |u|²`` is least at ``u = g / 2``), and
-        re-enacting it moves nothing. Start and end are then compared apart, the start in full.
+        re-enacting it moves nothing. Start and end are then compared apart, the start in full. With
+        ``near`` as well, an example made within ``near`` of the context now in every column is corrected
+        to here rather than re-enacted, when the forward model predicts the correction lands nearer the
+        target than the example left the outcome: the policy of a local linear map fitted over the nearest
+        examples that changed the outcome, solved for the goal from the context now, which the prediction
+        gives as its source context (no context is reached first). Re-enacting an example made a little
+        elsewhere repeats where it ended, not the change wanted from here; where the outcome jumps (a
+        count) the linear map is wrong, and the forward check keeps the example. Farther, the example is
+        answered with as it is, its context to be reached first (a stick lying elsewhere is grasped first).
         """
         held = sorted({int(c) for c in columns})
         reweigh = self.params.context_weight != self._inverse_weight
@@ -206,6 +217,7 @@ class KnnInverseModel(InverseModel):
         keys[:, self.outcome_dim + np.asarray(held)] = self.params.context_weight * self._contexts.data[:, held]
         if changes and len(held) == self.outcome_dim:  # the whole own value: key each example by where it ended
             twin._end_columns = np.asarray(held)
+            twin._corrects_within = near
             keys[:, : self.outcome_dim] += self._contexts.data[:, held]
         twin._inverse_index = IncrementalKnnIndex(self.outcome_dim + self.context_dim,
                                                   recall=self._inverse_index.recall)
@@ -220,11 +232,57 @@ class KnnInverseModel(InverseModel):
         context = as_vector("context", context, self.context_dim)
         dist, idx = self._nearest(goal, context, 1)
         best = int(idx[0])
+        corrected = self._corrected_to_here(best, goal, context)
+        if corrected is not None:  # its evidence is the context now: nothing to reach first
+            return Prediction(policy=corrected, source_context=context.copy(), distance=float(dist[0]))
         if self.params.mode == "local_linear" and self.n_samples > 1:
             policy = self._local_linear_policy(best, goal, context)
         else:
             policy = self._policies.data[best].copy()
         return Prediction(policy=policy, source_context=self._contexts.data[best].copy(), distance=float(dist[0]))
+
+    def _corrected_to_here(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray | None:
+        """In a copy made by :meth:`holding` with ``near``: the policy that corrects example ``best`` to
+        ``context`` (:meth:`_step_from_here`), when the goal is a change, the example was made within
+        ``near`` of ``context`` in every column, and this model's forward prediction of that policy from
+        here lands nearer the target than the example left the outcome; otherwise None (re-enact it)."""
+        near = self._corrects_within
+        if near is None or self._end_columns is None or self.n_samples < 2 or not np.any(goal):
+            return None
+        made_at = self._contexts.data[best]
+        if np.max(np.abs(made_at - context), initial=0.0) > near:
+            return None
+        policy = self._step_from_here(best, goal, context)
+        predicted = self.forward(policy[None], context[None])[0]
+        left_at = made_at[self._end_columns] + self._outcomes.data[best]
+        target = context[self._end_columns] + goal
+        return policy if np.linalg.norm(predicted - goal) < np.linalg.norm(left_at - target) else None
+
+    def _step_from_here(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray:
+        """The policy that makes ``goal`` in ``context`` by a local linear map fitted around example ``best``
+        over its nearest examples that changed the outcome (in the forward keys), clipped to their policies'
+        range ± ``margin``: one Jacobian step from the example to here."""
+        size = self._fit_size(self.params.k)
+        asked = min(size * _SKIP_WIDENING, self.n_samples)
+        while True:
+            dist, nb = self._forward_index.query_one(self._forward_index.points[best], asked)
+            moved = np.any(self._outcomes.data[nb], axis=1)
+            if moved.sum() >= size or asked == self.n_samples:
+                break
+            asked = min(asked * _SKIP_WIDENING, self.n_samples)
+        dist, nb = dist[moved][:size], nb[moved][:size]
+        if len(nb) == 0:
+            return self._policies.data[best].copy()
+        p0, c0 = self._policies.data[best], self._contexts.data[best]
+        neigh_p = self._policies.data[nb]
+        inputs = np.concatenate([neigh_p - p0, self._contexts.data[nb] - c0], axis=1)
+        value, slopes = local_linear_fit_one(inputs, self._outcomes.data[nb], kernel_weights_one(dist),
+                                             self.params.ridge)
+        jac_policy, jac_context = slopes[: self.policy_dim].T, slopes[self.policy_dim :].T
+        residual = goal - value - jac_context @ (context - c0)
+        policy = p0 + policy_step(regularised_normal(jac_policy, self.params.ridge), jac_policy, residual)
+        low, high = _neighbour_box(neigh_p, self.params.margin)
+        return np.clip(policy, low, high)
 
     def _local_linear_policy(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray:
         dist, nb = self._forward_index.query_one(self._forward_index.points[best], self._fit_size(self.params.k))

@@ -82,15 +82,15 @@ def test_the_testbench_holds_the_outcomes_own_value_of_each_model_that_sees_it()
     layout = SpaceLayout([Space("arm", "primitive", (0,), (1,))],
                          [Space("hand", "observable", (0,), (1,)), Space("stick", "observable", (0, 0), (1, 1))])
     stick = LearnedModel(ModelStructure("stick", "hand", (ContextRef("hand"), ContextRef("stick"))),
-                         SimpleNamespace(holding=lambda columns, changes: ("held", columns, changes)), None,
+                         SimpleNamespace(holding=lambda columns, changes, near: ("held", columns, changes, near)), None,
                          created_at=100)
     hand = LearnedModel(ModelStructure("hand", "arm"), SimpleNamespace(holding=None), None, created_at=50)
     hierarchy = Hierarchy()
     hierarchy.models = {"hand": hand, "stick": stick}
     hierarchy.gains = {"hand": 0.9, "stick": 0.4}
-    held = holding_own_values(hierarchy, layout)
+    held = holding_own_values(hierarchy, layout, near=0.08)
     assert held.models["hand"] is hand  # no own value among its contexts
-    assert held.models["stick"].inverse == ("held", (1, 2), True)  # the stick's two columns, after the hand's one
+    assert held.models["stick"].inverse == ("held", (1, 2), True, 0.08)  # the stick's two columns, after the hand's
     assert hierarchy.models["stick"] is stick and held.gains == hierarchy.gains
 
 
@@ -107,3 +107,28 @@ def test_a_copy_of_a_change_model_keys_examples_by_where_they_left_the_outcome()
     assert ended.predict(goal, here).policy[0] == 0.8
     ended.add(np.array([[0.6]]), np.array([[0.19]]), np.array([[0.5, 0.5]]))  # from here to 0.69: keyed alike
     assert ended.predict(goal, here).policy[0] == 0.6
+
+
+def _a_held_stick() -> KnnInverseModel:
+    """A stick that moves by half the hand's move (policy), from hands near 0.5 and sticks near 0.3: context
+    columns (hand, stick), 30 examples on a grid."""
+    model = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+                            policy_dim=1, outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
+    moves = np.linspace(-0.2, 0.2, 10)
+    policies = np.tile(moves, 3)[:, None]
+    contexts = np.array([[0.5, 0.3 + d] for d in (0.0, 0.01, 0.02) for _ in moves])
+    model.add(policies, 0.5 * policies, contexts)
+    return model
+
+
+def test_a_copy_corrects_to_here_an_example_made_near_here_and_reenacts_one_made_far():
+    model = _a_held_stick()
+    near = model.holding((1,), changes=True, near=0.08)
+    here = np.array([0.53, 0.33])  # 0.03 from the examples' hand and stick
+    answer = near.predict(np.array([0.07]), here)
+    assert abs(answer.policy[0] - 0.14) < 1e-4  # half of it moves the stick: the local map solved for the goal
+    np.testing.assert_array_equal(answer.source_context, here)  # its evidence is the context now
+    plain = model.holding((1,), changes=True)
+    assert plain.predict(np.array([0.07]), here).source_context[1] != here[1]  # re-enacted: reach its context
+    far = np.array([0.7, 0.33])  # the hand 0.2 from every example: re-enact it, its context reached first
+    assert near.predict(np.array([0.07]), far).source_context[0] == 0.5

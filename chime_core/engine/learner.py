@@ -202,7 +202,8 @@ class Learner:
         """
         current = self.env.get_state() if testbench.start == "current" else None
         tested = exploiting_copy(self.hierarchy, self.layout, self.dataset, self.competence, self.config.hierarchy,
-                                 np.random.default_rng((testbench.seed, self.iteration)))
+                                 np.random.default_rng((testbench.seed, self.iteration)),
+                                 near=testbench.execution.contexts.free_tolerance)
         return testbench.evaluate(self.iteration, tested, self.executor.planner, current)
 
     def _maybe_evaluate(self) -> None:

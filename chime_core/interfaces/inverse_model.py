@@ -82,7 +82,8 @@ class InverseModel(ABC):
         predictions = self.forward(policies, contexts)
         return predictions, np.zeros(len(predictions))
 
-    def holding(self, columns: tuple[int, ...], *, changes: bool = False) -> InverseModel | None:
+    def holding(self, columns: tuple[int, ...], *, changes: bool = False,
+                near: float | None = None) -> InverseModel | None:
         """A copy of this model whose inverse look-ups act from where the context ``columns`` stand, or None.
 
         An executor that exploits what was learned (the testbench's) can bring
@@ -100,11 +101,14 @@ class InverseModel(ABC):
         them show a command the world ignores from there), and may judge an
         example by where it left the outcome rather than by the change it made
         (one that brought the outcome here from elsewhere made half the change
-        wanted, and re-enacting it moves nothing). The copy is the caller's: what
+        wanted, and re-enacting it moves nothing). ``near`` (normalised, in every
+        context column): an example made that near the context now may be
+        corrected to here instead of having its context reached first; the
+        prediction then gives the context now as its source. The copy is the caller's: what
         it is given later does not reach this model, nor the reverse.
         Optional: this default returns None (the model is used as it is).
         """
-        del columns, changes  # a model that weighs no context apart has nothing to change
+        del columns, changes, near  # a model that weighs no context apart has nothing to change
         return None
 
     @property

@@ -200,12 +200,12 @@ def _same_answers(ra: Answers, rb: Answers, who: str) -> None:
 
 def _check_holding(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
                    rng: np.random.Generator) -> None:
-    """``holding((0,))`` and ``holding((0,), changes=True)`` give None or a model of the same dimensions that
-    answers, and neither it nor data given to the copy change the original's answers."""
+    """``holding((0,))``, ``holding((0,), changes=True)`` and with ``near=0.1`` give None or a model of the same
+    dimensions that answers, and neither it nor data given to the copy change the original's answers."""
     before = _behaviour(model, probe, dims)
-    for changes in (False, True):
-        asked = f"holding((0,), changes={changes})"
-        held = call(CHECK, asked, model.holding, (0,), changes=changes)
+    for changes, near in ((False, None), (True, None), (True, 0.1)):
+        asked = f"holding((0,), changes={changes}, near={near})"
+        held = call(CHECK, asked, model.holding, (0,), changes=changes, near=near)
         if held is None:
             continue
         require(isinstance(held, InverseModel), CHECK,
