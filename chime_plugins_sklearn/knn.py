@@ -162,14 +162,21 @@ class KnnInverseModel(InverseModel):
         return self._nearest_making_a_change(query, k)
 
     def _nearest_making_a_change(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest examples to ``query`` that changed the outcome (all of them when none did): the
-        look-up of a copy made by :meth:`holding` with ``changes``, for a goal other than no change."""
+        """The ``k`` nearest examples to ``query`` that changed the outcome (the plain nearest when none did):
+        the look-up of a copy made by :meth:`holding` with ``changes``, for a goal other than no change."""
+        dist, idx = self._nearest_that_changed(self._inverse_index, query, k)
+        return (dist, idx) if len(idx) else self._inverse_index.query_one(query, k)
+
+    def _nearest_that_changed(self, index: IncrementalKnnIndex, point: np.ndarray,
+                              k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The (up to) ``k`` nearest examples to ``point`` in ``index`` whose outcome changed, nearest first:
+        the index is asked for ``_SKIP_WIDENING`` times as many, and again, until enough of them did."""
         n, asked = self.n_samples, min(k * _SKIP_WIDENING, self.n_samples)
         while True:
-            dist, idx = self._inverse_index.query_one(query, asked)
-            useful = np.flatnonzero(np.any(self._outcomes.data[idx], axis=1))
-            if len(useful) >= k or asked == n:
-                chosen = useful[:k] if len(useful) else np.arange(min(k, asked))
+            dist, idx = index.query_one(point, asked)
+            changed = np.flatnonzero(np.any(self._outcomes.data[idx], axis=1))
+            if len(changed) >= k or asked == n:
+                chosen = changed[:k]
                 return dist[chosen], idx[chosen]
             asked = min(asked * _SKIP_WIDENING, n)
 
@@ -262,31 +269,19 @@ class KnnInverseModel(InverseModel):
         """The policy that makes ``goal`` in ``context`` by a local linear map fitted around example ``best``
         over its nearest examples that changed the outcome (in the forward keys), clipped to their policies'
         range ± ``margin``: one Jacobian step from the example to here."""
-        size = self._fit_size(self.params.k)
-        asked = min(size * _SKIP_WIDENING, self.n_samples)
-        while True:
-            dist, nb = self._forward_index.query_one(self._forward_index.points[best], asked)
-            moved = np.any(self._outcomes.data[nb], axis=1)
-            if moved.sum() >= size or asked == self.n_samples:
-                break
-            asked = min(asked * _SKIP_WIDENING, self.n_samples)
-        dist, nb = dist[moved][:size], nb[moved][:size]
+        dist, nb = self._nearest_that_changed(self._forward_index, self._forward_index.points[best],
+                                              self._fit_size(self.params.k))
         if len(nb) == 0:
             return self._policies.data[best].copy()
-        p0, c0 = self._policies.data[best], self._contexts.data[best]
-        neigh_p = self._policies.data[nb]
-        inputs = np.concatenate([neigh_p - p0, self._contexts.data[nb] - c0], axis=1)
-        value, slopes = local_linear_fit_one(inputs, self._outcomes.data[nb], kernel_weights_one(dist),
-                                             self.params.ridge)
-        jac_policy, jac_context = slopes[: self.policy_dim].T, slopes[self.policy_dim :].T
-        residual = goal - value - jac_context @ (context - c0)
-        policy = p0 + policy_step(regularised_normal(jac_policy, self.params.ridge), jac_policy, residual)
-        low, high = _neighbour_box(neigh_p, self.params.margin)
-        return np.clip(policy, low, high)
+        return self._solve_local(best, self._local_fit(best, dist, nb), goal, context)
 
     def _local_linear_policy(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray:
         dist, nb = self._forward_index.query_one(self._forward_index.points[best], self._fit_size(self.params.k))
-        fit = self._local_fit(best, dist, nb)
+        return self._solve_local(best, self._local_fit(best, dist, nb), goal, context)
+
+    def _solve_local(self, best: int, fit: _LocalFit, goal: np.ndarray, context: np.ndarray) -> np.ndarray:
+        """The policy ``fit`` (around example ``best``) says makes ``goal`` in ``context``, clipped to its
+        neighbours' range; remembered while the goal, the context and the neighbourhood stay the same."""
         asked = goal.tobytes() + context.tobytes()
         if fit.last_asked == asked:  # the same goal, context and neighbourhood: the same answer
             return fit.last_policy.copy()
