@@ -6,6 +6,7 @@ from contextlib import ExitStack
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from chime_core.engine.config import HierarchyConfig, TestingExecution
 from chime_core.engine.dataset import Dataset
@@ -764,7 +765,8 @@ def _lamp_pursuit(strategy, lamp: float, switch: float, target: float) -> tuple[
         [Space("move", "primitive", (-1, -1), (1, 1))],
         [Space("switch", "observable", (0,), (1,)), Space("lamp", "observable", (0,), (1,))],
     )
-    env = SimpleNamespace(observe=lambda: np.array([switch, lamp]))
+    level = {"lamp": lamp}  # falls by 0.01 a step: the switch is off
+    env = SimpleNamespace(observe=lambda: np.array([switch, level["lamp"]]))
     hierarchy = Hierarchy()
     hierarchy.models["switch"] = SimpleNamespace(outcome="switch", structure=ModelStructure("switch", "move"))
     model = SimpleNamespace(inverse=_Follower(), outcome="lamp", max_step=None,
@@ -774,7 +776,14 @@ def _lamp_pursuit(strategy, lamp: float, switch: float, target: float) -> tuple[
     executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(tolerance=0.01),
                         np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
     acted = []
-    executor.act = lambda model, wanted, weights, depth: acted.append(wanted) or 1
+
+    def act(model, wanted, weights, depth):
+        acted.append(wanted)
+        level["lamp"] -= 0.01
+        executor.obs_unit = layout.normalise_observation(env.observe())
+        return 1
+
+    executor.act = act
     executor.budget = 3
     result = pursue(executor, model, np.array([target]), budget=3)
     return result.steps, acted
@@ -790,3 +799,61 @@ def test_a_test_ends_where_every_change_it_could_ask_for_would_widen_the_gap():
     assert steps == 3 and len(acted) == 3
     steps, acted = _lamp_pursuit(Exploring(), lamp=0.552, switch=0.0, target=0.508)
     assert steps == 3
+
+
+class _RoundTrip:
+    """The inverse and forward model of a level moved by its switch: the forward model sees any change of
+    the switch bringing the level straight to its goal (so no change is seen to widen the gap), whatever
+    the world then does."""
+
+    def forward(self, policies, contexts):
+        return np.full((len(policies), 1), 0.5) - contexts[:, :1]
+
+    def predict(self, wanted, context):
+        from chime_core.interfaces import Prediction
+
+        return Prediction(policy=np.array([0.1]), source_context=context.copy(), distance=0.0)
+
+
+def _round_pursuit(strategy, lamps: list[float], budget: int = 12) -> tuple[int, float]:
+    """Pursue 0.5 of a level the world takes round ``lamps`` (one step each, then again from the first),
+    the switch and a wandering space no model reads changing every step; the steps spent and the level
+    where the pursuit ended."""
+    layout = SpaceLayout(
+        [Space("move", "primitive", (-1, -1), (1, 1))],
+        [Space("switch", "observable", (0,), (1,)), Space("lamp", "observable", (0,), (1,)),
+         Space("cat", "observable", (0,), (1,))],
+    )
+    state = {"step": 0}
+    env = SimpleNamespace(observe=lambda: np.array([state["step"] % len(lamps) / 10,
+                                                    lamps[state["step"] % len(lamps)], state["step"] / 100]))
+    hierarchy = Hierarchy()
+    hierarchy.models["switch"] = SimpleNamespace(outcome="switch", structure=ModelStructure("switch", "move"))
+    model = SimpleNamespace(inverse=_RoundTrip(), outcome="lamp", max_step=None,
+                            structure=ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch"))))
+    model.context_now = lambda layout, obs: obs[..., [1, 0]]
+    hierarchy.models["lamp"] = model
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(tolerance=0.01),
+                        np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
+
+    def act(model, wanted, weights, depth):
+        state["step"] += 1
+        executor.obs_unit = layout.normalise_observation(env.observe())
+        return 1
+
+    executor.act = act
+    executor.budget = budget
+    result = pursue(executor, model, np.array([0.5]), budget=budget)
+    return result.steps, float(result.end[0])
+
+
+def test_a_test_that_comes_back_where_it_stood_ends_at_the_closest_approach_of_its_loop():
+    """The look-ups take the level round 0.8, 0.6, 0.7 and back: the test goes round once, then ends the
+    second time it stands at 0.6 (a wandering space no model reads does not hide the loop). A way that
+    never comes back is followed to the end of the budget, and the learner goes on round the loop."""
+    steps, end = _round_pursuit(Exploiting(), [0.8, 0.6, 0.7])
+    assert (steps, end) == (4, pytest.approx(0.6))
+    steps, end = _round_pursuit(Exploiting(), [0.8, 0.6, 0.7, 0.65, 0.62, 0.61, 0.9, 0.95, 0.85, 0.75, 0.72, 0.71])
+    assert steps == 12
+    steps, end = _round_pursuit(Exploring(), [0.8, 0.6, 0.7])
+    assert steps == 12

@@ -21,6 +21,7 @@ import numpy as np
 
 from chime_core.engine.execution.chain import ChainShooter, chain_for
 from chime_core.engine.execution.contexts import MATTERS, evidence_end, reach_context, reach_free_context
+from chime_core.engine.execution.loops import Loops, modelled_state
 from chime_core.engine.execution.result import PursuitResult
 from chime_core.engine.execution.stepper import ModelStepper
 from chime_core.engine.layout import SpaceLayout
@@ -30,7 +31,8 @@ from chime_core.errors import NoPlanError
 if TYPE_CHECKING:
     from chime_core.engine.execution.executor import Executor
 
-__all__ = ["FURTHER_LOOK", "MAX_DEPTH", "SubGoal", "act", "first_step", "policy_change", "pursue", "widens_gap"]
+__all__ = ["FURTHER_LOOK", "MAX_DEPTH", "SubGoal", "act", "answers_by_look_up", "first_step", "policy_change", "pursue",
+           "widens_gap"]
 
 #: Deepest nesting of the decomposition and of context pursuits: a model this deep neither hands its
 #: change down nor reaches its contexts.
@@ -64,11 +66,15 @@ def pursue(ex: Executor, model: LearnedModel, target: np.ndarray, budget: int | 
     tol = ex.config.tolerance if tolerance is None else tolerance
     steps = 0
     ex.jumped = False
+    loops = Loops() if depth == 0 and ex.strategy.ends_loops and answers_by_look_up(ex, model) else None
     while steps < budget and ex.budget > 0:
         current = ex.value_of(name)
         remaining = ex.layout.wrap(target - current, name)
-        if np.linalg.norm(remaining[mask]) <= tol:
+        gap = float(np.linalg.norm(remaining[mask]))
+        if gap <= tol:
             break
+        if loops is not None and loops.at_closest_of_loop(modelled_state(ex), gap):
+            break  # back where it stood, nothing nearer on the way round: the same answers would follow
         wanted = first_step(ex, model, current, target, remaining)
         wanted = np.where(mask, wanted, 0.0)
         if depth == 0 and ex.strategy.declines_widening and widens_gap(ex, model, wanted, remaining, mask):
@@ -86,6 +92,13 @@ def pursue(ex: Executor, model: LearnedModel, target: np.ndarray, budget: int | 
     return PursuitResult(start, end, goal, reached, steps, ok, remaining)
 
 
+def answers_by_look_up(ex: Executor, model: LearnedModel) -> bool:
+    """Whether ``model`` chooses what it asks by its inverse look-up alone (an observable policy space and
+    no chain), not by a search that draws commands (shooting, the chained search)."""
+    return not ex.layout.is_primitive(model.structure.policy) and chain_for(model, ex.hierarchy, ex.layout,
+                                                                             ex.config) is None
+
+
 def widens_gap(ex: Executor, model: LearnedModel, wanted: np.ndarray, remaining: np.ndarray,
                mask: np.ndarray) -> bool:
     """Whether ``model``'s own forward model predicts, from the context now, that every change of its
@@ -98,7 +111,7 @@ def widens_gap(ex: Executor, model: LearnedModel, wanted: np.ndarray, remaining:
     chained shooting weighs its best sequence against doing nothing likewise (``chain.first_command``).
     A model on primitives, or with a chain, chooses its command by such a comparison already: False.
     """
-    if ex.layout.is_primitive(model.structure.policy) or chain_for(model, ex.hierarchy, ex.layout, ex.config):
+    if not answers_by_look_up(ex, model):
         return False
     context = model.context_now(ex.layout, ex.obs_unit)
     try:

@@ -15,7 +15,9 @@ when a chained search sees no way to its goal it looks twice as far, then
 ends the pursuit; it also ends a pursuit where the outcome's model predicts
 that every change it could ask for would widen the gap (where each step moves
 the outcome, as a level that always follows its cause, the closest approach is
-kept). docs/decisions/0026 records why the two differ.
+kept), and where it comes back to a state it stood in with nothing nearer on the
+way round (the same look-ups would take it round again). docs/decisions/0026
+records why the two differ.
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ class ExecutionStrategy(ABC):
     #: Whether a pursuit ends where its model predicts that every change of its policy space it could ask
     #: for would leave the outcome further from the target than it stands (``pursuit.widens_gap``).
     declines_widening: ClassVar[bool]
+    #: Whether a pursuit by inverse look-up that comes back to a state it stood in ends there when no step
+    #: since came nearer its target (``loops.Loops``).
+    ends_loops: ClassVar[bool]
 
     @property
     @abstractmethod
@@ -67,6 +72,7 @@ class Exploring(ExecutionStrategy):
     guards_reached_contexts: ClassVar[bool] = False
     chain_falls_back: ClassVar[bool] = True
     declines_widening: ClassVar[bool] = False
+    ends_loops: ClassVar[bool] = False
 
     @property
     def free_context_tolerance(self) -> float | None:
@@ -90,6 +96,7 @@ class Exploiting(ExecutionStrategy):
     guards_reached_contexts: ClassVar[bool] = True
     chain_falls_back: ClassVar[bool] = False
     declines_widening: ClassVar[bool] = True
+    ends_loops: ClassVar[bool] = True
 
     @property
     def free_context_tolerance(self) -> float | None:
