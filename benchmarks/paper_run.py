@@ -10,7 +10,9 @@ of the run; every call into the environment, the inverse models, the planner,
 the interest models and the hierarchy update is timed by wrapping those
 objects' methods (inverse-model time spent inside planning counts in both), and
 each bucket's cost per iteration is given over the whole run and over the
-windows ending at 1,000 iterations and at the end (what grows as H and D grow).
+windows ending at 1,000 iterations and at the end (what grows as H and D grow),
+with the forward rows the inverse models are asked per iteration and what each
+costs (whether a larger index or more rollouts make the growth).
 Then the spec's own testbench scores the learner once, at the end of its
 budget, on ``--workers`` processes; the final hierarchy is compared with the
 environment's ground truth. Last, ``chime validate SPEC`` is timed as a
@@ -80,11 +82,30 @@ def untimed() -> None:
         vars(obj).pop(name, None)
 
 
+def counted_forward(inverse, totals):
+    """Count the rows ``inverse.forward`` is asked for into ``totals["forward_rows"]`` and its time into
+    ``totals["forward_s"]``: whether the inverse models' cost per iteration grows because each row costs
+    more (a larger index) or because more rows are asked (more models to roll out)."""
+    fn = inverse.forward
+
+    def wrapper(policies, contexts, *a, __fn=fn, **k):
+        t = time.perf_counter()
+        try:
+            return __fn(policies, contexts, *a, **k)
+        finally:
+            totals["forward_s"] += time.perf_counter() - t
+            totals["forward_rows"] += len(policies)
+
+    inverse.forward = wrapper
+    WRAPPED.append((inverse, "forward"))
+
+
 def timed_builder(build_model, totals):
     """``build_model`` wrapped so that each model it builds has its inverse model and interest model timed."""
 
     def build(*a, **k):
         model = build_model(*a, **k)
+        counted_forward(model.inverse, totals)
         timed(model.inverse, ["add", "predict", "forward"], "inverse_models", totals)
         timed(model.interest, ["sample", "update"], "interest", totals)
         return model
@@ -149,6 +170,16 @@ def cli_startup(spec_path: str) -> float:
     return statistics.median(times)
 
 
+def forward_rows_at(parts: dict[int, dict[str, float]], at: int) -> tuple[float, float] | None:
+    """Forward rows asked per iteration and µs per row over the ``WINDOW`` iterations ending at ``at``."""
+    start = at - WINDOW
+    if at not in parts or start not in parts:
+        return None
+    rows = parts[at].get("forward_rows", 0.0) - parts[start].get("forward_rows", 0.0)
+    spent = parts[at].get("forward_s", 0.0) - parts[start].get("forward_s", 0.0)
+    return rows / WINDOW, 1e6 * spent / rows if rows else 0.0
+
+
 def report_seed(seed: int, learner, clock, totals, parts, record, evaluation_s) -> None:
     wall = clock[learner.iteration]
     truth = ground_truth_of(learner.env)
@@ -160,6 +191,11 @@ def report_seed(seed: int, learner, clock, totals, parts, record, evaluation_s) 
     for bucket in BUCKETS:
         cells = "".join(f"  {ms[bucket]:8.3f}" for ms in windows.values() if ms)
         print(f"  {bucket:17s} {1000 * totals[bucket] / learner.iteration:12.3f}{cells}")
+    rows = [forward_rows_at(parts, at) for at in windows if windows[at]]
+    whole_rows = totals["forward_rows"] / learner.iteration
+    whole_us = 1e6 * totals["forward_s"] / totals["forward_rows"] if totals["forward_rows"] else 0.0
+    print(f"  {'forward rows/it':17s} {whole_rows:12.1f}" + "".join(f"  {r[0]:8.1f}" for r in rows if r))
+    print(f"  {'us/forward row':17s} {whole_us:12.2f}" + "".join(f"  {r[1]:8.2f}" for r in rows if r))
     for _name, m in sorted(learner.hierarchy.models.items()):
         tested = record["models"].get(m.structure.outcome, {}).get("competence")
         score = f"test {tested:.2f}" if tested is not None else f"practice {m.recent_competence:.2f}"
