@@ -332,7 +332,7 @@ def test_the_spec_is_the_paper_learner_on_this_world():
         assert spec[section] == paper[section], section
     assert "learner" not in spec and "learner" not in paper
     assert spec["environment"] == {"type": "tool_use"}
-    assert spec["evaluation"] == {"every": 500, "environment": {"reset_every": 0}}
+    assert spec["evaluation"] == {"every": 10000, "environment": {"reset_every": 0}}  # a test a tenth of the way
 
 
 @pytest.mark.slow
