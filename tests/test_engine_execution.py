@@ -758,6 +758,21 @@ class _Follower:
         return Prediction(policy=np.array([switch - context[1]]), source_context=context.copy(), distance=0.0)
 
 
+def _level_on_switch(layout: SpaceLayout, env, inverse, strategy) -> tuple[Executor, SimpleNamespace]:
+    """An executor over ``env`` (observing the switch, then the lamp) with ``lamp <- switch | lamp, switch``
+    acting through ``inverse`` and a switch model on the primitive ``move``; the executor and the lamp's
+    model."""
+    hierarchy = Hierarchy()
+    hierarchy.models["switch"] = SimpleNamespace(outcome="switch", structure=ModelStructure("switch", "move"))
+    model = SimpleNamespace(inverse=inverse, outcome="lamp", max_step=None,
+                            structure=ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch"))))
+    model.context_now = lambda layout, obs: obs[..., [1, 0]]
+    hierarchy.models["lamp"] = model
+    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(tolerance=0.01),
+                        np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
+    return executor, model
+
+
 def _lamp_pursuit(strategy, lamp: float, switch: float, target: float) -> tuple[int, list]:
     """Pursue ``target`` of a following level from ``lamp`` with the switch at ``switch``: the steps spent
     and the changes handed to the lamp's model."""
@@ -767,14 +782,7 @@ def _lamp_pursuit(strategy, lamp: float, switch: float, target: float) -> tuple[
     )
     level = {"lamp": lamp}  # falls by 0.01 a step: the switch is off
     env = SimpleNamespace(observe=lambda: np.array([switch, level["lamp"]]))
-    hierarchy = Hierarchy()
-    hierarchy.models["switch"] = SimpleNamespace(outcome="switch", structure=ModelStructure("switch", "move"))
-    model = SimpleNamespace(inverse=_Follower(), outcome="lamp", max_step=None,
-                            structure=ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch"))))
-    model.context_now = lambda layout, obs: obs[..., [1, 0]]
-    hierarchy.models["lamp"] = model
-    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(tolerance=0.01),
-                        np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
+    executor, model = _level_on_switch(layout, env, _Follower(), strategy)
     acted = []
 
     def act(model, wanted, weights, depth):
@@ -827,14 +835,7 @@ def _round_pursuit(strategy, lamps: list[float], budget: int = 12) -> tuple[int,
     state = {"step": 0}
     env = SimpleNamespace(observe=lambda: np.array([state["step"] % len(lamps) / 10,
                                                     lamps[state["step"] % len(lamps)], state["step"] / 100]))
-    hierarchy = Hierarchy()
-    hierarchy.models["switch"] = SimpleNamespace(outcome="switch", structure=ModelStructure("switch", "move"))
-    model = SimpleNamespace(inverse=_RoundTrip(), outcome="lamp", max_step=None,
-                            structure=ModelStructure("lamp", "switch", (ContextRef("lamp"), ContextRef("switch"))))
-    model.context_now = lambda layout, obs: obs[..., [1, 0]]
-    hierarchy.models["lamp"] = model
-    executor = Executor(env, layout, Dataset(layout), hierarchy, None, _config(tolerance=0.01),
-                        np.random.default_rng(0), on_iteration=lambda row: None, strategy=strategy)
+    executor, model = _level_on_switch(layout, env, _RoundTrip(), strategy)
 
     def act(model, wanted, weights, depth):
         state["step"] += 1
