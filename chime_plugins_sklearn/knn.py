@@ -200,7 +200,8 @@ class KnnInverseModel(InverseModel):
         ``near`` as well, an example made within ``near`` of the context now in every column is corrected
         to here rather than re-enacted, when the forward model predicts the correction lands nearer the
         target than the example left the outcome: the policy of a local linear map fitted over the nearest
-        examples that changed the outcome, solved for the goal from the context now, which the prediction
+        examples that changed the outcome and were made within ``near`` of where it was made (with too few
+        of them, the example is re-enacted), solved for the goal from the context now, which the prediction
         gives as its source context (no context is reached first). Re-enacting an example made a little
         elsewhere repeats where it ended, not the change wanted from here; where the outcome jumps (a
         count) the linear map is wrong, and the forward check keeps the example. Farther, the example is
@@ -260,19 +261,29 @@ class KnnInverseModel(InverseModel):
         if np.max(np.abs(made_at - context), initial=0.0) > near:
             return None
         policy = self._step_from_here(best, goal, context)
+        if policy is None:
+            return None
         predicted = self.forward(policy[None], context[None])[0]
         left_at = made_at[self._end_columns] + self._outcomes.data[best]
         target = context[self._end_columns] + goal
         return policy if np.linalg.norm(predicted - goal) < np.linalg.norm(left_at - target) else None
 
-    def _step_from_here(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray:
+    def _step_from_here(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray | None:
         """The policy that makes ``goal`` in ``context`` by a local linear map fitted around example ``best``
-        over its nearest examples that changed the outcome (in the forward keys), clipped to their policies'
-        range ± ``margin``: one Jacobian step from the example to here."""
+        over those of its nearest examples that changed the outcome (in the forward keys) and were made
+        within the copy's ``near`` of where it was made (every context column), clipped to their policies'
+        range ± ``margin``: one Jacobian step from the example to here. None when fewer than the policy's
+        dimension + 2 such examples were made there: a map fitted across contexts where the outcome
+        answers otherwise (a stick lying, a stick held) sends the policy where neither answers so."""
         dist, nb = self._nearest_that_changed(self._forward_index, self._forward_index.points[best],
                                               self._fit_size(self.params.k))
         if len(nb) == 0:
             return self._policies.data[best].copy()
+        near = self._corrects_within
+        made_there = np.max(np.abs(self._contexts.data[nb] - self._contexts.data[best]), axis=1) <= near
+        if np.count_nonzero(made_there) < self.policy_dim + 2:
+            return None
+        dist, nb = dist[made_there], nb[made_there]
         return self._solve_local(best, self._local_fit(best, dist, nb), goal, context)
 
     def _local_linear_policy(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray:

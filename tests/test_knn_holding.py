@@ -109,10 +109,10 @@ def test_a_copy_of_a_change_model_keys_examples_by_where_they_left_the_outcome()
     assert ended.predict(goal, here).policy[0] == 0.6
 
 
-def _a_held_stick() -> KnnInverseModel:
+def _a_held_stick(k: int = 1) -> KnnInverseModel:
     """A stick that moves by half the hand's move (policy), from hands near 0.5 and sticks near 0.3: context
-    columns (hand, stick), 30 examples on a grid."""
-    model = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+    columns (hand, stick), 30 examples on a grid; ``k`` the model's neighbours."""
+    model = KnnInverseModel(KnnParams(k=k, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
                             policy_dim=1, outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
     moves = np.linspace(-0.2, 0.2, 10)
     policies = np.tile(moves, 3)[:, None]
@@ -132,3 +132,23 @@ def test_a_copy_corrects_to_here_an_example_made_near_here_and_reenacts_one_made
     assert plain.predict(np.array([0.07]), here).source_context[1] != here[1]  # re-enacted: reach its context
     far = np.array([0.7, 0.33])  # the hand 0.2 from every example: re-enact it, its context reached first
     assert near.predict(np.array([0.07]), far).source_context[0] == 0.5
+
+
+def test_a_correction_is_fitted_over_examples_made_where_the_example_was_made():
+    """The held stick's moves near hand 0.5, and beside them in the forward keys grasps made from a hand 0.09
+    off (the stick jumps by 0.1 whatever the move), among the 20 nearest a fit takes: the correction of an
+    example made near here fits the held moves only. Without enough examples made where the chosen one
+    was, it is re-enacted."""
+    model = _a_held_stick(k=20)
+    moves = np.linspace(-0.2, 0.2, 10)
+    model.add(moves[:, None], np.full((10, 1), 0.1), np.array([[0.59, 0.3] for _ in moves]))  # grasps
+    near = model.holding((1,), changes=True, near=0.08)
+    here = np.array([0.53, 0.33])
+    answer = near.predict(np.array([0.07]), here)
+    assert abs(answer.policy[0] - 0.14) < 1e-4  # the held moves' map, as without the grasps beside them
+    lone = KnnInverseModel(KnnParams(k=1, mode="nearest", context_weight=1.0, inverse_context_weight=0.2),
+                           policy_dim=1, outcome_dim=1, context_dim=2, rng=np.random.default_rng(0))
+    lone.add(np.array([[0.1], [-0.1]]), np.array([[0.05], [-0.05]]), np.array([[0.5, 0.3], [0.5, 0.3]]))
+    lone.add(moves[:, None], np.full((10, 1), 0.3), np.array([[0.7, 0.3] for _ in moves]))  # made 0.2 off
+    answer = lone.holding((1,), changes=True, near=0.08).predict(np.array([0.07]), here)
+    assert answer.policy[0] == 0.1 and answer.source_context[0] == 0.5  # re-enacted, its context reached first
