@@ -59,8 +59,11 @@ BUCKETS = ("environment", "inverse_models", "planning", "interest", "hierarchy_u
 WRAPPED: list[tuple[object, str]] = []  # (object, method) pairs timed, unwrapped before the testbench pickles them
 
 
-def timed(obj, methods, bucket, totals):
-    """Time ``obj``'s ``methods`` into ``totals[bucket]``, by instance attributes that shadow them."""
+def timed(obj, methods, buckets, totals, rows=None):
+    """Time ``obj``'s ``methods`` into ``totals[bucket]`` for each of ``buckets`` (one name or several), by
+    instance attributes that shadow them; with ``rows``, also count into ``totals[rows]`` the rows of the
+    batch each call is given first."""
+    buckets = (buckets,) if isinstance(buckets, str) else tuple(buckets)
     for name in methods:
         fn = getattr(obj, name)
 
@@ -69,7 +72,11 @@ def timed(obj, methods, bucket, totals):
             try:
                 return __fn(*a, **k)
             finally:
-                totals[bucket] += time.perf_counter() - t
+                spent = time.perf_counter() - t
+                for bucket in buckets:
+                    totals[bucket] += spent
+                if rows is not None:
+                    totals[rows] += len(a[0])
 
         setattr(obj, name, wrapper)
         WRAPPED.append((obj, name))
@@ -82,31 +89,15 @@ def untimed() -> None:
         vars(obj).pop(name, None)
 
 
-def counted_forward(inverse, totals):
-    """Count the rows ``inverse.forward`` is asked for into ``totals["forward_rows"]`` and its time into
-    ``totals["forward_s"]``: whether the inverse models' cost per iteration grows because each row costs
-    more (a larger index) or because more rows are asked (more models to roll out)."""
-    fn = inverse.forward
-
-    def wrapper(policies, contexts, *a, __fn=fn, **k):
-        t = time.perf_counter()
-        try:
-            return __fn(policies, contexts, *a, **k)
-        finally:
-            totals["forward_s"] += time.perf_counter() - t
-            totals["forward_rows"] += len(policies)
-
-    inverse.forward = wrapper
-    WRAPPED.append((inverse, "forward"))
-
-
 def timed_builder(build_model, totals):
     """``build_model`` wrapped so that each model it builds has its inverse model and interest model timed."""
 
     def build(*a, **k):
         model = build_model(*a, **k)
-        counted_forward(model.inverse, totals)
-        timed(model.inverse, ["add", "predict", "forward"], "inverse_models", totals)
+        timed(model.inverse, ["add", "predict"], "inverse_models", totals)
+        # the forward rows asked and their cost: whether the inverse models' cost per iteration grows because
+        # each row costs more (a larger index) or because more rows are asked (more models to roll out)
+        timed(model.inverse, ["forward"], ("inverse_models", "forward_s"), totals, rows="forward_rows")
         timed(model.interest, ["sample", "update"], "interest", totals)
         return model
 

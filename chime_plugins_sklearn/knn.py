@@ -260,7 +260,7 @@ class KnnInverseModel(InverseModel):
         made_at = self._contexts.data[best]
         if np.max(np.abs(made_at - context), initial=0.0) > near:
             return None
-        policy = self._step_from_here(best, goal, context)
+        policy = self._step_from_here(best, goal, context, near)
         if policy is None:
             return None
         predicted = self.forward(policy[None], context[None])[0]
@@ -268,18 +268,15 @@ class KnnInverseModel(InverseModel):
         target = context[self._end_columns] + goal
         return policy if np.linalg.norm(predicted - goal) < np.linalg.norm(left_at - target) else None
 
-    def _step_from_here(self, best: int, goal: np.ndarray, context: np.ndarray) -> np.ndarray | None:
+    def _step_from_here(self, best: int, goal: np.ndarray, context: np.ndarray, near: float) -> np.ndarray | None:
         """The policy that makes ``goal`` in ``context`` by a local linear map fitted around example ``best``
         over those of its nearest examples that changed the outcome (in the forward keys) and were made
-        within the copy's ``near`` of where it was made (every context column), clipped to their policies'
-        range ± ``margin``: one Jacobian step from the example to here. None when fewer than the policy's
+        within ``near`` of where it was made (every context column), clipped to their policies' range ±
+        ``margin``: one Jacobian step from the example to here. None when fewer than the policy's
         dimension + 2 such examples were made there: a map fitted across contexts where the outcome
         answers otherwise (a stick lying, a stick held) sends the policy where neither answers so."""
         dist, nb = self._nearest_that_changed(self._forward_index, self._forward_index.points[best],
                                               self._fit_size(self.params.k))
-        if len(nb) == 0:
-            return self._policies.data[best].copy()
-        near = self._corrects_within
         made_there = np.max(np.abs(self._contexts.data[nb] - self._contexts.data[best]), axis=1) <= near
         if np.count_nonzero(made_there) < self.policy_dim + 2:
             return None

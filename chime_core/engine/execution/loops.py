@@ -12,40 +12,35 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 if TYPE_CHECKING:
     from chime_core.engine.execution.executor import Executor
 
-__all__ = ["Loops", "modelled_state"]
+__all__ = ["Loops"]
 
 
 class Loops:
-    """Where one pursuit has stood, compared bit for bit, and the gap to its target at each step."""
+    """Where one pursuit has stood, compared bit for bit, and the gap to its target at each step.
 
-    def __init__(self) -> None:
+    The state is the value of every observable space a model of the hierarchy reads (the outcomes, the
+    observable policy spaces and the contexts), listed once when the pursuit starts: spaces no model
+    reads (a distractor that wanders by itself) change no answer, and are left out.
+    """
+
+    def __init__(self, ex: Executor) -> None:
+        spaces: set[str] = set()
+        for model in ex.hierarchy.models.values():
+            spaces.add(model.outcome)
+            spaces.update(ref.space for ref in model.structure.contexts)
+            if not ex.layout.is_primitive(model.structure.policy):
+                spaces.add(model.structure.policy)
+        self._spaces = sorted(spaces)
         self._first_seen: dict[bytes, int] = {}
         self._gaps: list[float] = []
 
-    def at_closest_of_loop(self, state: np.ndarray, gap: float) -> bool:
-        """Record this step (``state`` now, ``gap`` to the target); True when the pursuit stood exactly in
-        ``state`` before and no step since came nearer the target than it stands now."""
-        key = state.tobytes()
+    def at_closest_of_loop(self, ex: Executor, gap: float) -> bool:
+        """Record this step (the state of ``ex``'s world now, ``gap`` to the target); True when the pursuit
+        stood exactly there before and no step since came nearer the target than it stands now."""
+        key = b"".join(ex.value_of(space).tobytes() for space in self._spaces)
         first = self._first_seen.setdefault(key, len(self._gaps))
         self._gaps.append(gap)
         return first < len(self._gaps) - 1 and gap <= min(self._gaps[first:])
-
-
-def modelled_state(ex: Executor) -> np.ndarray:
-    """The value now of every observable space a model of ``ex``'s hierarchy reads: the outcomes, the
-    observable policy spaces and the contexts. Spaces no model reads (a distractor that wanders by itself)
-    change no answer, and are left out."""
-    spaces: set[str] = set()
-    for model in ex.hierarchy.models.values():
-        spaces.add(model.outcome)
-        spaces.update(ref.space for ref in model.structure.contexts)
-        if not ex.layout.is_primitive(model.structure.policy):
-            spaces.add(model.structure.policy)
-    if not spaces:
-        return np.empty(0)
-    return np.concatenate([ex.value_of(space) for space in sorted(spaces)])

@@ -21,7 +21,7 @@ import numpy as np
 
 from chime_core.engine.execution.chain import ChainShooter, chain_for
 from chime_core.engine.execution.contexts import MATTERS, evidence_end, reach_context, reach_free_context
-from chime_core.engine.execution.loops import Loops, modelled_state
+from chime_core.engine.execution.loops import Loops
 from chime_core.engine.execution.result import PursuitResult
 from chime_core.engine.execution.stepper import ModelStepper
 from chime_core.engine.layout import SpaceLayout
@@ -66,14 +66,14 @@ def pursue(ex: Executor, model: LearnedModel, target: np.ndarray, budget: int | 
     tol = ex.config.tolerance if tolerance is None else tolerance
     steps = 0
     ex.jumped = False
-    loops = Loops() if depth == 0 and ex.strategy.ends_loops and answers_by_look_up(ex, model) else None
+    loops = Loops(ex) if depth == 0 and ex.strategy.ends_loops and answers_by_look_up(ex, model) else None
     while steps < budget and ex.budget > 0:
         current = ex.value_of(name)
         remaining = ex.layout.wrap(target - current, name)
         gap = float(np.linalg.norm(remaining[mask]))
         if gap <= tol:
             break
-        if loops is not None and loops.at_closest_of_loop(modelled_state(ex), gap):
+        if loops is not None and loops.at_closest_of_loop(ex, gap):
             break  # back where it stood, nothing nearer on the way round: the same answers would follow
         wanted = first_step(ex, model, current, target, remaining)
         wanted = np.where(mask, wanted, 0.0)
