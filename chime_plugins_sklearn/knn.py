@@ -90,6 +90,7 @@ class KnnInverseModel(InverseModel):
         self._answers_with_changes = False  # in a copy of holding(changes=True): unchanged examples passed over
         self._end_columns: np.ndarray | None = None  # in such a copy: the own-value columns its keys add to changes
         self._corrects_within: float | None = None  # ... and how near an example must be to be corrected to here
+        self._forward_mode: str | None = None  # in a copy of interpolating(): the forward's mode (else params.mode)
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -102,6 +103,7 @@ class KnnInverseModel(InverseModel):
         state.setdefault("_answers_with_changes", False)
         state.setdefault("_end_columns", None)
         state.setdefault("_corrects_within", None)
+        state.setdefault("_forward_mode", None)  # ... or before interpolating() existed
         self.__dict__.update(state)
 
     # -- data -----------------------------------------------------------------
@@ -329,6 +331,17 @@ class KnnInverseModel(InverseModel):
             self._fits.popitem(last=False)
         return fit
 
+    def interpolating(self) -> KnnInverseModel | None:
+        """In ``nearest`` mode, a deep copy whose forward predictions are the ``local_linear`` mode's (LWLR at
+        the query over its ``forward_k`` nearest, at least ``policy_dim + context_dim + 2``) instead of the
+        inverse-distance mean; its inverse look-ups are this model's. None in ``local_linear`` mode (its
+        forward model fits already)."""
+        if self.params.mode == "local_linear":
+            return None
+        twin: KnnInverseModel = pickle.loads(pickle.dumps(self))
+        twin._forward_mode = "local_linear"
+        return twin
+
     # -- forward --------------------------------------------------------------
 
     def forward(self, policies: np.ndarray, contexts: np.ndarray) -> np.ndarray:
@@ -347,7 +360,7 @@ class KnnInverseModel(InverseModel):
         policies = as_rows("policies", policies, self.policy_dim)
         contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
         keys = self._forward_keys(policies, contexts)
-        if self.params.mode == "nearest":
+        if (self._forward_mode or self.params.mode) == "nearest":
             dist, nb = self._forward_index.query(keys, self.params.forward_k)
             weights = 1.0 / np.maximum(dist, 1e-12)
             weights /= weights.sum(axis=1, keepdims=True)

@@ -94,6 +94,24 @@ def test_nearest_mode_returns_a_stored_policy_exactly(linear_data):
     assert prediction.source_context.shape == (0,)
 
 
+
+def test_the_interpolating_copy_predicts_forward_as_local_linear_mode_and_looks_up_as_it_did(linear_data):
+    policies, outcomes, held_out, goals = linear_data
+    empty = np.zeros((len(held_out), 0))
+    nearest, fitted = _knn(2, 2, mode="nearest"), _knn(2, 2, mode="local_linear")
+    for model in (nearest, fitted):
+        model.add(policies, outcomes, np.zeros((len(policies), 0)))
+    assert fitted.interpolating() is None  # its forward model fits already
+    twin = nearest.interpolating()
+    np.testing.assert_array_equal(twin.forward(held_out, empty), fitted.forward(held_out, empty))
+    np.testing.assert_array_equal(_predict_all(twin, goals[:20]), _predict_all(nearest, goals[:20]))
+    before = nearest.forward(held_out, empty)
+    twin.add(held_out, goals, empty)
+    assert twin.n_samples == len(policies) + len(held_out) and nearest.n_samples == len(policies)
+    np.testing.assert_array_equal(nearest.forward(held_out, empty), before)  # the original is as it was
+    again = pickle.loads(pickle.dumps(twin))
+    np.testing.assert_array_equal(again.forward(held_out, empty), twin.forward(held_out, empty))
+
 # -- inverse kinematics of a planar 3-joint arm ---------------------------------
 
 JOINT_LIMIT = np.pi / 3

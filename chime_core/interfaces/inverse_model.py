@@ -111,6 +111,23 @@ class InverseModel(ABC):
         del columns, changes, near  # a model that weighs no context apart has nothing to change
         return None
 
+    def interpolating(self) -> InverseModel | None:
+        """A copy of this model whose forward predictions interpolate between its examples, or None.
+
+        An executor that ranks candidate commands by where the forward model
+        says each leaves the outcome (the testbench's, for a model whose
+        outcome is the value one command sets) needs predictions that tell
+        apart commands lying among the same few examples; a mean of
+        neighbours predicts about the same value for all of them, and the
+        ranking then follows which examples each is nearest, not the command.
+        A model that averages neighbours should fit, in this copy, what they
+        show around the command (a local linear fit); inverse look-ups stay
+        as they are. The copy is the caller's: what it is given later does
+        not reach this model, nor the reverse. Optional: this default returns
+        None (the forward model interpolates already, or cannot).
+        """
+        return None
+
     @property
     @abstractmethod
     def n_samples(self) -> int:

@@ -216,6 +216,22 @@ def _check_holding(model: InverseModel, problem: LinearProblem, probe: Batch, di
                       f"the model, after {asked} made a copy that was then given more data,")
 
 
+def _check_interpolating(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
+                         rng: np.random.Generator) -> None:
+    """``interpolating()`` gives None or a model of the same dimensions that answers, and neither it nor data
+    given to the copy change the original's answers."""
+    before = _behaviour(model, probe, dims)
+    copy = call(CHECK, "interpolating()", model.interpolating)
+    if copy is None:
+        return
+    require(isinstance(copy, InverseModel), CHECK,
+            f"interpolating() must return an InverseModel or None, got {type(copy).__name__}")
+    _behaviour(copy, probe, dims)  # shapes and finiteness, as for the model itself
+    _add(copy, problem.sample(N_EXTRA, rng))
+    _same_answers(_behaviour(model, probe, dims), before,
+                  "the model, after interpolating() made a copy that was then given more data,")
+
+
 def _rms(pred: np.ndarray, outcomes: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((pred - outcomes) ** 2, axis=1))))
 
@@ -266,9 +282,9 @@ def check_inverse_model(
     B·context`` in normalised units the forward error shrinks from 20 to
     ``n_samples`` examples and ends below half of predicting zero, and the
     inverse answers reach their goals better than not moving (a model
-    already exact with 20 examples passes); ``holding`` gives None or a
-    copy that answers, and neither it nor data given to it change the
-    original's answers.
+    already exact with 20 examples passes); ``holding`` and ``interpolating``
+    give None or a copy that answers, and neither it nor data given to it
+    change the original's answers.
     """
     rng = np.random.default_rng(seed)
     for dims in (Dims(policy_dim, outcome_dim, context_dim), Dims(policy_dim, outcome_dim, 0)):
@@ -293,5 +309,6 @@ def check_inverse_model(
         _add(model, extra)
         _add(clone, extra)
         _same_behaviour(model, clone, probe, dims, "a pickled copy of the model (then given the same extra data)")
+        _check_interpolating(model, problem, probe, dims, rng)
         if dims.context:
             _check_holding(model, problem, probe, dims, rng)
