@@ -29,6 +29,7 @@ __all__ = [
     "LearningChain",
     "LearningContexts",
     "LearningExecution",
+    "LearningShooting",
     "PursuitConfig",
     "ShootingConfig",
     "StatisticsConfig",
@@ -98,6 +99,19 @@ class ShootingConfig(_Frozen):
         3, ge=0, description="Cross-entropy rounds after the random draw, each around the best `elites` so far, "
         "until one is within a quarter of the tolerance (0: plain random shooting).")
     elites: int = Field(8, ge=1, description="Best sequences a cross-entropy round is fitted to.")
+    keep_close_guess: bool = Field(
+        True, description="Send an absolute model's inverse guess without a search when its forward model says it "
+        "lands within a quarter of the tolerance, as a model of changes always does: the guess is an example that "
+        "ended there, and a candidate predicted as near lands wherever the world takes it.")
+
+
+class LearningShooting(ShootingConfig):
+    """Shooting MPC while learning: an absolute model's guess is searched around too (what is sent is data)."""
+
+    keep_close_guess: bool = Field(
+        False, description="Send an absolute model's inverse guess without a search when it lands within a quarter "
+        "of the tolerance. Off while learning: the guess sent again would add a copy of its example, a candidate "
+        "near it adds what no example shows yet.")
 
 
 class ContextConfig(_Frozen):
@@ -190,6 +204,7 @@ class LearningExecution(PursuitConfig):
 
     step_budget: int = Field(10, ge=1, description="Primitives allowed to reach one goal.")
     tolerance: float = Field(0.05, gt=0.0, description="A goal is reached within this normalised distance.")
+    shooting: LearningShooting = LearningShooting()
     contexts: LearningContexts = LearningContexts()
     chain: LearningChain = LearningChain()
 

@@ -176,12 +176,30 @@ class Shooter:
 
     def absolute_command(self, model: LearnedModel, target: np.ndarray, context: np.ndarray, weights: np.ndarray,
                          guess: np.ndarray) -> np.ndarray:
-        """One command scored by where the forward model says the outcome ends (any value is one command away)."""
+        """One command scored by where the forward model says the outcome ends (any value is one command away),
+        or, with ``shooting.keep_close_guess``, the inverse guess when that already gets there, as in
+        :meth:`command`.
+
+        Without that exit the guess is one candidate among many: where it is an example that ended at the
+        target, a candidate whose prediction happens to fall as near is sent in its place, and lands
+        wherever the world takes it. Practice searches anyway: sent again, the guess adds a copy of its
+        example.
+        """
         unit_guess: np.ndarray = np.clip(guess, 0.0, 1.0)
         if self.config.shooting.samples == 0:
             return unit_guess
+        if self.config.shooting.keep_close_guess:
+            predicted = model.inverse.forward(unit_guess[None], context[None])
+            if self._error(model, predicted, target, weights)[0] <= (CLOSE_SHARE * self.config.tolerance) ** 2:
+                return unit_guess
         first = candidates(unit_guess, self.config.shooting.samples, self.rng)
         predicted = model.inverse.forward(first, np.repeat(context[None], len(first), axis=0))
-        err = ((self.layout.wrap(predicted - target, model.outcome) * weights) ** 2).sum(axis=1)
+        err = self._error(model, predicted, target, weights)
         best: np.ndarray = first[int(np.argmin(err))]
         return best
+
+    def _error(self, model: LearnedModel, predicted: np.ndarray, target: np.ndarray,
+               weights: np.ndarray) -> np.ndarray:
+        """Per row of ``predicted`` (values of ``model``'s outcome): the weighted squared distance to ``target``."""
+        error: np.ndarray = ((self.layout.wrap(predicted - target, model.outcome) * weights) ** 2).sum(axis=1)
+        return error
