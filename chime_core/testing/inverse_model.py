@@ -9,6 +9,7 @@ identically.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -198,38 +199,27 @@ def _same_answers(ra: Answers, rb: Answers, who: str) -> None:
     )
 
 
-def _check_holding(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
-                   rng: np.random.Generator) -> None:
-    """``holding((0,))``, ``holding((0,), changes=True)`` and with ``near=0.1`` give None or a model of the same
-    dimensions that answers, and neither it nor data given to the copy change the original's answers."""
+def _check_copies(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
+                  rng: np.random.Generator) -> None:
+    """``interpolating()``, and with a context ``holding((0,))``, ``holding((0,), changes=True)`` and with
+    ``near=0.1``, give None or a model of the same dimensions that answers, and neither it nor data given to
+    the copy change the original's answers."""
+    asks: list[tuple[str, Callable[[], InverseModel | None]]] = [("interpolating()", model.interpolating)]
+    if dims.context:
+        asks += [(f"holding((0,), changes={changes}, near={near})",
+                  functools.partial(model.holding, (0,), changes=changes, near=near))
+                 for changes, near in ((False, None), (True, None), (True, 0.1))]
     before = _behaviour(model, probe, dims)
-    for changes, near in ((False, None), (True, None), (True, 0.1)):
-        asked = f"holding((0,), changes={changes}, near={near})"
-        held = call(CHECK, asked, model.holding, (0,), changes=changes, near=near)
-        if held is None:
+    for asked, make in asks:
+        copy = call(CHECK, asked, make)
+        if copy is None:
             continue
-        require(isinstance(held, InverseModel), CHECK,
-                f"{asked} must return an InverseModel or None, got {type(held).__name__}")
-        _behaviour(held, probe, dims)  # shapes and finiteness, as for the model itself
-        _add(held, problem.sample(N_EXTRA, rng))
+        require(isinstance(copy, InverseModel), CHECK,
+                f"{asked} must return an InverseModel or None, got {type(copy).__name__}")
+        _behaviour(copy, probe, dims)  # shapes and finiteness, as for the model itself
+        _add(copy, problem.sample(N_EXTRA, rng))
         _same_answers(_behaviour(model, probe, dims), before,
                       f"the model, after {asked} made a copy that was then given more data,")
-
-
-def _check_interpolating(model: InverseModel, problem: LinearProblem, probe: Batch, dims: Dims,
-                         rng: np.random.Generator) -> None:
-    """``interpolating()`` gives None or a model of the same dimensions that answers, and neither it nor data
-    given to the copy change the original's answers."""
-    before = _behaviour(model, probe, dims)
-    copy = call(CHECK, "interpolating()", model.interpolating)
-    if copy is None:
-        return
-    require(isinstance(copy, InverseModel), CHECK,
-            f"interpolating() must return an InverseModel or None, got {type(copy).__name__}")
-    _behaviour(copy, probe, dims)  # shapes and finiteness, as for the model itself
-    _add(copy, problem.sample(N_EXTRA, rng))
-    _same_answers(_behaviour(model, probe, dims), before,
-                  "the model, after interpolating() made a copy that was then given more data,")
 
 
 def _rms(pred: np.ndarray, outcomes: np.ndarray) -> float:
@@ -309,6 +299,4 @@ def check_inverse_model(
         _add(model, extra)
         _add(clone, extra)
         _same_behaviour(model, clone, probe, dims, "a pickled copy of the model (then given the same extra data)")
-        _check_interpolating(model, problem, probe, dims, rng)
-        if dims.context:
-            _check_holding(model, problem, probe, dims, rng)
+        _check_copies(model, problem, probe, dims, rng)
