@@ -334,9 +334,9 @@ class KnnInverseModel(InverseModel):
     def interpolating(self) -> KnnInverseModel | None:
         """In ``nearest`` mode, a deep copy whose forward predictions are the ``local_linear`` mode's (LWLR at
         the query over its ``forward_k`` nearest, at least ``policy_dim + context_dim + 2``) instead of the
-        inverse-distance mean; its inverse look-ups are this model's. None in ``local_linear`` mode (its
-        forward model fits already)."""
-        if self.params.mode == "local_linear":
+        inverse-distance mean; its inverse look-ups are this model's. None in ``local_linear`` mode, or for
+        such a copy (its forward model fits already)."""
+        if (self._forward_mode or self.params.mode) == "local_linear":
             return None
         twin: KnnInverseModel = pickle.loads(pickle.dumps(self))
         twin._forward_mode = "local_linear"

@@ -103,6 +103,7 @@ def test_the_interpolating_copy_predicts_forward_as_local_linear_mode_and_looks_
         model.add(policies, outcomes, np.zeros((len(policies), 0)))
     assert fitted.interpolating() is None  # its forward model fits already
     twin = nearest.interpolating()
+    assert twin.interpolating() is None  # the copy fits already
     np.testing.assert_array_equal(twin.forward(held_out, empty), fitted.forward(held_out, empty))
     np.testing.assert_array_equal(_predict_all(twin, goals[:20]), _predict_all(nearest, goals[:20]))
     before = nearest.forward(held_out, empty)
