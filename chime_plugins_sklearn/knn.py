@@ -336,7 +336,7 @@ class KnnInverseModel(InverseModel):
         the query over its ``forward_k`` nearest, at least ``policy_dim + context_dim + 2``) instead of the
         inverse-distance mean; its inverse look-ups are this model's. None in ``local_linear`` mode, or for
         such a copy (its forward model fits already)."""
-        if (self._forward_mode or self.params.mode) == "local_linear":
+        if self._forward_kind == "local_linear":
             return None
         twin: KnnInverseModel = pickle.loads(pickle.dumps(self))
         twin._forward_mode = "local_linear"
@@ -360,7 +360,7 @@ class KnnInverseModel(InverseModel):
         policies = as_rows("policies", policies, self.policy_dim)
         contexts = as_rows("contexts", contexts, self.context_dim, policies.shape[0])
         keys = self._forward_keys(policies, contexts)
-        if (self._forward_mode or self.params.mode) == "nearest":
+        if self._forward_kind == "nearest":
             dist, nb = self._forward_index.query(keys, self.params.forward_k)
             weights = 1.0 / np.maximum(dist, 1e-12)
             weights /= weights.sum(axis=1, keepdims=True)
@@ -384,6 +384,11 @@ class KnnInverseModel(InverseModel):
 
     def _fit_size(self, k: int) -> int:
         return max(int(k), self.policy_dim + self.context_dim + 2)
+
+    @property
+    def _forward_kind(self) -> str:
+        """How forward predictions are made: ``params.mode``, or an :meth:`interpolating` copy's own."""
+        return self._forward_mode or self.params.mode
 
     @property
     def _inverse_weight(self) -> float:
