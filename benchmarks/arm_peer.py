@@ -71,7 +71,7 @@ from chime_arm.environment import JOINT_LIMIT, hand_position
 
 from chime_core.engine.learner import Learner
 from chime_core.experiment.compose import build_learner
-from chime_core.registry import LazyFactory, load_registry
+from chime_core.registry import load_registry
 from chime_core.spec import load_spec
 
 SPEC = Path(__file__).resolve().parent.parent / "specs" / "arm-sagg-riac.yaml"
@@ -108,20 +108,9 @@ class RunResult:
         return self.learn_s / max(self.iterations, 1) * 1e3
 
 
-def import_components(spec, registry) -> None:
-    """Import the modules of the spec's components now. The learner builds its models (and their
-    interest) at its first hierarchy update, inside the learning loop, and importing a plugin module
-    there is not learning: it would be timed in the first seed only."""
-    for kind in ("environment", "inverse_model", "competence", "planner", "interest"):
-        factory = registry.get(kind, getattr(spec, kind).type).factory
-        if isinstance(factory, LazyFactory):
-            factory.resolve()
-
-
 def run(spec, registry) -> tuple[Learner, float, float]:
     """The learner after its full budget, and the wall and CPU time of the learning (s)."""
     learner = build_learner(spec, registry)
-    import_components(spec, registry)
     started, cpu = time.perf_counter(), time.process_time()
     learner.run()
     return learner, time.perf_counter() - started, time.process_time() - cpu

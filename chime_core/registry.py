@@ -146,13 +146,17 @@ class Component:
             model = self.params.model_validate(params)
         except ValidationError as exc:
             raise PluginError(f"{self.kind} {self.name!r} from {self.provider}: invalid parameters:\n{exc}") from None
+        return self.load()(model, **runtime)
+
+    def load(self) -> Callable[..., Any]:
+        """The factory, its module imported now if it was registered by name (:class:`LazyFactory`)."""
         factory = self.factory
         if isinstance(factory, LazyFactory):
             try:
                 factory = factory.resolve()
             except PluginError as exc:
                 raise PluginError(f"{self.kind} {self.name!r} from {self.provider}: {exc}") from None
-        return factory(model, **runtime)
+        return factory
 
 
 @dataclass(frozen=True)

@@ -319,6 +319,28 @@ def test_a_named_factory_is_imported_when_first_built_not_when_registered(lazy_m
     assert type(world).__name__ == "World" and world.params.step == 0.3
 
 
+class RegistersLazyInverse:
+    """An in-process plugin naming an inverse model's factory as ``module:attribute``."""
+
+    @hookimpl
+    def chime_register(self, registry):
+        registry.add("inverse_model", "lazy", "tmplazy_impl:World", params=StepParams, summary="A lazy model.")
+
+
+def test_building_a_learner_imports_the_components_of_the_models_it_will_build(lazy_modules):
+    # Its models come at its first hierarchy update; a plugin that cannot be imported must stop the run before it
+    # starts, and the first update must not spend its time importing.
+    from chime_core.experiment.compose import build_learner
+    from chime_core.spec import validate_spec
+
+    registry = load_registry(plugins={"lazyinverse": RegistersLazyInverse()})
+    spec = validate_spec({"iterations": 10, "environment": {"type": "room", "preset": "paper"},
+                          "inverse_model": {"type": "lazy"}, "evaluation": {"every": 0}}, registry)
+    assert lazy_modules.tmplazy_imported is False
+    learner = build_learner(spec, registry)
+    assert lazy_modules.tmplazy_imported is True and learner.iteration == 0
+
+
 def test_a_missing_requirement_fails_the_plugin_as_an_import_would_and_registers_none_of_it(lazy_modules):
     plugin = RegistersLazily("tmplazy_impl:World", requires=("libfoo_not_installed",), first=True)
     registry = load_registry(autoload=False, plugins={"lazy": plugin, "ok": Registers(("planner", "ok"))})

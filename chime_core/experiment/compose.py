@@ -36,6 +36,10 @@ class SpecModelFactory:
     def __init__(self, spec: Any, registry: Registry):
         self.spec = spec
         self.registry = registry
+        # Imported now, with the learner's other components: the first models come at the first hierarchy
+        # update, and a plugin that cannot be imported should stop the run before it starts, not there.
+        registry.get("inverse_model", spec.inverse_model.type).load()
+        registry.get("interest", spec.interest.type).load()
 
     def inverse_model(
         self, *, policy_dim: int, outcome_dim: int, context_dim: int, rng: np.random.Generator
